@@ -10,7 +10,7 @@ set), skeleton_topic / points_topic / markers_topic (remaps of `skeleton`, `clot
 `cloth/markers`), log_level, visualise (also start launch_scripts/visualise.py with the
 repository's .venv Python and launch_scripts/env.sh's environment).
 The executable is the one cargo builds: <repository>/target/release/cloth_node
-(`cargo build --release`). DDS discovery stays as the environment sets it (ROS_DOMAIN_ID,
+(`bash launch_scripts/build.sh`). DDS discovery stays as the environment sets it (ROS_DOMAIN_ID,
 ROS_AUTOMATIC_DISCOVERY_RANGE).
 """
 
@@ -40,12 +40,14 @@ _KEEP = ("PATH", "HOME", "USER", "LANG", "LC_ALL", "TERM", "DISPLAY", "XAUTHORIT
 
 
 def _visualiser_env() -> dict:
-    """launch_scripts/env.sh's environment for the visualiser: the built message types and the Fast DDS profile."""
+    """launch_scripts/env.sh's environment for the visualiser: the built message types (and the Fast DDS profile if asked for)."""
     env = {k: os.environ[k] for k in _KEEP if k in os.environ}
     env["PYTHONPATH"] = str(INTERFACES / "lib" / "python3.11" / "site-packages")
     env["LD_LIBRARY_PATH"] = str(INTERFACES / "lib")
     env["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
-    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(FASTDDS_PROFILE)
+    # Stock Fast DDS, as env.sh: the profile is only an option for messages over 1 MB.
+    if os.environ.get("CLOTH_SIM_LARGE_MESSAGES") == "1":
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(FASTDDS_PROFILE)
     return env
 
 
@@ -93,7 +95,7 @@ def generate_launch_description() -> LaunchDescription:
         condition=IfCondition(LaunchConfiguration("visualise")),
     )
     return LaunchDescription(args + [
-        LogInfo(msg=["cloth_sim: ", str(EXECUTABLE), " (build it with `cargo build --release`)"]),
+        LogInfo(msg=["cloth_sim: ", str(EXECUTABLE), " (build it with `bash launch_scripts/build.sh`)"]),
         # skeleton_source given on the command line wins over the file's skeleton.source.
         _node([params_file], UnlessCondition(given)),
         _node([params_file, {"skeleton.source": source}], IfCondition(given)),

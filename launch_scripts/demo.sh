@@ -31,9 +31,9 @@ NS="${CLOTH_SIM_NS:-/demo}"
 NODE="$ROOT/target/release/cloth_node"
 
 # Build when the binary is missing or any source is newer than it.
-if [[ ! -x "$NODE" ]] || [[ -n "$(find src msg Cargo.toml Cargo.lock -newer "$NODE" -print -quit 2>/dev/null)" ]]; then
-    echo "[demo] building cloth_node (cargo build --release --bin cloth_node)"
-    cargo build --release --bin cloth_node
+if [[ ! -x "$NODE" ]] || [[ -n "$(find src msg patches Cargo.toml Cargo.lock -newer "$NODE" -print -quit 2>/dev/null)" ]]; then
+    echo "[demo] building cloth_node (launch_scripts/build.sh: patched rustdds)"
+    bash "$ROOT/launch_scripts/build.sh"
 fi
 if [[ ! -x "$ROOT/.venv/bin/python" || ! -f "$ROOT/build/python_interfaces/interfaces.stamp" ]]; then
     echo "[demo] setting up the Python side (launch_scripts/setup_python.sh)"

@@ -18,8 +18,8 @@ export MPLBACKEND=Agg
 NS=/pictures
 NODE="$ROOT/target/release/cloth_node"
 
-if [[ ! -x "$NODE" ]] || [[ -n "$(find src msg Cargo.toml Cargo.lock -newer "$NODE" -print -quit 2>/dev/null)" ]]; then
-    cargo build --release --bin cloth_node
+if [[ ! -x "$NODE" ]] || [[ -n "$(find src msg patches Cargo.toml Cargo.lock -newer "$NODE" -print -quit 2>/dev/null)" ]]; then
+    bash "$ROOT/launch_scripts/build.sh"
 fi
 bash "$ROOT/launch_scripts/setup_python.sh" >/dev/null
 # shellcheck source=env.sh

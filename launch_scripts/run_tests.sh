@@ -15,11 +15,12 @@ step() { printf '\n== %s\n' "$*"; }
 step "Python side (.venv: rclpy, message types, rosbags)"
 bash launch_scripts/setup_python.sh
 
-step "Rust build"
-cargo build --release --bins
+# Built and tested against our patched rustdds (patches/rustdds/, see README "Patched dependencies").
+step "Rust build (patched rustdds)"
+bash launch_scripts/build.sh
 
 step "Rust tests"
-CLOTH_SIM_PYTHON="$ROOT/.venv/bin/python" cargo test --release
+CLOTH_SIM_PYTHON="$ROOT/.venv/bin/python" bash launch_scripts/cargo_patched.sh test --release --locked
 
 step "Python tests (rclpy against the node, visualiser, fixtures)"
 bash tests/python/run_python_tests.sh

@@ -20,12 +20,12 @@ CLOTH_RGB = "0.86,0.18,0.24"  # the node's cloth colour (its mesh marker's)
 DOMAIN = os.environ.get("CLOTH_SIM_DEMO_TEST_DOMAIN", "75")
 
 pytestmark = pytest.mark.skipif(
-    "FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ, reason="source launch_scripts/env.sh first")
+    "CLOTH_SIM_ROOT" not in os.environ, reason="source launch_scripts/env.sh first")
 
 
 def test_demo_sh_snapshot_shows_the_skirt_and_stops_the_node(tmp_path):
     if not NODE.is_file():
-        pytest.fail(f"{NODE} is not built: run `cargo build --release --bin cloth_node`")
+        pytest.fail(f"{NODE} is not built: run `bash launch_scripts/build.sh`")
     png = tmp_path / "demo.png"
     ns = f"/snap_test_{os.getpid()}"
     env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN, CLOTH_SIM_NS=ns, MPLBACKEND="Agg")

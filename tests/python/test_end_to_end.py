@@ -19,7 +19,7 @@ FAKE = REPO / "tests" / "python" / "fake_cloth_publisher.py"
 CHECK = REPO / "tests" / "python" / "check_snapshot.py"
 
 pytestmark = pytest.mark.skipif(
-    "FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ, reason="source launch_scripts/env.sh first")
+    "CLOTH_SIM_ROOT" not in os.environ, reason="source launch_scripts/env.sh first")
 
 
 def run(*args, timeout=60):

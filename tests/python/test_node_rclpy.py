@@ -5,7 +5,7 @@ get, set, describe, a rejected value, a live integrator switch); ~/reset and ~/p
 and the Skeleton topic published by rclpy, moving the cloth; bad inputs; two namespaces; SIGINT.
 
 Run after `source launch_scripts/env.sh` (tests/python/run_python_tests.sh does it), with the node
-built (`cargo build --release --bin cloth_node`; launch_scripts/run_tests.sh builds it first):
+built (`bash launch_scripts/build.sh`; launch_scripts/run_tests.sh builds it first):
     .venv/bin/python -m pytest tests/python/test_node_rclpy.py -q
 Environment: CLOTH_NODE (default target/release/cloth_node), CLOTH_SIM_NODE_TEST_DOMAIN (the
 module's private ROS_DOMAIN_ID, default 71). DDS stays on loopback; every wait has a timeout.
@@ -45,7 +45,7 @@ INTERFACE_PARAMETERS = [
 ]
 
 pytestmark = pytest.mark.skipif(
-    "FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ, reason="source launch_scripts/env.sh first")
+    "CLOTH_SIM_ROOT" not in os.environ, reason="source launch_scripts/env.sh first")
 
 import rclpy  # noqa: E402
 from rclpy.context import Context  # noqa: E402
@@ -84,7 +84,7 @@ class NodeProc:
 
     def __init__(self, ns: str, *params: str):
         if not NODE.is_file():
-            pytest.fail(f"{NODE} is not built: run `cargo build --release --bin cloth_node` (or set CLOTH_NODE)")
+            pytest.fail(f"{NODE} is not built: run `bash launch_scripts/build.sh` (or set CLOTH_NODE)")
         self.ns = ns
         args = [str(NODE), "--ros-args", "-r", f"__ns:={ns}"]
         for p in params:

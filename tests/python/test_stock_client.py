@@ -1,0 +1,113 @@
+"""test_stock_client.py: a stock ROS 2 user (real rclpy on Fast DDS, no profile of ours) gets every service and the full skirt.
+
+What a user's `ros2 param`, rqt and RViz do, checked by tests/python/stock_peer.py run in a clean
+environment (no FASTRTPS_DEFAULT_PROFILES_FILE, default Fast DDS transports and socket buffers):
+list, describe and get of every parameter, set_parameters and set_parameters_atomically, ~/reset and
+~/pause, a describe_parameters reply over 64 KB, and cloth/points + cloth/markers of the default skirt
+at a reliable keep-last-10 subscriber.
+
+These fail without our rustdds patches (patches/rustdds/, README "Patched dependencies"):
+- 0001: a reply longer than one datagram goes as DATA_FRAG, whose inline QoS rustdds 0.15.1 writes
+  with a stray byte; Fast DDS drops it and list_parameters (62 names, ~1.6 KB) never answers;
+- 0003: a client's first request, sent before the node has matched the client's writer, waited for
+  Fast DDS's next HEARTBEAT (3 s): the bound on the first call is below that;
+- 0002: the default skirt's markers (147 KB) overflowed the 208 KB receive buffer: 13-24 Hz.
+Bounds are functional and generous (the machine is shared); the rates themselves are measured by
+tests/python/measure_delivery.py (README "Delivered rate to rclpy").
+
+Environment: CLOTH_NODE (default target/release/cloth_node), CLOTH_SIM_STOCK_TEST_DOMAIN (default 74).
+DDS stays on loopback.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+NODE = Path(os.environ.get("CLOTH_NODE", REPO / "target" / "release" / "cloth_node"))
+PEER = REPO / "tests" / "python" / "stock_peer.py"
+DOMAIN = int(os.environ.get("CLOTH_SIM_STOCK_TEST_DOMAIN", "74"))
+NS = "/stock"
+# Below Fast DDS's 3 s heartbeat period: a first request lost to the discovery race takes that long.
+FIRST_CALL_BOUND_S = 2.0
+# A call once both sides know each other (target 100 ms; generous for a shared machine).
+REPEAT_CALL_BOUND_S = 1.0
+# Half the node's 60 Hz: unpatched, the markers arrived at 13-24 Hz.
+RATE_BOUND_HZ = 30.0
+SERVICES = ["list_parameters", "describe_parameters", "get_parameters", "set_parameters",
+            "set_parameters_atomically", "reset", "pause"]
+
+pytestmark = pytest.mark.skipif("CLOTH_SIM_ROOT" not in os.environ, reason="source launch_scripts/env.sh first")
+
+
+def stock_env() -> dict:
+    """The caller's environment minus anything that configures Fast DDS: a user's shell."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("FASTRTPS_", "FASTDDS_"))}
+    env.update(ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOCALHOST_ONLY="1")
+    return env
+
+
+@pytest.fixture(scope="module")
+def results():
+    if not NODE.is_file():
+        pytest.fail(f"{NODE} is not built: run `bash launch_scripts/build.sh`")
+    node = subprocess.Popen([str(NODE), "--ros-args", "-r", f"__ns:={NS}"], env=stock_env(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    ready = threading.Event()
+    log: list[str] = []
+
+    def read():
+        for line in node.stderr:
+            log.append(line.rstrip())
+            if "cloth_node ready" in line:
+                ready.set()
+    threading.Thread(target=read, daemon=True).start()
+    try:
+        if not ready.wait(30):
+            pytest.fail("cloth_node not ready after 30 s:\n" + "\n".join(log[-20:]))
+        peer = subprocess.run([sys.executable, str(PEER), "--ns", NS, "--seconds", "5"], env=stock_env(),
+                              capture_output=True, text=True, timeout=240)
+        lines = [ln for ln in peer.stdout.splitlines() if ln.startswith("{")]
+        if not lines:
+            pytest.fail(f"stock_peer.py printed no result (exit {peer.returncode}):\n{peer.stderr[-3000:]}")
+        yield json.loads(lines[-1])
+    finally:
+        node.send_signal(signal.SIGINT)
+        try:
+            node.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            node.kill()
+
+
+def test_every_service_answers_a_stock_client(results):
+    assert results["errors"] == [], results
+    assert results["parameters"] >= 60, results
+    assert set(results["first_call_s"]) == set(SERVICES), results
+
+
+def test_first_call_after_a_client_appears_does_not_wait_for_a_heartbeat(results):
+    slow = {k: v for k, v in results["first_call_s"].items() if v > FIRST_CALL_BOUND_S}
+    assert not slow, f"first calls slower than {FIRST_CALL_BOUND_S} s: {slow}"
+
+
+def test_calls_once_discovered_answer_promptly(results):
+    slow = {k: v for k, v in results["repeat_call_max_s"].items() if v > REPEAT_CALL_BOUND_S}
+    assert not slow, f"repeated calls slower than {REPEAT_CALL_BOUND_S} s: {slow}"
+
+
+def test_a_reply_over_64_kb_arrives_whole(results):
+    assert results.get("large_reply_bytes", 0) > 64 * 1024, results
+
+
+def test_default_skirt_reaches_a_stock_reliable_subscriber(results):
+    assert results["points_bytes"] > 15_000 and results["markers_bytes"] > 100_000, results
+    assert results["points_hz"] >= RATE_BOUND_HZ, results
+    assert results["markers_hz"] >= RATE_BOUND_HZ, results
