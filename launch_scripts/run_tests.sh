@@ -15,7 +15,8 @@ step() { printf '\n== %s\n' "$*"; }
 # The two-hosts test (tests/python/test_two_hosts.py) makes network namespaces with iproute2.
 if ! command -v ip >/dev/null 2>&1 && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
     step "iproute2 (for the two-hosts test)"
-    apt-get install -y iproute2 >/dev/null 2>&1 || echo "iproute2 could not be installed: the two-hosts test will skip"
+    { apt-get install -y iproute2 || { apt-get update && apt-get install -y iproute2; }; } >/dev/null 2>&1 \
+        || echo "iproute2 could not be installed: the two-hosts test will skip"
 fi
 
 step "Python side (.venv: rclpy, message types, rosbags)"

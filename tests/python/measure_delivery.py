@@ -5,6 +5,7 @@ Not a test: a measurement that prints a markdown table (for README). Run from th
 after `cargo build --release --bin cloth_node` and launch_scripts/setup_python.sh:
 
     .venv/bin/python tests/python/measure_delivery.py [--domain 72] [--seconds 4] [--sizes 48x20,96x40]
+        [--profiles off,on] [--link loopback|veth]
 
 It starts one cloth_node on the demo dancer (60 Hz), and for each garment resolution (set live
 through `garment.columns` / `garment.rows`, which rebuilds the cloth) counts, at an rclpy
@@ -12,7 +13,10 @@ subscriber (reliable, keep last 10, as rclpy's default), the distinct stamps rec
 on `cloth/points` and `cloth/markers` and the latency = receive wall time - header stamp (the demo
 stamps with the wall clock, the same clock on one machine). Each profile setting runs in its own
 subscriber process: `on` loads config/fastdds_large_messages.xml (FASTRTPS_DEFAULT_PROFILES_FILE,
-as launch_scripts/env.sh does), `off` runs Fast DDS's defaults. The node's own step time (from
+as env.sh does with CLOTH_SIM_LARGE_MESSAGES=1), `off` runs Fast DDS's defaults (stock, what a
+ROS user has). `--link veth` puts the node and the subscriber on two "machines": two network
+namespaces joined by a 1500-MTU veth pair (tests/python/test_two_hosts.py makes and removes them;
+root needed), discovery SUBNET inside them only. The node's own step time (from
 /diagnostics) is shown so a slow simulation is not mistaken for a slow transport.
 DDS stays on loopback, in --domain.
 """
@@ -32,7 +36,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 NODE = REPO / "target" / "release" / "cloth_node"
 PROFILE = REPO / "config" / "fastdds_large_messages.xml"
-DEFAULT_SIZES = "6x3,12x6,24x10,48x20,64x28,96x40,128x56"
+DEFAULT_SIZES = "6x3,12x6,24x10,32x14,40x17,48x20,64x28,96x40,128x56"
 
 
 def loopback_env(domain: int) -> dict:
@@ -64,6 +68,7 @@ def worker(args) -> int:
     lock = threading.Lock()
     rec = {"points": [], "markers": []}
     step_ms: list[float] = []
+    published_hz: list[float] = []
 
     def cb(key, off):
         def f(raw):
@@ -79,9 +84,10 @@ def worker(args) -> int:
     def on_diag(msg):
         for s in msg.status:
             for kv in s.values:
-                if kv.key == "step_time_ms":
+                dest = {"step_time_ms": step_ms, "publish_rate_hz": published_hz}.get(kv.key)
+                if dest is not None:
                     try:
-                        step_ms.append(float(kv.value))
+                        dest.append(float(kv.value))
                     except ValueError:
                         pass
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
@@ -116,11 +122,13 @@ def worker(args) -> int:
             for v in rec.values():
                 v.clear()
             step_ms.clear()
+            published_hz.clear()
         t0 = time.time()
         time.sleep(args.seconds)
         t1 = time.time()
         row = {"size": size, "particles": c * r, "profile": args.profile,
-               "step_ms": sum(step_ms) / len(step_ms) if step_ms else float("nan")}
+               "step_ms": sum(step_ms) / len(step_ms) if step_ms else float("nan"),
+               "published_hz": sum(published_hz) / len(published_hz) if published_hz else float("nan")}
         with lock:
             for key, items in rec.items():
                 items = [i for i in items if t0 <= i[0] < t1]
@@ -145,7 +153,9 @@ def main() -> int:
     ap.add_argument("--domain", type=int, default=72, help="ROS_DOMAIN_ID of the run (default 72)")
     ap.add_argument("--seconds", type=float, default=4.0, help="measuring window per size (default 4)")
     ap.add_argument("--sizes", default=DEFAULT_SIZES, help=f"garment columns x rows, comma separated (default {DEFAULT_SIZES})")
-    ap.add_argument("--profiles", default="on,off", help="Fast DDS profile settings to run: on, off or both (default on,off)")
+    ap.add_argument("--profiles", default="off,on", help="Fast DDS profile settings to run: off (stock), on, or both (default off,on)")
+    ap.add_argument("--link", choices=["loopback", "veth"], default="loopback",
+                    help="loopback (one machine) or veth (two network namespaces, 1500-byte MTU; root)")
     ap.add_argument("--node", type=Path, default=NODE, help="the cloth_node executable")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--profile", default="on", help=argparse.SUPPRESS)
@@ -162,8 +172,22 @@ def main() -> int:
         except (ValueError, AssertionError):
             ap.error(f"--sizes: {size!r} is not COLUMNSxROWS with columns >= 3, rows >= 2")
 
+    hosts = None
     env = loopback_env(args.domain)
-    node = subprocess.Popen([str(args.node), "--ros-args", "-r", f"__ns:={args.ns}"], env=env,
+    wrap = {"node": [], "worker": []}
+    if args.link == "veth":
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import test_two_hosts as two
+
+        reason = two.namespaces_unavailable()
+        if reason:
+            ap.error(f"--link veth: {reason}")
+        hosts = two.TwoHosts()
+        hosts.make()
+        two.DOMAIN = args.domain
+        env = two.namespace_env()
+        wrap = {"node": ["ip", "netns", "exec", hosts.a], "worker": ["ip", "netns", "exec", hosts.b]}
+    node = subprocess.Popen([*wrap["node"], str(args.node), "--ros-args", "-r", f"__ns:={args.ns}"], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rows = []
     try:
@@ -175,7 +199,7 @@ def main() -> int:
             else:
                 wenv.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
             budget = 60 + len(args.sizes.split(",")) * (args.seconds + 6)
-            out = subprocess.run([sys.executable, __file__, "--worker", "--profile", profile, "--domain",
+            out = subprocess.run([*wrap["worker"], sys.executable, __file__, "--worker", "--profile", profile, "--domain",
                                   str(args.domain), "--seconds", str(args.seconds), "--sizes", args.sizes,
                                   "--ns", args.ns], env=wenv, capture_output=True, text=True, timeout=budget)
             got = [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
@@ -184,6 +208,8 @@ def main() -> int:
                       f"{out.stderr[-2000:]}", file=sys.stderr)
                 if not got:
                     return 1
+            for r in got:
+                r["link"] = args.link
             rows += got
     finally:
         node.send_signal(signal.SIGINT)
@@ -191,16 +217,18 @@ def main() -> int:
             node.wait(timeout=5)
         except subprocess.TimeoutExpired:
             node.kill()
+        if hosts is not None:
+            hosts.remove()
 
-    print("| garment (cols x rows) | particles | profile | node step [ms] | cloud size | cloud Hz | cloud latency p50 / p95 [ms] "
-          "| markers size | markers Hz | markers latency p50 / p95 [ms] |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| link | garment (cols x rows) | particles | profile | node step [ms] | published Hz | cloud size | cloud Hz "
+          "| cloud latency p50 / p95 [ms] | markers size | markers Hz | markers latency p50 / p95 [ms] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         if "error" in r:
-            print(f"| {r['size']} | | | {r['error']} | | | | | | |")
+            print(f"| {args.link} | {r['size']} | | | {r['error']} | | | | | | | |")
             continue
         p, m = r["points"], r["markers"]
-        print(f"| {r['size']} | {r['particles']} | {r['profile']} | {r['step_ms']:.2f} | {fmt_size(p['bytes'])} | "
+        print(f"| {r['link']} | {r['size']} | {r['particles']} | {r['profile']} | {r['step_ms']:.2f} | {r['published_hz']:.1f} | {fmt_size(p['bytes'])} | "
               f"{p['hz']:.1f} | {p['lat_ms_p50']:.1f} / {p['lat_ms_p95']:.1f} | {fmt_size(m['bytes'])} | {m['hz']:.1f} | "
               f"{m['lat_ms_p50']:.1f} / {m['lat_ms_p95']:.1f} |")
     return 0
