@@ -6,7 +6,8 @@ callers, test_stock_client.py and test_two_hosts.py, start it in a clean environ
 `ros2 param list/describe/get/set`, `ros2 service call` and a default reliable subscriber do:
 
 - every rcl_interfaces parameter service: the first call (timed from the moment the client's own
-  side is matched) and a few more; list, describe and get of every parameter, set_parameters,
+  side is matched) and a few more; then the first call of several more new clients, each in a
+  new node (each a new discovery race); list, describe and get of every parameter, set_parameters,
   set_parameters_atomically; a describe_parameters reply over 64 KB (every name repeated);
 - ~/reset and ~/pause;
 - cloth/points and cloth/markers with a reliable keep-last-10 subscription (rclpy's default):
@@ -135,6 +136,29 @@ def service_checks(peer: Peer, fqn: str, out: dict):
                     errors.append("the > 64 KB describe_parameters reply does not match its names")
 
 
+def first_call_trials(peer: Peer, fqn: str, trials: int, out: dict):
+    """The first call of `trials` new clients, each in a new node (new DDS endpoints, a new discovery race)."""
+    from rcl_interfaces.srv import GetParameters
+
+    times = []
+    for i in range(trials):
+        node = rclpy.create_node(f"stock_peer_trial_{i}", context=peer.ctx)
+        peer.executor.add_node(node)
+        try:
+            client = node.create_client(GetParameters, f"{fqn}/get_parameters")
+            if not client.wait_for_service(timeout_sec=30.0):
+                out["errors"].append(f"trial {i}: get_parameters not discovered within 30 s")
+                continue
+            resp, dt = peer.call(client, GetParameters.Request(names=["sim.rate_hz"]))
+            if resp is None:
+                out["errors"].append(f"trial {i}: first get_parameters call unanswered after {CALL_TIMEOUT} s")
+            times.append(round(dt, 4))
+        finally:
+            peer.executor.remove_node(node)
+            node.destroy_node()
+    out["first_call_trials_s"] = times
+
+
 def rate_checks(peer: Peer, ns: str, seconds: float, out: dict):
     from sensor_msgs.msg import PointCloud2
     from visualization_msgs.msg import MarkerArray
@@ -177,11 +201,14 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=5.0, help="rate window (default 5)")
     ap.add_argument("--domain", type=int, default=None, help="ROS domain (default: ROS_DOMAIN_ID)")
     ap.add_argument("--skip-rates", action="store_true")
+    ap.add_argument("--first-call-trials", type=int, default=7,
+                    help="new clients whose first call is timed (default 7)")
     args = ap.parse_args()
     out = {"discovered_s": {}, "first_call_s": {}, "repeat_call_max_s": {}, "errors": []}
     peer = Peer(args.domain)
     try:
         service_checks(peer, f"{args.ns.rstrip('/')}/{args.node_name}", out)
+        first_call_trials(peer, f"{args.ns.rstrip('/')}/{args.node_name}", args.first_call_trials, out)
         if not args.skip_rates:
             rate_checks(peer, args.ns, args.seconds, out)
     finally:

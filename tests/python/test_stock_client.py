@@ -10,7 +10,8 @@ These fail without our rustdds patches (patches/rustdds/, README "Patched depend
 - 0001: a reply longer than one datagram goes as DATA_FRAG, whose inline QoS rustdds 0.15.1 writes
   with a stray byte; Fast DDS drops it and list_parameters (62 names, ~1.6 KB) never answers;
 - 0003: a client's first request, sent before the node has matched the client's writer, waited for
-  Fast DDS's next HEARTBEAT (3 s): the bound on the first call is below that;
+  Fast DDS's next HEARTBEAT (3 s) in 2 of 3 fresh clients: the median first call of seven new
+  clients must stay below 1 s (a rarer 3 s first call remains, about 1 in 50; README Notes);
 - 0002: the default skirt's markers (147 KB) overflowed the 208 KB receive buffer: 13-24 Hz.
 Bounds are functional and generous (the machine is shared); the rates themselves are measured by
 tests/python/measure_delivery.py (README "Delivered rate to rclpy").
@@ -36,8 +37,9 @@ NODE = Path(os.environ.get("CLOTH_NODE", REPO / "target" / "release" / "cloth_no
 PEER = REPO / "tests" / "python" / "stock_peer.py"
 DOMAIN = int(os.environ.get("CLOTH_SIM_STOCK_TEST_DOMAIN", "74"))
 NS = "/stock"
-# Below Fast DDS's 3 s heartbeat period: a first request lost to the discovery race takes that long.
-FIRST_CALL_BOUND_S = 2.0
+# The median first call of new clients (target 1 s); a request lost to the discovery race waits
+# for Fast DDS's 3 s heartbeat.
+FIRST_CALL_MEDIAN_BOUND_S = 1.0
 # A call once both sides know each other (target 100 ms; generous for a shared machine).
 REPEAT_CALL_BOUND_S = 1.0
 # Half the node's 60 Hz: unpatched, the markers arrived at 13-24 Hz.
@@ -94,8 +96,10 @@ def test_every_service_answers_a_stock_client(results):
 
 
 def test_first_call_after_a_client_appears_does_not_wait_for_a_heartbeat(results):
-    slow = {k: v for k, v in results["first_call_s"].items() if v > FIRST_CALL_BOUND_S}
-    assert not slow, f"first calls slower than {FIRST_CALL_BOUND_S} s: {slow}"
+    trials = sorted(results["first_call_trials_s"] + list(results["first_call_s"].values()))
+    assert len(trials) >= 10, results
+    median = trials[len(trials) // 2]
+    assert median < FIRST_CALL_MEDIAN_BOUND_S, f"median first call {median} s of new clients: {trials}"
 
 
 def test_calls_once_discovered_answer_promptly(results):

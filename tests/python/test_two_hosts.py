@@ -37,7 +37,7 @@ NS = "/twohosts"
 ADDR_A, ADDR_B = "192.0.2.1/24", "192.0.2.2/24"
 MTU = 1500
 # Functional bounds, generous for a shared machine (rates are measured by measure_delivery.py).
-FIRST_CALL_BOUND_S = 2.0
+FIRST_CALL_MEDIAN_BOUND_S = 1.0
 RATE_BOUND_HZ = 30.0
 
 pytestmark = pytest.mark.skipif("CLOTH_SIM_ROOT" not in os.environ, reason="source launch_scripts/env.sh first")
@@ -161,8 +161,10 @@ def test_parameter_and_control_services_answer_across_the_link(across_the_link):
     r = across_the_link
     assert r["errors"] == [], r
     assert r["parameters"] >= 60, r
-    slow = {k: v for k, v in r["first_call_s"].items() if v > FIRST_CALL_BOUND_S}
-    assert not slow, f"first calls slower than {FIRST_CALL_BOUND_S} s: {slow}"
+    trials = sorted(r["first_call_trials_s"] + list(r["first_call_s"].values()))
+    assert len(trials) >= 10, r
+    median = trials[len(trials) // 2]
+    assert median < FIRST_CALL_MEDIAN_BOUND_S, f"median first call {median} s of new clients: {trials}"
 
 
 def test_a_reply_over_64_kb_crosses_a_1500_byte_mtu(across_the_link):
