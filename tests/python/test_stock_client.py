@@ -16,7 +16,7 @@ These fail without our rustdds patches (patches/rustdds/, README "Patched depend
 Bounds are functional and generous (the machine is shared); the rates themselves are measured by
 tests/python/measure_delivery.py (README "Delivered rate to rclpy").
 
-Environment: CLOTH_NODE (default target/release/cloth_node), CLOTH_SIM_STOCK_TEST_DOMAIN (default 74).
+Environment: CLOTH_NODE (default target/release/cloth_node), CLOTH_SIM_STOCK_TEST_DOMAIN (default 78).
 DDS stays on loopback.
 """
 
@@ -35,7 +35,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 NODE = Path(os.environ.get("CLOTH_NODE", REPO / "target" / "release" / "cloth_node"))
 PEER = REPO / "tests" / "python" / "stock_peer.py"
-DOMAIN = int(os.environ.get("CLOTH_SIM_STOCK_TEST_DOMAIN", "74"))
+DOMAIN = int(os.environ.get("CLOTH_SIM_STOCK_TEST_DOMAIN", "78"))
 NS = "/stock"
 # The median first call of new clients (target 1 s); a request lost to the discovery race waits
 # for Fast DDS's 3 s heartbeat.

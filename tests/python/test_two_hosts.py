@@ -11,7 +11,7 @@ link, where RustDDS sizes datagrams for the 1500-byte MTU and fragments every la
 
 Needs root and `ip netns` (iproute2; launch_scripts/run_tests.sh installs it when missing); skips
 with a one-line reason where namespaces cannot be made. Environment: CLOTH_NODE,
-CLOTH_SIM_TWO_HOSTS_DOMAIN (default 75).
+CLOTH_SIM_TWO_HOSTS_DOMAIN (default 79; inside its own namespaces anyway).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 NODE = Path(os.environ.get("CLOTH_NODE", REPO / "target" / "release" / "cloth_node"))
 PEER = REPO / "tests" / "python" / "stock_peer.py"
-DOMAIN = int(os.environ.get("CLOTH_SIM_TWO_HOSTS_DOMAIN", "75"))
+DOMAIN = int(os.environ.get("CLOTH_SIM_TWO_HOSTS_DOMAIN", "79"))
 NS = "/twohosts"
 ADDR_A, ADDR_B = "192.0.2.1/24", "192.0.2.2/24"
 MTU = 1500
