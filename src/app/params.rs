@@ -202,10 +202,10 @@ pub fn specs() -> Vec<ParameterSpec> {
         s(
             "sim.threads",
             sim.threads as i64,
-            "Worker threads of the force evaluation (1 = none; results are deterministic for a \
-             given count)",
+            "Most worker threads of the force evaluation (0 = from the particle count, 1 = none; \
+             each thread gets at least 4096 particles; results are bit-identical for every count)",
         )
-        .integer_range(1, 64, 1),
+        .integer_range(0, 64, 1),
         s(
             "sim.cull_capsules",
             sim.cull_capsules,

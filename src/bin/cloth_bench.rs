@@ -32,12 +32,31 @@ enum Command {
         /// Integrator: fb_euler, euler, rk4, implicit_euler.
         #[arg(long, default_value = "fb_euler")]
         integrator: String,
-        /// Worker threads.
+        /// Worker threads (0 = chosen from the particle count).
         #[arg(long, default_value_t = 1)]
         threads: usize,
         /// Minimum measured wall time, s.
         #[arg(long, default_value_t = 2.0)]
         seconds: f64,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Wall time of one frame of the default skirt (960 particles) on the built-in dancer, as
+    /// the node steps it at `sim.rate_hz` (FB Euler: ≈127 substeps at 60 Hz).
+    Frame {
+        /// Integrator: fb_euler, euler, rk4, implicit_euler.
+        #[arg(long, default_value = "fb_euler")]
+        integrator: String,
+        /// Worker threads (0 = chosen from the particle count).
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Frames per second of dance.
+        #[arg(long, default_value_t = 60.0)]
+        rate: f64,
+        /// Frames timed (after 60 frames of warm-up).
+        #[arg(long, default_value_t = 600)]
+        frames: usize,
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
@@ -89,13 +108,37 @@ fn run(cli: Cli) -> Result<()> {
             if capsules > 4096 {
                 bail!("--capsules {capsules}: expected 0..=4096");
             }
-            if threads == 0 || threads > 64 {
-                bail!("--threads {threads}: expected 1..=64");
+            if threads > 64 {
+                bail!("--threads {threads}: expected 0..=64 (0 = from the particle count)");
             }
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()?;
             pool.install(|| throughput(grid, capsules, integ, threads, seconds, json))
+        }
+        Command::Frame {
+            integrator,
+            threads,
+            rate,
+            frames,
+            json,
+        } => {
+            let Some(integ) = Integrator::from_name(&integrator) else {
+                bail!("--integrator {integrator}: expected one of euler, fb_euler, rk4, implicit_euler");
+            };
+            if threads > 64 {
+                bail!("--threads {threads}: expected 0..=64 (0 = from the particle count)");
+            }
+            if !(rate.is_finite() && (1.0..=1000.0).contains(&rate)) {
+                bail!("--rate {rate}: expected 1..=1000 Hz");
+            }
+            if !(1..=1_000_000).contains(&frames) {
+                bail!("--frames {frames}: expected 1..=1000000");
+            }
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()?;
+            pool.install(|| skirt_frames(integ, threads, rate, frames, json))
         }
         Command::Accuracy { out } => {
             let c0 = study::output::cpu_seconds();
@@ -139,6 +182,84 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// Time `frames` frames of the default skirt on the dancer, one by one.
+fn skirt_frames(integ: Integrator, threads: usize, rate: f64, frames: usize, json: bool) -> Result<()> {
+    use cloth_sim::sim::{BodyModel, GarmentSpec, SimParams, Simulation, SkirtSpec};
+    use cloth_sim::skeleton::demo::HulaDancer;
+    let dancer = HulaDancer::default();
+    let params = SimParams {
+        integrator: integ,
+        threads,
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(
+        &GarmentSpec::Skirt(SkirtSpec::default()),
+        BodyModel::default_adult(),
+        params,
+        &dancer.pose_at(0.0),
+    )?;
+    let mut k = 0u64;
+    let mut step = |sim: &mut Simulation| {
+        k += 1;
+        sim.step_frame(&dancer.pose_at(k as f64 / rate), 1.0 / rate)
+    };
+    for _ in 0..60 {
+        step(&mut sim)?;
+    }
+    let mut ms = Vec::with_capacity(frames);
+    let s0 = sim.stats().substeps;
+    let cpu0 = study::output::cpu_seconds();
+    for _ in 0..frames {
+        let t = Instant::now();
+        step(&mut sim)?;
+        ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let cpu = study::output::cpu_seconds() - cpu0;
+    if sim.stats().non_finite_events > 0 {
+        bail!("the skirt blew up ({} non-finite events)", sim.stats().non_finite_events);
+    }
+    let substeps = sim.stats().substeps - s0;
+    let total: f64 = ms.iter().sum();
+    ms.sort_by(f64::total_cmp);
+    let q = |f: f64| ms[((ms.len() - 1) as f64 * f).round() as usize];
+    let (median, p10, p90) = (q(0.5), q(0.1), q(0.9));
+    let rate_ps = (sim.particle_count() as u64 * substeps) as f64 / (total / 1e3);
+    // Node share of one core at `rate`: CPU per frame × frames per second.
+    let core_share = cpu / frames as f64 * rate;
+    if json {
+        let out = serde_json::json!({
+            "integrator": integ.name(),
+            "threads": threads,
+            "force_threads": sim.force_threads(),
+            "particles": sim.particle_count(),
+            "capsules": sim.capsules().len(),
+            "rate_hz": rate,
+            "frames": frames,
+            "substeps_per_frame": substeps as f64 / frames as f64,
+            "frame_ms_mean": total / frames as f64,
+            "frame_ms_median": median,
+            "frame_ms_p10": p10,
+            "frame_ms_p90": p90,
+            "frame_ms_min": ms[0],
+            "cpu_ms_per_frame": cpu * 1e3 / frames as f64,
+            "core_share_at_rate": core_share,
+            "particle_substeps_per_s": rate_ps,
+        });
+        println!("{out}");
+    } else {
+        println!(
+            "default skirt, {}, {} particles, {:.1} substeps/frame: median {median:.3} ms (p10 {p10:.3}, p90 {p90:.3}, min {:.3}), CPU {:.3} ms/frame = {:.1} % of a core at {rate} Hz, {rate_ps:.3e} particle-substeps/s",
+            integ.name(),
+            sim.particle_count(),
+            substeps as f64 / frames as f64,
+            ms[0],
+            cpu * 1e3 / frames as f64,
+            core_share * 100.0
+        );
+    }
+    Ok(())
+}
+
 fn throughput(
     grid: usize,
     capsules: usize,
@@ -162,6 +283,7 @@ fn throughput(
         sim.step_frame(&pose, frame)?;
     }
     let start_substeps = sim.stats().substeps;
+    let cpu0 = study::output::cpu_seconds();
     let start = Instant::now();
     let mut elapsed;
     loop {
@@ -173,9 +295,12 @@ fn throughput(
             break;
         }
     }
+    let cpu = study::output::cpu_seconds() - cpu0;
     let substeps = sim.stats().substeps - start_substeps;
     let particles = sim.particle_count();
     let rate = particles as f64 * substeps as f64 / elapsed;
+    // Per CPU second (all threads): what holds when the machine is shared.
+    let rate_cpu = particles as f64 * substeps as f64 / cpu.max(1e-9);
     let springs = sim.cloth().springs.count();
     if sim.stats().non_finite_events > 0 {
         bail!(
@@ -191,17 +316,20 @@ fn throughput(
             "capsules": capsules,
             "integrator": integ.name(),
             "threads": threads,
+            "force_threads": sim.force_threads(),
             "dt": dt,
             "substeps": substeps,
             "seconds": elapsed,
+            "cpu_seconds": cpu,
             "particle_substeps_per_s": rate,
+            "particle_substeps_per_cpu_s": rate_cpu,
             "max_penetration_m": sim.last_report().max_penetration,
             "pair_tests_per_substep": sim.last_report().pairs_tested as f64 / sim.last_report().substeps.max(1) as f64,
         });
         println!("{out}");
     } else {
         println!(
-            "{grid}x{grid} sheet, {springs} springs, {capsules} capsules, {}, {threads} thread(s): {substeps} substeps in {elapsed:.2} s = {rate:.3e} particle-substeps/s",
+            "{grid}x{grid} sheet, {springs} springs, {capsules} capsules, {}, {threads} thread(s): {substeps} substeps in {elapsed:.2} s = {rate:.3e} particle-substeps/s ({rate_cpu:.3e} per CPU s)",
             integ.name()
         );
     }

@@ -17,6 +17,7 @@
 //! [`accumulate_capsule_contacts`] runs both over a contiguous range of particles without
 //! branches, so it vectorises.
 
+use crate::sim::simd::{Isa, Mask, Scalar, Vector};
 use crate::sim::Real;
 
 /// A tapered capsule: segment `a`–`b`, radius `ra` at `a` and `rb` at `b`.
@@ -279,7 +280,8 @@ pub struct ContactParticles<'a> {
 
 /// Add the contact forces of one capsule (moving with end velocities `va`, `vb`) to the
 /// particles of a range; record each particle's deepest penetration in `pen_out`.
-/// Returns the number of particles in contact.
+/// Returns the number of particles in contact. Runs the simulation's vector kernel
+/// ([`CapsuleConsts`]) on the widest instruction set the CPU has.
 #[allow(clippy::too_many_arguments)]
 pub fn accumulate_capsule_contacts(
     f: &CapsuleFrame,
@@ -293,282 +295,240 @@ pub fn accumulate_capsule_contacts(
     pen_out: &mut [Real],
 ) -> usize {
     let n = p.x.len();
-    let args = (f, va, vb, law);
-    #[cfg(target_arch = "x86_64")]
-    if crate::sim::simd::has_avx2_fma() {
-        // SAFETY: the CPU supports the features the function was compiled for.
-        return unsafe {
-            contacts_avx2(
-                args,
-                &p.x[..n],
-                &p.y[..n],
-                &p.z[..n],
-                &p.vx[..n],
-                &p.vy[..n],
-                &p.vz[..n],
-                &p.damping[..n],
-                &p.m_over_dt[..n],
-                &mut fx[..n],
-                &mut fy[..n],
-                &mut fz[..n],
-                &mut pen_out[..n],
-            )
-        };
+    let out = (&mut fx[..n], &mut fy[..n], &mut fz[..n], &mut pen_out[..n]);
+    match Isa::detect() {
+        #[cfg(all(target_arch = "x86_64", cloth_avx512))]
+        // SAFETY: Isa::Avx512 is only detected on CPUs with AVX-512F.
+        Isa::Avx512 => unsafe { contacts_avx512(f, va, vb, law, p, out) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: Isa::Avx2 is only detected on CPUs with AVX2.
+        Isa::Avx2 => unsafe { contacts_avx2(f, va, vb, law, p, out) },
+        _ => contacts_with::<Scalar>(f, va, vb, law, p, out),
     }
-    contacts_body(
-        args,
-        &p.x[..n],
-        &p.y[..n],
-        &p.z[..n],
-        &p.vx[..n],
-        &p.vy[..n],
-        &p.vz[..n],
-        &p.damping[..n],
-        &p.m_over_dt[..n],
-        &mut fx[..n],
-        &mut fy[..n],
-        &mut fz[..n],
-        &mut pen_out[..n],
-    )
 }
 
-type CapsuleArgs<'a> = (&'a CapsuleFrame, [Real; 3], [Real; 3], &'a ContactLaw);
+type Outputs<'a> = (
+    &'a mut [Real],
+    &'a mut [Real],
+    &'a mut [Real],
+    &'a mut [Real],
+);
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn contacts_avx2(
-    args: CapsuleArgs<'_>,
-    x: &[Real],
-    y: &[Real],
-    z: &[Real],
-    vx: &[Real],
-    vy: &[Real],
-    vz: &[Real],
-    damp: &[Real],
-    mdt: &[Real],
-    fx: &mut [Real],
-    fy: &mut [Real],
-    fz: &mut [Real],
-    pen_out: &mut [Real],
-) -> usize {
-    contacts_body(args, x, y, z, vx, vy, vz, damp, mdt, fx, fy, fz, pen_out)
-}
-
-/// The kernel body: every slice a separate parameter (so the compiler knows they do not
-/// alias), no branches (selects), so the loop vectorises.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn contacts_body(
-    (f, va, vb, law): CapsuleArgs<'_>,
-    x: &[Real],
-    y: &[Real],
-    z: &[Real],
-    vx: &[Real],
-    vy: &[Real],
-    vz: &[Real],
-    damp: &[Real],
-    mdt: &[Real],
-    fx: &mut [Real],
-    fy: &mut [Real],
-    fz: &mut [Real],
-    pen_out: &mut [Real],
-) -> usize {
-    let n = x.len();
-    let (y, z, vx, vy, vz, damp, mdt) = (
-        &y[..n],
-        &z[..n],
-        &vx[..n],
-        &vy[..n],
-        &vz[..n],
-        &damp[..n],
-        &mdt[..n],
-    );
-    let (fx, fy, fz, pen_out) = (&mut fx[..n], &mut fy[..n], &mut fz[..n], &mut pen_out[..n]);
-    let f = *f;
-    let law = *law;
-    // Prefilter: a chunk whose particles all lie farther than `r_max + r″` from the axis
-    // segment cannot touch (the tapered capsule lies inside the plain one of radius r_max), so
-    // its force pass, which would add exact zeros, is skipped. Only ~5% of the chunks that pass
-    // the broad phase on the skirt touch at all. Chunks are fixed-size arrays (the tail padded
-    // with far-away particles), so both passes vectorise.
-    let reach = f.ra.max(f.rb) + law.thickness;
-    let reach2 = reach * reach;
-    let mut touching = 0usize;
-    let mut start = 0;
-    while start < n {
-        let m = (n - start).min(CHUNK);
-        let r = start..start + m;
-        // Element loop rather than copy_from_slice, which calls memcpy for 8 floats.
-        let load = |src: &[Real], pad: Real| {
-            let mut a = [pad; CHUNK];
-            for (d, v) in a.iter_mut().zip(&src[r.clone()]) {
-                *d = *v;
-            }
-            a
-        };
-        let (cx, cy, cz) = (load(x, FAR), load(y, FAR), load(z, FAR));
-        if !chunk_near(&cx, &cy, &cz, &f, reach2) {
-            start += m;
-            continue;
-        }
-        let lanes = Lanes {
-            x: cx,
-            y: cy,
-            z: cz,
-            vx: load(vx, 0.0),
-            vy: load(vy, 0.0),
-            vz: load(vz, 0.0),
-            damp: load(damp, 0.0),
-            mdt: load(mdt, 0.0),
-        };
-        let mut out = ChunkOut::default();
-        chunk_forces(&f, va, vb, &law, &lanes, &mut out);
-        let (ofx, ofy, ofz, open, t) = (&out.fx, &out.fy, &out.fz, &out.pen, out.touching);
-        for l in 0..m {
-            let i = start + l;
-            fx[i] += ofx[l];
-            fy[i] += ofy[l];
-            fz[i] += ofz[l];
-            pen_out[i] = pen_out[i].max(open[l]);
-        }
-        touching += t as usize;
-        start += m;
-    }
-    touching
-}
-
-/// Padding coordinate for a chunk's unused lanes: far from any capsule.
-const FAR: Real = 1.0e9;
-
-/// One chunk's particle data.
-struct Lanes {
-    x: [Real; CHUNK],
-    y: [Real; CHUNK],
-    z: [Real; CHUNK],
-    vx: [Real; CHUNK],
-    vy: [Real; CHUNK],
-    vz: [Real; CHUNK],
-    damp: [Real; CHUNK],
-    mdt: [Real; CHUNK],
-}
-
-/// One chunk's forces, penetrations and contact count.
-#[derive(Default)]
-struct ChunkOut {
-    fx: [Real; CHUNK],
-    fy: [Real; CHUNK],
-    fz: [Real; CHUNK],
-    pen: [Real; CHUNK],
-    touching: u32,
-}
-
-/// Contact forces and penetrations of one chunk (branch-free over the lanes).
-#[inline(always)]
-fn chunk_forces(
+#[cfg(all(target_arch = "x86_64", cloth_avx512))]
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::incompatible_msrv)] // Built only by compilers that have it (build.rs).
+unsafe fn contacts_avx512(
     f: &CapsuleFrame,
     va: [Real; 3],
     vb: [Real; 3],
     law: &ContactLaw,
-    c: &Lanes,
-    out: &mut ChunkOut,
-) {
-    let (x, y, z, vx, vy, vz, damp, mdt) = (&c.x, &c.y, &c.z, &c.vx, &c.vy, &c.vz, &c.damp, &c.mdt);
-    let f = *f;
-    let law = *law;
-    let tmax = f.len * f.cos_phi;
-    let inv_len = if f.len > 0.0 { 1.0 / f.len } else { 0.0 };
-    let degenerate = f.len == 0.0;
-    let (fx, fy, fz, pen_out) = (&mut out.fx, &mut out.fy, &mut out.fz, &mut out.pen);
-    let mut touching = 0u32;
-    for i in 0..CHUNK {
-        let pa = [x[i] - f.a[0], y[i] - f.a[1], z[i] - f.a[2]];
-        let h = dot(pa, f.e);
-        let r = [pa[0] - h * f.e[0], pa[1] - h * f.e[1], pa[2] - h * f.e[2]];
-        let q = norm(r);
-        let on_axis = q <= AXIS_EPS;
-        let iq = 1.0 / q.max(AXIS_EPS);
-        let u = [
-            if on_axis { f.perp[0] } else { r[0] * iq },
-            if on_axis { f.perp[1] } else { r[1] * iq },
-            if on_axis { f.perp[2] } else { r[2] * iq },
-        ];
-        let t = h * f.cos_phi - q * f.sin_phi;
-        // Region: sphere a, cone side or sphere b, chosen by selects (no branches).
-        let at_a = (t < 0.0) | degenerate;
-        let at_b = !at_a & (t > tmax);
-        let cone = !at_a & !at_b;
-        let cx = if at_b { f.b[0] } else { f.a[0] };
-        let cy = if at_b { f.b[1] } else { f.a[1] };
-        let cz = if at_b { f.b[2] } else { f.a[2] };
-        let rad = if at_b { f.rb } else { f.ra };
-        let pc = [x[i] - cx, y[i] - cy, z[i] - cz];
-        let dc = norm(pc);
-        let small = dc <= AXIS_EPS;
-        let idc = 1.0 / dc.max(AXIS_EPS);
-        let d_cone = q * f.cos_phi + h * f.sin_phi - f.ra;
-        let nrm = [
-            if cone {
-                f.cos_phi * u[0] + f.sin_phi * f.e[0]
-            } else if small {
-                u[0]
-            } else {
-                pc[0] * idc
-            },
-            if cone {
-                f.cos_phi * u[1] + f.sin_phi * f.e[1]
-            } else if small {
-                u[1]
-            } else {
-                pc[1] * idc
-            },
-            if cone {
-                f.cos_phi * u[2] + f.sin_phi * f.e[2]
-            } else if small {
-                u[2]
-            } else {
-                pc[2] * idc
-            },
-        ];
-        let d = if cone { d_cone } else { dc - rad } - law.thickness;
-        let pen = (-d).max(0.0);
-        let s = (h * inv_len).clamp(0.0, 1.0);
-        let vs = [
-            va[0] + s * (vb[0] - va[0]),
-            va[1] + s * (vb[1] - va[1]),
-            va[2] + s * (vb[2] - va[2]),
-        ];
-        let vrel = [vx[i] - vs[0], vy[i] - vs[1], vz[i] - vs[2]];
-        let fc = penalty_force(&law, pen, nrm, vrel, damp[i], mdt[i]);
-        fx[i] += fc[0];
-        fy[i] += fc[1];
-        fz[i] += fc[2];
-        pen_out[i] = pen;
-        touching += (pen > 0.0) as u32;
-    }
-    out.touching = touching;
+    p: &ContactParticles<'_>,
+    out: Outputs<'_>,
+) -> usize {
+    contacts_with::<crate::sim::simd::Avx512>(f, va, vb, law, p, out)
 }
 
-/// Particles per prefilter chunk (one AVX2 vector of f32).
-const CHUNK: usize = 8;
-
-/// True when any of the chunk's particles is within `sqrt(reach2)` of the axis segment.
-#[inline(always)]
-fn chunk_near(
-    x: &[Real; CHUNK],
-    y: &[Real; CHUNK],
-    z: &[Real; CHUNK],
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn contacts_avx2(
     f: &CapsuleFrame,
-    reach2: Real,
-) -> bool {
-    let mut near = 0u32;
-    for l in 0..CHUNK {
-        let pa = [x[l] - f.a[0], y[l] - f.a[1], z[l] - f.a[2]];
-        let h = dot(pa, f.e).clamp(0.0, f.len);
-        let d = [pa[0] - h * f.e[0], pa[1] - h * f.e[1], pa[2] - h * f.e[2]];
-        near |= (dot(d, d) < reach2) as u32;
+    va: [Real; 3],
+    vb: [Real; 3],
+    law: &ContactLaw,
+    p: &ContactParticles<'_>,
+    out: Outputs<'_>,
+) -> usize {
+    contacts_with::<crate::sim::simd::Avx2>(f, va, vb, law, p, out)
+}
+
+/// Padding coordinate of a partial vector's unused lanes: far from any capsule.
+const FAR: Real = 1.0e9;
+
+#[inline(always)]
+fn contacts_with<V: Vector>(
+    f: &CapsuleFrame,
+    va: [Real; 3],
+    vb: [Real; 3],
+    law: &ContactLaw,
+    p: &ContactParticles<'_>,
+    (fx, fy, fz, pen_out): Outputs<'_>,
+) -> usize {
+    let n = p.x.len();
+    let cap = CapsuleConsts::<V>::new(f, va, vb, law);
+    let mut touching = 0;
+    let mut i = 0;
+    while i < n {
+        let r = i..(i + V::LANES).min(n);
+        let ld = |a: &[Real], pad: Real| V::load_partial(&a[r.clone()], pad);
+        let pos = [ld(p.x, FAR), ld(p.y, FAR), ld(p.z, FAR)];
+        let near = cap.near(pos);
+        if near.any() {
+            let vel = [ld(p.vx, 0.0), ld(p.vy, 0.0), ld(p.vz, 0.0)];
+            let res = cap.force(pos, vel, ld(p.damping, 0.0), ld(p.m_over_dt, 0.0), near);
+            touching += res.touching.count() as usize;
+            let (nx, ny, nz, np) = crate::sim::forces::combine::<V>(
+                res,
+                [ld(fx, 0.0), ld(fy, 0.0), ld(fz, 0.0)],
+                ld(pen_out, 0.0),
+            );
+            nx.store_partial(&mut fx[r.clone()]);
+            ny.store_partial(&mut fy[r.clone()]);
+            nz.store_partial(&mut fz[r.clone()]);
+            np.store_partial(&mut pen_out[r.clone()]);
+        }
+        i = r.end;
     }
-    near != 0
+    touching
+}
+
+/// A contact result: force where touching, and the depth.
+#[derive(Clone, Copy)]
+pub(crate) struct ContactResult<V: Vector> {
+    /// Force.
+    pub f: [V; 3],
+    /// Depth (0 where apart).
+    pub pen: V,
+    /// Lanes touching.
+    pub touching: V::M,
+}
+
+/// A capsule's constants as vectors.
+pub(crate) struct CapsuleConsts<V: Vector> {
+    a: [V; 3],
+    b: [V; 3],
+    e: [V; 3],
+    perp: [V; 3],
+    len: V,
+    ra: V,
+    rb: V,
+    sin_phi: V,
+    cos_phi: V,
+    tmax: V,
+    inv_len: V,
+    degenerate: V::M,
+    va: [V; 3],
+    dvab: [V; 3],
+    reach2: V,
+    stiffness: V,
+    thickness: V,
+    friction: V,
+}
+
+impl<V: Vector> CapsuleConsts<V> {
+    #[inline(always)]
+    pub(crate) fn new(f: &CapsuleFrame, va: [Real; 3], vb: [Real; 3], law: &ContactLaw) -> Self {
+        let reach = if f.ra > f.rb { f.ra } else { f.rb } + law.thickness;
+        CapsuleConsts {
+            a: f.a.map(V::splat),
+            b: f.b.map(V::splat),
+            e: f.e.map(V::splat),
+            perp: f.perp.map(V::splat),
+            len: V::splat(f.len),
+            ra: V::splat(f.ra),
+            rb: V::splat(f.rb),
+            sin_phi: V::splat(f.sin_phi),
+            cos_phi: V::splat(f.cos_phi),
+            tmax: V::splat(f.len * f.cos_phi),
+            inv_len: V::splat(if f.len > 0.0 { 1.0 / f.len } else { 0.0 }),
+            degenerate: <V::M as Mask>::splat(f.len == 0.0),
+            va: va.map(V::splat),
+            dvab: [vb[0] - va[0], vb[1] - va[1], vb[2] - va[2]].map(V::splat),
+            reach2: V::splat(reach * reach),
+            stiffness: V::splat(law.stiffness),
+            thickness: V::splat(law.thickness),
+            friction: V::splat(law.friction),
+        }
+    }
+
+    /// The lanes within `max(ra, rb) + r″` of the axis segment (the tapered capsule lies
+    /// inside the plain one of the larger radius). Only these may touch: a vector with none is
+    /// skipped, and the force of the others is masked off, so a particle's result never depends
+    /// on which neighbours share its vector (bit-identical for every vector width).
+    #[inline(always)]
+    pub(crate) fn near(&self, p: [V; 3]) -> V::M {
+        let pa = [p[0] - self.a[0], p[1] - self.a[1], p[2] - self.a[2]];
+        let h = vdot(pa, self.e).max(V::splat(0.0)).min(self.len);
+        let d = [
+            pa[0] - h * self.e[0],
+            pa[1] - h * self.e[1],
+            pa[2] - h * self.e[2],
+        ];
+        vdot(d, d).lt(self.reach2)
+    }
+
+    /// The paper's eq. 6–7 on a tapered capsule, then the penalty law (see `contact`).
+    #[inline(always)]
+    pub(crate) fn force(
+        &self,
+        p: [V; 3],
+        v: [V; 3],
+        damp: V,
+        mdt: V,
+        near: V::M,
+    ) -> ContactResult<V> {
+        let zero = V::splat(0.0);
+        let eps = V::splat(AXIS_EPS);
+        let (cp, sp) = (self.cos_phi, self.sin_phi);
+        let pa = [p[0] - self.a[0], p[1] - self.a[1], p[2] - self.a[2]];
+        let h = vdot(pa, self.e);
+        let r = [
+            pa[0] - h * self.e[0],
+            pa[1] - h * self.e[1],
+            pa[2] - h * self.e[2],
+        ];
+        let q = vdot(r, r).sqrt();
+        let on_axis = q.le(eps);
+        let iq = V::splat(1.0) / q.max(eps);
+        let u = [
+            V::select(on_axis, self.perp[0], r[0] * iq),
+            V::select(on_axis, self.perp[1], r[1] * iq),
+            V::select(on_axis, self.perp[2], r[2] * iq),
+        ];
+        let t = h * cp - q * sp;
+        // Region: sphere a, cone side or sphere b, chosen by selects (no branches).
+        let at_a = t.lt(zero) | self.degenerate;
+        let at_b = !at_a & t.gt(self.tmax);
+        let cone = !(at_a | at_b);
+        let c = [
+            V::select(at_b, self.b[0], self.a[0]),
+            V::select(at_b, self.b[1], self.a[1]),
+            V::select(at_b, self.b[2], self.a[2]),
+        ];
+        let rad = V::select(at_b, self.rb, self.ra);
+        let pc = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
+        let dc = vdot(pc, pc).sqrt();
+        let small = dc.le(eps);
+        let idc = V::splat(1.0) / dc.max(eps);
+        let d_cone = q * cp + h * sp - self.ra;
+        let nrm = [0, 1, 2].map(|k| {
+            V::select(
+                cone,
+                cp * u[k] + sp * self.e[k],
+                V::select(small, u[k], pc[k] * idc),
+            )
+        });
+        let d = V::select(cone, d_cone, dc - rad) - self.thickness;
+        let pen = (zero - d).max(zero);
+        let s = (h * self.inv_len).max(zero).min(V::splat(1.0));
+        let vrel = [0, 1, 2].map(|k| v[k] - (self.va[k] + s * self.dvab[k]));
+        // Normal: k·pen − c·min(v_n, 0), never pulling; Coulomb friction capped at the force that
+        // stops the sliding within the substep.
+        let vn = vdot(vrel, nrm);
+        let fnm = (self.stiffness * pen - damp * vn.min(zero)).max(zero);
+        let vt = [0, 1, 2].map(|k| vrel[k] - vn * nrm[k]);
+        let vtn = vdot(vt, vt).sqrt();
+        let ft = (self.friction * fnm).min(mdt * vtn) / vtn.max(V::splat(1e-12));
+        ContactResult {
+            f: [0, 1, 2].map(|k| fnm * nrm[k] - ft * vt[k]),
+            pen: V::select(near, pen, zero),
+            touching: pen.gt(zero) & near,
+        }
+    }
+}
+
+#[inline(always)]
+fn vdot<V: Vector>(a: [V; 3], b: [V; 3]) -> V {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 #[cfg(test)]

@@ -13,6 +13,7 @@
 
 pub mod body;
 pub mod contact;
+mod forces;
 pub mod garment;
 pub mod implicit;
 pub mod material;

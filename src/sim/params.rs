@@ -167,8 +167,9 @@ pub struct SimParams {
     pub cull_capsules: bool,
     /// Test particle–capsule pairs only where their bounding boxes meet.
     pub broad_phase: bool,
-    /// Worker threads for the force evaluation (1 = none; results are deterministic for a
-    /// given count, and differ from another count only by float rounding).
+    /// Most worker threads of the force evaluation (1 = none, 0 = one per core); each thread
+    /// gets at least `world::MIN_PARTICLES_PER_THREAD` particles. Results are bit-identical for
+    /// every count.
     pub threads: usize,
 }
 
@@ -334,11 +335,11 @@ impl SimParams {
                 "each component in [-100, 100] m/s²",
             )?;
         }
-        if self.threads == 0 || self.threads > 64 {
+        if self.threads > 64 {
             return Err(ParamError {
                 name: "sim.threads",
                 value: self.threads.to_string(),
-                allowed: "[1, 64]",
+                allowed: "[0, 64] (0 = from the particle count)",
             });
         }
         if self.max_substeps == 0 || self.max_substeps > 100_000 {

@@ -1,8 +1,485 @@
-//! Run-time CPU feature detection for the hot kernels (compiled twice: baseline and AVX2+FMA).
+//! Explicit SIMD for the hot kernels: one generic kernel source ([`Vector`]), instantiated three
+//! times — AVX-512 (16 lanes), AVX2 (8 lanes) and scalar (1 lane) — and chosen at run time.
+//!
+//! Every primitive rounds as IEEE 754 does (add, sub, mul, div and sqrt exactly rounded, no FMA
+//! contraction), and `min`, `max` and `select` behave as the x86 instructions (`minps` returns
+//! its second operand unless the first is smaller), so the three instantiations give
+//! bit-identical results: the scalar one is the reference the others are tested against, and a
+//! result does not depend on which CPU ran it. The AVX-512 path needs Rust 1.89 (its intrinsics
+//! and target feature); `build.rs` sets `cloth_avx512` on such compilers, and older ones
+//! (the MSRV) build the AVX2 and scalar paths only.
+//!
+//! The vector types are only ever made inside kernels that were dispatched after
+//! [`Isa::detect`] found the CPU features (the module is private to the engine).
 
-/// True when the CPU has AVX2 and FMA (checked once, then cached by std).
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Not, Sub};
+
+use crate::sim::Real;
+
+/// Most lanes of any instantiation (AVX-512 f32).
+pub(crate) const MAX_LANES: usize = 16;
+
+/// The instruction set the kernels run on, detected once.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Isa {
+    /// AVX-512F (16 f32 lanes).
+    #[cfg_attr(not(all(target_arch = "x86_64", cloth_avx512)), allow(dead_code))]
+    Avx512,
+    /// AVX2 (8 f32 lanes).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Avx2,
+    /// Plain scalar code (1 lane).
+    Scalar,
+}
+
+impl Isa {
+    /// The widest instruction set this CPU and this build support.
+    pub(crate) fn detect() -> Isa {
+        #[cfg(all(target_arch = "x86_64", cloth_avx512))]
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return Isa::Avx512;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Isa::Avx2;
+        }
+        Isa::Scalar
+    }
+}
+
+/// A lane mask of a [`Vector`].
+pub(crate) trait Mask:
+    Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self>
+{
+    /// Every lane `b`.
+    fn splat(b: bool) -> Self;
+    /// True when any lane is set.
+    fn any(self) -> bool;
+    /// Number of lanes set.
+    fn count(self) -> u32;
+    /// Lane i set → bit i.
+    fn bits(self) -> u32;
+}
+
+/// A vector of `LANES` f32.
+pub(crate) trait Vector:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
+{
+    /// Lanes.
+    const LANES: usize;
+    /// Its mask type.
+    type M: Mask;
+    /// Every lane `v`.
+    fn splat(v: Real) -> Self;
+    /// Load `LANES` values.
+    ///
+    /// # Safety
+    /// `p..p + LANES` is readable.
+    unsafe fn load(p: *const Real) -> Self;
+    /// Store `LANES` values.
+    ///
+    /// # Safety
+    /// `p..p + LANES` is writable.
+    unsafe fn store(self, p: *mut Real);
+    /// Square root (exactly rounded).
+    fn sqrt(self) -> Self;
+    /// `if self < o { self } else { o }` per lane.
+    fn min(self, o: Self) -> Self;
+    /// `if self > o { self } else { o }` per lane.
+    fn max(self, o: Self) -> Self;
+    /// `self < o` (false for NaN).
+    fn lt(self, o: Self) -> Self::M;
+    /// `self <= o` (false for NaN).
+    fn le(self, o: Self) -> Self::M;
+    /// `self > o` (false for NaN).
+    fn gt(self, o: Self) -> Self::M;
+    /// `if m { a } else { b }` per lane.
+    fn select(m: Self::M, a: Self, b: Self) -> Self;
+    /// Smallest lane (by `min`).
+    fn reduce_min(self) -> Real;
+    /// Largest lane (by `max`).
+    fn reduce_max(self) -> Real;
+
+    /// Load the first `src.len() ≤ LANES` lanes from `src`, the rest `pad`.
+    #[inline(always)]
+    fn load_partial(src: &[Real], pad: Real) -> Self {
+        let mut a = [pad; MAX_LANES];
+        for (d, s) in a.iter_mut().zip(src) {
+            *d = *s;
+        }
+        // SAFETY: `a` holds MAX_LANES ≥ LANES values.
+        unsafe { Self::load(a.as_ptr()) }
+    }
+
+    /// Store the first `dst.len() ≤ LANES` lanes into `dst`.
+    #[inline(always)]
+    fn store_partial(self, dst: &mut [Real]) {
+        let mut a = [0.0; MAX_LANES];
+        // SAFETY: `a` holds MAX_LANES ≥ LANES values.
+        unsafe { self.store(a.as_mut_ptr()) };
+        for (d, s) in dst.iter_mut().zip(&a) {
+            *d = *s;
+        }
+    }
+}
+
+/// One lane: the reference instantiation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Scalar(pub Real);
+
+macro_rules! scalar_op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl $tr for Scalar {
+            type Output = Scalar;
+            #[inline(always)]
+            fn $f(self, o: Scalar) -> Scalar {
+                Scalar(self.0 $op o.0)
+            }
+        }
+    };
+}
+scalar_op!(Add, add, +);
+scalar_op!(Sub, sub, -);
+scalar_op!(Mul, mul, *);
+scalar_op!(Div, div, /);
+
+impl Mask for bool {
+    #[inline(always)]
+    fn splat(b: bool) -> bool {
+        b
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        self
+    }
+    #[inline(always)]
+    fn count(self) -> u32 {
+        self as u32
+    }
+    #[inline(always)]
+    fn bits(self) -> u32 {
+        self as u32
+    }
+}
+
+impl Vector for Scalar {
+    const LANES: usize = 1;
+    type M = bool;
+    #[inline(always)]
+    fn splat(v: Real) -> Scalar {
+        Scalar(v)
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const Real) -> Scalar {
+        Scalar(unsafe { *p })
+    }
+    #[inline(always)]
+    unsafe fn store(self, p: *mut Real) {
+        unsafe { *p = self.0 }
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Scalar {
+        Scalar(self.0.sqrt())
+    }
+    #[inline(always)]
+    fn min(self, o: Scalar) -> Scalar {
+        if self.0 < o.0 {
+            self
+        } else {
+            o
+        }
+    }
+    #[inline(always)]
+    fn max(self, o: Scalar) -> Scalar {
+        if self.0 > o.0 {
+            self
+        } else {
+            o
+        }
+    }
+    #[inline(always)]
+    fn lt(self, o: Scalar) -> bool {
+        self.0 < o.0
+    }
+    #[inline(always)]
+    fn le(self, o: Scalar) -> bool {
+        self.0 <= o.0
+    }
+    #[inline(always)]
+    fn gt(self, o: Scalar) -> bool {
+        self.0 > o.0
+    }
+    #[inline(always)]
+    fn select(m: bool, a: Scalar, b: Scalar) -> Scalar {
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn reduce_min(self) -> Real {
+        self.0
+    }
+    #[inline(always)]
+    fn reduce_max(self) -> Real {
+        self.0
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
-#[inline]
-pub fn has_avx2_fma() -> bool {
-    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+pub(crate) use x86::Avx2;
+#[cfg(all(target_arch = "x86_64", cloth_avx512))]
+pub(crate) use x86_512::Avx512;
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{Mask, Real, Vector};
+    use std::arch::x86_64::*;
+    use std::ops::{Add, BitAnd, BitOr, Div, Mul, Not, Sub};
+
+    // SAFETY (every `unsafe` block below): these types are only made inside functions compiled
+    // with `#[target_feature(enable = "avx2")]` that were called after detecting AVX2.
+
+    /// 8 lanes of AVX2.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx2(__m256);
+
+    /// An AVX2 lane mask (all-ones lanes).
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx2Mask(__m256);
+
+    macro_rules! op {
+        ($t:ident, $tr:ident, $f:ident, $intr:ident) => {
+            impl $tr for $t {
+                type Output = $t;
+                #[inline(always)]
+                fn $f(self, o: $t) -> $t {
+                    $t(unsafe { $intr(self.0, o.0) })
+                }
+            }
+        };
+    }
+    op!(Avx2, Add, add, _mm256_add_ps);
+    op!(Avx2, Sub, sub, _mm256_sub_ps);
+    op!(Avx2, Mul, mul, _mm256_mul_ps);
+    op!(Avx2, Div, div, _mm256_div_ps);
+    op!(Avx2Mask, BitAnd, bitand, _mm256_and_ps);
+    op!(Avx2Mask, BitOr, bitor, _mm256_or_ps);
+
+    impl Not for Avx2Mask {
+        type Output = Avx2Mask;
+        #[inline(always)]
+        fn not(self) -> Avx2Mask {
+            Avx2Mask(unsafe { _mm256_xor_ps(self.0, _mm256_castsi256_ps(_mm256_set1_epi32(-1))) })
+        }
+    }
+
+    impl Mask for Avx2Mask {
+        #[inline(always)]
+        fn splat(b: bool) -> Self {
+            Avx2Mask(unsafe { _mm256_castsi256_ps(_mm256_set1_epi32(-(b as i32))) })
+        }
+        #[inline(always)]
+        fn any(self) -> bool {
+            unsafe { _mm256_movemask_ps(self.0) != 0 }
+        }
+        #[inline(always)]
+        fn count(self) -> u32 {
+            unsafe { _mm256_movemask_ps(self.0) }.count_ones()
+        }
+        #[inline(always)]
+        fn bits(self) -> u32 {
+            unsafe { _mm256_movemask_ps(self.0) as u32 }
+        }
+    }
+
+    impl Vector for Avx2 {
+        const LANES: usize = 8;
+        type M = Avx2Mask;
+        #[inline(always)]
+        fn splat(v: Real) -> Self {
+            Avx2(unsafe { _mm256_set1_ps(v) })
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const Real) -> Self {
+            Avx2(unsafe { _mm256_loadu_ps(p) })
+        }
+        #[inline(always)]
+        unsafe fn store(self, p: *mut Real) {
+            unsafe { _mm256_storeu_ps(p, self.0) }
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            Avx2(unsafe { _mm256_sqrt_ps(self.0) })
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            Avx2(unsafe { _mm256_min_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            Avx2(unsafe { _mm256_max_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> Avx2Mask {
+            Avx2Mask(unsafe { _mm256_cmp_ps::<_CMP_LT_OQ>(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn le(self, o: Self) -> Avx2Mask {
+            Avx2Mask(unsafe { _mm256_cmp_ps::<_CMP_LE_OQ>(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> Avx2Mask {
+            Avx2Mask(unsafe { _mm256_cmp_ps::<_CMP_GT_OQ>(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn select(m: Avx2Mask, a: Self, b: Self) -> Self {
+            Avx2(unsafe { _mm256_blendv_ps(b.0, a.0, m.0) })
+        }
+        #[inline(always)]
+        fn reduce_min(self) -> Real {
+            unsafe {
+                let m = _mm_min_ps(_mm256_castps256_ps128(self.0), _mm256_extractf128_ps::<1>(self.0));
+                let m = _mm_min_ps(m, _mm_movehl_ps(m, m));
+                _mm_cvtss_f32(_mm_min_ss(m, _mm_shuffle_ps::<1>(m, m)))
+            }
+        }
+        #[inline(always)]
+        fn reduce_max(self) -> Real {
+            unsafe {
+                let m = _mm_max_ps(_mm256_castps256_ps128(self.0), _mm256_extractf128_ps::<1>(self.0));
+                let m = _mm_max_ps(m, _mm_movehl_ps(m, m));
+                _mm_cvtss_f32(_mm_max_ss(m, _mm_shuffle_ps::<1>(m, m)))
+            }
+        }
+    }
+}
+
+#[cfg(all(target_arch = "x86_64", cloth_avx512))]
+#[allow(clippy::incompatible_msrv)] // Only built by compilers that have these (build.rs).
+mod x86_512 {
+    use super::{Real, Vector};
+    use std::arch::x86_64::*;
+    use std::ops::{Add, Div, Mul, Sub};
+
+    // SAFETY (every `unsafe` block below): these types are only made inside functions compiled
+    // with `#[target_feature(enable = "avx512f")]` that were called after detecting AVX-512F.
+
+    /// 16 lanes of AVX-512.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx512(__m512);
+
+    macro_rules! op {
+        ($tr:ident, $f:ident, $intr:ident) => {
+            impl $tr for Avx512 {
+                type Output = Avx512;
+                #[inline(always)]
+                fn $f(self, o: Avx512) -> Avx512 {
+                    Avx512(unsafe { $intr(self.0, o.0) })
+                }
+            }
+        };
+    }
+    op!(Add, add, _mm512_add_ps);
+    op!(Sub, sub, _mm512_sub_ps);
+    op!(Mul, mul, _mm512_mul_ps);
+    op!(Div, div, _mm512_div_ps);
+
+    /// An AVX-512 lane mask.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Mask16(u16);
+
+    impl std::ops::BitAnd for Mask16 {
+        type Output = Mask16;
+        #[inline(always)]
+        fn bitand(self, o: Mask16) -> Mask16 {
+            Mask16(self.0 & o.0)
+        }
+    }
+    impl std::ops::BitOr for Mask16 {
+        type Output = Mask16;
+        #[inline(always)]
+        fn bitor(self, o: Mask16) -> Mask16 {
+            Mask16(self.0 | o.0)
+        }
+    }
+    impl std::ops::Not for Mask16 {
+        type Output = Mask16;
+        #[inline(always)]
+        fn not(self) -> Mask16 {
+            Mask16(!self.0)
+        }
+    }
+    impl super::Mask for Mask16 {
+        #[inline(always)]
+        fn splat(b: bool) -> Self {
+            Mask16(if b { u16::MAX } else { 0 })
+        }
+        #[inline(always)]
+        fn any(self) -> bool {
+            self.0 != 0
+        }
+        #[inline(always)]
+        fn count(self) -> u32 {
+            self.0.count_ones()
+        }
+        #[inline(always)]
+        fn bits(self) -> u32 {
+            self.0 as u32
+        }
+    }
+
+    impl Vector for Avx512 {
+        const LANES: usize = 16;
+        type M = Mask16;
+        #[inline(always)]
+        fn splat(v: Real) -> Self {
+            Avx512(unsafe { _mm512_set1_ps(v) })
+        }
+        #[inline(always)]
+        unsafe fn load(p: *const Real) -> Self {
+            Avx512(unsafe { _mm512_loadu_ps(p) })
+        }
+        #[inline(always)]
+        unsafe fn store(self, p: *mut Real) {
+            unsafe { _mm512_storeu_ps(p, self.0) }
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            Avx512(unsafe { _mm512_sqrt_ps(self.0) })
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            Avx512(unsafe { _mm512_min_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            Avx512(unsafe { _mm512_max_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> Mask16 {
+            Mask16(unsafe { _mm512_cmp_ps_mask::<_CMP_LT_OQ>(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn le(self, o: Self) -> Mask16 {
+            Mask16(unsafe { _mm512_cmp_ps_mask::<_CMP_LE_OQ>(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> Mask16 {
+            Mask16(unsafe { _mm512_cmp_ps_mask::<_CMP_GT_OQ>(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn select(m: Mask16, a: Self, b: Self) -> Self {
+            Avx512(unsafe { _mm512_mask_blend_ps(m.0, b.0, a.0) })
+        }
+        #[inline(always)]
+        fn reduce_min(self) -> Real {
+            unsafe { _mm512_reduce_min_ps(self.0) }
+        }
+        #[inline(always)]
+        fn reduce_max(self) -> Real {
+            unsafe { _mm512_reduce_max_ps(self.0) }
+        }
+    }
 }

@@ -294,38 +294,11 @@ fn accumulate_family(
     sub_assign(&mut f.fz[o..o + n], tz);
 }
 
-/// The family force kernel. Every slice is its own parameter so the compiler knows they do not
-/// alias (a struct of slices hides that, and the loop then stays scalar); on x86-64 it is
-/// compiled twice and the AVX2+FMA copy is picked at run time.
+/// The family force kernel (the plain form; the simulation's sweep runs the same arithmetic on
+/// explicit vectors, `sim::forces`). Every slice is its own parameter so the compiler knows they
+/// do not alias.
 #[allow(clippy::too_many_arguments)]
 fn family_kernel(
-    x: &[Real],
-    y: &[Real],
-    z: &[Real],
-    u: &[Real],
-    v: &[Real],
-    w: &[Real],
-    k: &[Real],
-    c: &[Real],
-    rest: &[Real],
-    o: usize,
-    tx: &mut [Real],
-    ty: &mut [Real],
-    tz: &mut [Real],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if crate::sim::simd::has_avx2_fma() {
-        // SAFETY: the CPU supports the features the function was compiled for.
-        unsafe { family_kernel_avx2(x, y, z, u, v, w, k, c, rest, o, tx, ty, tz) };
-        return;
-    }
-    family_kernel_body(x, y, z, u, v, w, k, c, rest, o, tx, ty, tz)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn family_kernel_avx2(
     x: &[Real],
     y: &[Real],
     z: &[Real],
@@ -383,50 +356,11 @@ fn family_kernel_body(
     }
 }
 
-/// Family forces for the springs starting at `lo..end` into `t*[lo..end]` (the caller owns
-/// that range of the scratch).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn family_forces_range(
-    fam: &SpringFamily,
-    s: StateView<'_>,
-    lo: usize,
-    end: usize,
-    tx: &mut [Real],
-    ty: &mut [Real],
-    tz: &mut [Real],
-) {
-    let o = fam.offset;
-    family_kernel(
-        &s.x[lo..end + o],
-        &s.y[lo..end + o],
-        &s.z[lo..end + o],
-        &s.vx[lo..end + o],
-        &s.vy[lo..end + o],
-        &s.vz[lo..end + o],
-        &fam.k[lo..end],
-        &fam.c[lo..end],
-        &fam.rest[lo..end],
-        o,
-        tx,
-        ty,
-        tz,
-    );
-}
-
-/// Add the springs of an index list (scalar scatter: the tube's seam).
-pub(crate) fn accumulate_list_forces(l: &SpringList, s: StateView<'_>, f: &mut ForceView<'_>) {
-    accumulate_list(l, s, f)
-}
-
-// Not inlined: as a call its two slices are known not to alias, so the loop vectorises (the
-// callers build them from raw per-block pointers, which would hide that).
-#[inline(never)]
-pub(crate) fn add_assign(a: &mut [Real], b: &[Real]) {
+fn add_assign(a: &mut [Real], b: &[Real]) {
     a.iter_mut().zip(b).for_each(|(a, b)| *a += *b);
 }
 
-#[inline(never)]
-pub(crate) fn sub_assign(a: &mut [Real], b: &[Real]) {
+fn sub_assign(a: &mut [Real], b: &[Real]) {
     a.iter_mut().zip(b).for_each(|(a, b)| *a -= *b);
 }
 

@@ -12,57 +12,24 @@
 //! counted; three events in a row put the cloth back on the body.
 
 use crate::sim::body::{BodyModel, Frame};
-use crate::sim::contact::{
-    accumulate_capsule_contacts, Capsule, CapsuleFrame, ContactLaw, ContactParticles,
-};
+use crate::sim::contact::{Capsule, CapsuleFrame, ContactLaw};
+use crate::sim::forces::{self, CapsuleSet};
 use crate::sim::garment::{Anchor, Cloth, GarmentError, GarmentSpec};
 use crate::sim::params::{Integrator, ParamError, SimParams};
-use crate::sim::springs::{
-    accumulate_list_forces, add_assign, family_forces_range, sub_assign, ForceView, StateView,
-};
+use crate::sim::simd::Isa;
+use crate::sim::springs::{SpringFamily, SpringList, StateView};
 use crate::sim::{implicit, stability, Real};
 use crate::skeleton::Pose;
 
 /// Particles per broad-phase tile (consecutive indices: neighbouring particles of a row).
-pub const TILE: usize = 32;
+pub const TILE: usize = forces::TILE;
+
+/// Fewest particles a force-evaluation thread gets: below this a fork–join costs more than the
+/// thread saves (measured: `cloth_bench throughput --threads 2`, README § Speed).
+pub const MIN_PARTICLES_PER_THREAD: usize = 4096;
 
 /// Positions beyond this magnitude count as a blow-up, m.
 pub const ABSURD_POSITION: Real = 1.0e4;
-
-/// Most spring families a grid garment has (warp, weft, two shear, two bend).
-const MAX_FAMILIES: usize = 6;
-
-/// A raw pointer to a buffer that blocks of the force evaluation write in disjoint ranges.
-#[derive(Clone, Copy)]
-struct SyncPtr(*mut Real);
-// SAFETY: only used for disjoint ranges per thread (see `evaluate_forces`).
-unsafe impl Send for SyncPtr {}
-unsafe impl Sync for SyncPtr {}
-
-impl SyncPtr {
-    /// # Safety
-    /// `lo..hi` is in bounds and no one else touches it meanwhile.
-    #[allow(clippy::mut_from_ref)]
-    unsafe fn slice<'a>(self, lo: usize, hi: usize) -> &'a mut [Real] {
-        unsafe { std::slice::from_raw_parts_mut(self.0.add(lo), hi - lo) }
-    }
-}
-
-/// Tile boxes, written per block.
-#[derive(Clone, Copy)]
-struct SyncTiles(*mut ([Real; 3], [Real; 3]));
-// SAFETY: as SyncPtr.
-unsafe impl Send for SyncTiles {}
-unsafe impl Sync for SyncTiles {}
-
-/// Where the force evaluation writes.
-#[derive(Clone, Copy)]
-struct ForcePtrs {
-    fx: SyncPtr,
-    fy: SyncPtr,
-    fz: SyncPtr,
-    pen: SyncPtr,
-}
 
 /// Errors building or reconfiguring a simulation.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -208,8 +175,19 @@ pub struct Simulation {
     pub(crate) cap_frames: Vec<CapsuleFrame>,
     pub(crate) cap_vel: Vec<([Real; 3], [Real; 3])>,
     cap_aabb: Vec<([Real; 3], [Real; 3])>,
-    tile_aabb: Vec<([Real; 3], [Real; 3])>,
-    fam_scratch: Vec<[Vec<Real>; 3]>,
+    caps_set: CapsuleSet,
+    /// The garment's families followed by its seam springs regrouped as families (what the
+    /// sweep runs; `k` and `c` copied from the cloth in `apply_params`).
+    sweep_families: Vec<SpringFamily>,
+    /// Where each seam (list) spring sits in `sweep_families`: (family, slot).
+    seam_slots: Vec<(usize, usize)>,
+    /// Particles per force-evaluation block (whole tiles).
+    block_len: usize,
+    /// Spring scratch of each block.
+    block_scratch: Vec<Vec<Real>>,
+    /// Fewest particles per block ([`MIN_PARTICLES_PER_THREAD`]; smaller in tests).
+    min_block: usize,
+    pub(crate) isa: Isa,
     pub(crate) implicit: implicit::Workspace,
     pose: Pose,
     target: Pose,
@@ -229,15 +207,45 @@ fn lerp3(a: [Real; 3], b: [Real; 3], t: Real) -> [Real; 3] {
     ]
 }
 
-/// FB Euler along one axis: `v += f·h/m`, then `x += v·h`.
-#[inline(never)]
-fn fb_euler_axis(x: &mut [Real], v: &mut [Real], f: &[Real], inv_mass: &[Real], h: Real) {
-    let n = x.len();
-    let (v, f, inv_mass) = (&mut v[..n], &f[..n], &inv_mass[..n]);
-    for i in 0..n {
-        v[i] += f[i] * inv_mass[i] * h;
-        x[i] += v[i] * h;
+/// The springs of an index list (a tube's seam) regrouped as families `(p, p + offset)`, one per
+/// distinct offset (a seam has a few: its stretch, shear and bend springs), and each list
+/// spring's (family, slot), family indices counted from `first`. The slots between seam springs
+/// have `k = c = 0` and contribute nothing.
+fn seam_families(list: &SpringList, first: usize) -> (Vec<SpringFamily>, Vec<(usize, usize)>) {
+    let mut fams: Vec<SpringFamily> = Vec::new();
+    let mut slots = Vec::with_capacity(list.i.len());
+    for s in 0..list.i.len() {
+        let (i, j) = (list.i[s] as usize, list.j[s] as usize);
+        let (p, q) = (i.min(j), i.max(j));
+        let o = q - p;
+        let f = match fams.iter().position(|f| f.offset == o) {
+            Some(f) => f,
+            None => {
+                fams.push(SpringFamily {
+                    offset: o,
+                    kind: Some(list.kind[s]),
+                    ..Default::default()
+                });
+                fams.len() - 1
+            }
+        };
+        let fam = &mut fams[f];
+        if fam.len() <= p {
+            fam.rest.resize(p + 1, 1.0);
+            fam.factor.resize(p + 1, 0.0);
+            fam.k.resize(p + 1, 0.0);
+            fam.c.resize(p + 1, 0.0);
+        }
+        fam.rest[p] = list.rest[s];
+        fam.factor[p] = list.factor[s];
+        slots.push((first + f, p));
     }
+    (fams, slots)
+}
+
+/// Largest index distance of any spring family.
+fn max_offset(families: &[SpringFamily]) -> usize {
+    families.iter().map(|f| f.offset).max().unwrap_or(0)
 }
 
 /// Body capsules of `pose` followed by the static obstacles.
@@ -302,8 +310,13 @@ impl Simulation {
             cap_frames: vec![Capsule::uniform([0.0; 3], [0.0; 3], 0.0).frame(); nc],
             cap_vel: vec![([0.0; 3], [0.0; 3]); nc],
             cap_aabb: vec![([0.0; 3], [0.0; 3]); nc],
-            tile_aabb: vec![([0.0; 3], [0.0; 3]); n.div_ceil(TILE)],
-            fam_scratch: Vec::new(),
+            caps_set: CapsuleSet::default(),
+            sweep_families: Vec::new(),
+            seam_slots: Vec::new(),
+            block_len: n.max(1),
+            block_scratch: Vec::new(),
+            min_block: MIN_PARTICLES_PER_THREAD,
+            isa: Isa::detect(),
             implicit: implicit::Workspace::new(n),
             cloth,
             body,
@@ -319,17 +332,10 @@ impl Simulation {
             report: FrameReport::default(),
         };
         sim.implicit.prepare(&sim.cloth.springs);
-        sim.fam_scratch = sim
-            .cloth
-            .springs
-            .families
-            .iter()
-            .map(|f| [vec![0.0; f.len()], vec![0.0; f.len()], vec![0.0; f.len()]])
-            .collect();
-        assert!(
-            sim.fam_scratch.len() <= MAX_FAMILIES,
-            "grid garments have at most six spring families"
-        );
+        let (seam, seam_slots) = seam_families(&sim.cloth.springs.list, sim.cloth.springs.families.len());
+        sim.sweep_families = sim.cloth.springs.families.clone();
+        sim.sweep_families.extend(seam);
+        sim.seam_slots = seam_slots;
         sim.apply_params();
         sim.reset_on_body(pose);
         sim.stats.resets = 0;
@@ -489,6 +495,15 @@ impl Simulation {
             c.damping,
             &self.mass,
         );
+        let springs = &self.cloth.springs;
+        for (dst, src) in self.sweep_families.iter_mut().zip(&springs.families) {
+            dst.k.copy_from_slice(&src.k);
+            dst.c.copy_from_slice(&src.c);
+        }
+        for (s, &(f, slot)) in self.seam_slots.iter().enumerate() {
+            self.sweep_families[f].k[slot] = springs.list.k[s];
+            self.sweep_families[f].c[slot] = springs.list.c[s];
+        }
         self.bound = stability::per_particle_bound(
             &self.cloth,
             &self.mass,
@@ -503,6 +518,7 @@ impl Simulation {
             self.params.collision.radius_scale,
             &mut self.caps_next,
         );
+        self.plan_blocks();
     }
 
     /// Put the cloth back on the body at `pose`: rest shape in the anchor frame, at rest, pushed
@@ -705,13 +721,19 @@ impl Simulation {
     }
 
     /// Capsules and their end velocities at fraction `t` of the frame (h = substep length).
+    /// Only the frame's active capsules are placed (the others take no part).
     fn place_capsules(&mut self, t: Real, h: Real, frame_fraction_per_substep: Real) {
         let inv = if h > 0.0 {
             frame_fraction_per_substep / h
         } else {
             0.0
         };
+        let thick = self.params.collision.thickness;
+        self.caps_set.clear();
         for c in 0..self.caps_next.len() {
+            if !self.cap_active[c] {
+                continue;
+            }
             let (p, q) = (self.caps_prev[c], self.caps_next[c]);
             let cap = Capsule {
                 a: lerp3(p.a, q.a, t),
@@ -731,9 +753,11 @@ impl Simulation {
                 (q.b[2] - p.b[2]) * inv,
             ];
             self.cap_vel[c] = (va, vb);
-            let thick = self.params.collision.thickness;
             self.cap_aabb[c] = cap.aabb(thick);
+            self.caps_set
+                .push(c, self.cap_frames[c], (va, vb), self.cap_aabb[c]);
         }
+        self.caps_set.seal();
     }
 
     /// Set pinned particles to their place at frame fraction `t`, moving at velocity `v`.
@@ -754,242 +778,117 @@ impl Simulation {
 
     /// All forces at the current state and body placement, into `self.forces`.
     ///
-    /// Work is split into blocks of whole tiles. Phase one: external forces and every spring
-    /// family's per-spring force for springs starting in the block (into per-family scratch);
-    /// phase two: each block gathers its particles' spring forces (`+t[i]`, `−t[i−offset]`) and
-    /// tests its tiles against the capsules. Blocks write only their own ranges, so with
-    /// `sim.threads > 1` they run in parallel; with one block this is exactly the serial order.
+    /// One sweep per block of whole tiles ([`forces`]); with several blocks they run on rayon,
+    /// each writing only its own particles. The tube's seam springs run in the sweep as short
+    /// families of large offset ([`seam_families`]).
     pub(crate) fn evaluate_forces(&mut self, time: f64) {
-        let n = self.cloth.len();
-        let tiles = n.div_ceil(TILE);
-        let blocks = self.params.threads.clamp(1, tiles.max(1));
-        let out = ForcePtrs {
-            fx: SyncPtr(self.forces.fx.as_mut_ptr()),
-            fy: SyncPtr(self.forces.fy.as_mut_ptr()),
-            fz: SyncPtr(self.forces.fz.as_mut_ptr()),
-            pen: SyncPtr(self.penetration.as_mut_ptr()),
-        };
-        let scratch: [[SyncPtr; 3]; MAX_FAMILIES] =
-            std::array::from_fn(|f| match self.fam_scratch.get_mut(f) {
-                Some(t) => [
-                    SyncPtr(t[0].as_mut_ptr()),
-                    SyncPtr(t[1].as_mut_ptr()),
-                    SyncPtr(t[2].as_mut_ptr()),
-                ],
-                None => [SyncPtr(std::ptr::null_mut()); 3],
-            });
-        let aabb = SyncTiles(self.tile_aabb.as_mut_ptr());
-        let this = &*self;
-        let block_range = |b: usize| {
-            let (t0, t1) = (b * tiles / blocks, (b + 1) * tiles / blocks);
-            (t0, t1, t0 * TILE, (t1 * TILE).min(n))
-        };
-        let (tested, culled) = if blocks == 1 {
-            let (t0, t1, lo, hi) = block_range(0);
-            // SAFETY: one block owns every range.
-            unsafe {
-                this.forces_phase_one(time, lo, hi, t0, t1, out, &scratch, aabb);
-                this.forces_phase_two(lo, hi, t0, t1, out, &scratch)
-            }
-        } else {
-            use rayon::prelude::*;
-            // SAFETY: block b writes only particles lo..hi, tiles t0..t1 and scratch lo..end of
-            // each family; blocks are disjoint, and phase two starts after phase one ended.
-            (0..blocks).into_par_iter().for_each(|b| {
-                let (t0, t1, lo, hi) = block_range(b);
-                unsafe { this.forces_phase_one(time, lo, hi, t0, t1, out, &scratch, aabb) }
-            });
-            (0..blocks)
-                .into_par_iter()
-                .map(|b| {
-                    let (t0, t1, lo, hi) = block_range(b);
-                    unsafe { this.forces_phase_two(lo, hi, t0, t1, out, &scratch) }
-                })
-                .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
-        };
-        self.report.pairs_tested += tested;
-        self.report.pairs_culled += culled;
-        // The tube's seam springs: a short index list, scattered serially.
-        let f = &mut self.forces;
-        let mut fv = ForceView {
-            fx: &mut f.fx,
-            fy: &mut f.fy,
-            fz: &mut f.fz,
-        };
-        accumulate_list_forces(&self.cloth.springs.list, self.state.view(), &mut fv);
-    }
-
-    /// External forces, spring-family scratch and tile boxes of one block.
-    ///
-    /// # Safety
-    /// The caller guarantees no other thread touches particles `lo..hi`, tiles `t0..t1`, or the
-    /// scratch of springs starting in `lo..hi`.
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn forces_phase_one(
-        &self,
-        time: f64,
-        lo: usize,
-        hi: usize,
-        t0: usize,
-        t1: usize,
-        out: ForcePtrs,
-        scratch: &[[SyncPtr; 3]; MAX_FAMILIES],
-        aabb: SyncTiles,
-    ) {
         let p = &self.params;
-        let g = p.gravity;
         let w = &p.wind;
         let gust = w.strength
             * (std::f64::consts::TAU * w.frequency as f64 * time + w.phase as f64).sin() as Real;
-        let wind = [gust * w.direction.cos(), gust * w.direction.sin()];
-        let drag = p.cloth.air_drag;
         let s = &self.state;
-        let (fx, fy, fz) = unsafe {
-            (
-                out.fx.slice(lo, hi),
-                out.fy.slice(lo, hi),
-                out.fz.slice(lo, hi),
-            )
+        let families = &self.sweep_families;
+        let job = forces::Job {
+            x: &s.x,
+            y: &s.y,
+            z: &s.z,
+            vx: &s.vx,
+            vy: &s.vy,
+            vz: &s.vz,
+            mass: &self.mass,
+            area: &self.cloth.area,
+            gravity: p.gravity,
+            wind: [gust * w.direction.cos(), gust * w.direction.sin()],
+            drag: p.cloth.air_drag,
+            families,
+            max_offset: max_offset(families),
+            caps: &self.caps_set,
+            caps_total: self.cap_frames.len(),
+            law: ContactLaw {
+                stiffness: p.collision.stiffness,
+                thickness: p.collision.thickness,
+                friction: p.collision.friction,
+            },
+            damping: &self.contact_damping,
+            m_over_dt: &self.m_over_dt,
+            broad_phase: p.broad_phase,
         };
-        for i in lo..hi {
-            let m = self.mass[i];
-            let a = self.cloth.area[i];
-            fx[i - lo] = m * g[0] + a * (wind[0] - drag * s.vx[i]);
-            fy[i - lo] = m * g[1] + a * (wind[1] - drag * s.vy[i]);
-            fz[i - lo] = m * g[2] - a * drag * s.vz[i];
-        }
-        for (fam, t) in self.cloth.springs.families.iter().zip(scratch.iter()) {
-            let end = hi.min(fam.len());
-            if lo < end {
-                let (tx, ty, tz) = unsafe {
-                    (
-                        t[0].slice(lo, end),
-                        t[1].slice(lo, end),
-                        t[2].slice(lo, end),
-                    )
-                };
-                family_forces_range(fam, s.view(), lo, end, tx, ty, tz);
-            }
-        }
-        if p.broad_phase {
-            for t in t0..t1 {
-                let r = t * TILE..((t + 1) * TILE).min(s.x.len());
-                let mut blo = [Real::INFINITY; 3];
-                let mut bhi = [Real::NEG_INFINITY; 3];
-                for i in r {
-                    blo = [blo[0].min(s.x[i]), blo[1].min(s.y[i]), blo[2].min(s.z[i])];
-                    bhi = [bhi[0].max(s.x[i]), bhi[1].max(s.y[i]), bhi[2].max(s.z[i])];
-                }
-                unsafe { *aabb.0.add(t) = (blo, bhi) };
-            }
-        }
+        let (isa, bl) = (self.isa, self.block_len);
+        let f = &mut self.forces;
+        let counts = if self.block_scratch.len() == 1 {
+            forces::sweep(
+                isa,
+                &job,
+                &mut forces::Block {
+                    lo: 0,
+                    fx: &mut f.fx,
+                    fy: &mut f.fy,
+                    fz: &mut f.fz,
+                    pen: &mut self.penetration,
+                    scratch: &mut self.block_scratch[0],
+                },
+            )
+        } else {
+            use rayon::prelude::*;
+            f.fx.par_chunks_mut(bl)
+                .zip(f.fy.par_chunks_mut(bl))
+                .zip(f.fz.par_chunks_mut(bl))
+                .zip(self.penetration.par_chunks_mut(bl))
+                .zip(self.block_scratch.par_iter_mut())
+                .enumerate()
+                .map(|(b, ((((fx, fy), fz), pen), scratch))| {
+                    let mut out = forces::Block {
+                        lo: b * bl,
+                        fx,
+                        fy,
+                        fz,
+                        pen,
+                        scratch,
+                    };
+                    forces::sweep(isa, &job, &mut out)
+                })
+                .reduce(forces::Counts::default, |a, b| forces::Counts {
+                    tested: a.tested + b.tested,
+                    culled: a.culled + b.culled,
+                })
+        };
+        self.report.pairs_tested += counts.tested;
+        self.report.pairs_culled += counts.culled;
     }
 
-    /// Spring gather and contacts of one block; returns (pairs tested, pairs culled).
-    ///
-    /// # Safety
-    /// As [`Self::forces_phase_one`], after every block's phase one has finished.
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn forces_phase_two(
-        &self,
-        lo: usize,
-        hi: usize,
-        t0: usize,
-        t1: usize,
-        out: ForcePtrs,
-        scratch: &[[SyncPtr; 3]; MAX_FAMILIES],
-    ) -> (u64, u64) {
-        let (fx, fy, fz, pen) = unsafe {
-            (
-                out.fx.slice(lo, hi),
-                out.fy.slice(lo, hi),
-                out.fz.slice(lo, hi),
-                out.pen.slice(lo, hi),
-            )
+    /// Threads the force evaluation runs on: `sim.threads` (0 = one per core), but at least
+    /// [`MIN_PARTICLES_PER_THREAD`] particles each.
+    pub fn force_threads(&self) -> usize {
+        self.block_scratch.len()
+    }
+
+    /// Blocks as small as `min_block` particles (tests of the block split).
+    #[cfg(test)]
+    pub(crate) fn set_min_block(&mut self, min_block: usize) {
+        self.min_block = min_block.max(1);
+        self.plan_blocks();
+    }
+
+    /// Split the particles into blocks for the thread count and size their scratch.
+    fn plan_blocks(&mut self) {
+        let n = self.cloth.len();
+        let want = match self.params.threads {
+            0 => std::thread::available_parallelism().map_or(1, |c| c.get()),
+            t => t,
         };
-        for (fam, t) in self.cloth.springs.families.iter().zip(scratch.iter()) {
-            let (len, o) = (fam.len(), fam.offset);
-            // + t[i] for springs starting at i.
-            let end = hi.min(len);
-            if lo < end {
-                let (tx, ty, tz) = unsafe {
-                    (
-                        t[0].slice(lo, end),
-                        t[1].slice(lo, end),
-                        t[2].slice(lo, end),
-                    )
-                };
-                add_assign(&mut fx[..end - lo], tx);
-                add_assign(&mut fy[..end - lo], ty);
-                add_assign(&mut fz[..end - lo], tz);
-            }
-            // − t[i − o] for springs ending at i.
-            let start = lo.max(o);
-            let stop = hi.min(len + o);
-            if start < stop {
-                let (tx, ty, tz) = unsafe {
-                    (
-                        t[0].slice(start - o, stop - o),
-                        t[1].slice(start - o, stop - o),
-                        t[2].slice(start - o, stop - o),
-                    )
-                };
-                sub_assign(&mut fx[start - lo..stop - lo], tx);
-                sub_assign(&mut fy[start - lo..stop - lo], ty);
-                sub_assign(&mut fz[start - lo..stop - lo], tz);
-            }
+        let threads = want.min(n / self.min_block).max(1);
+        let tiles = n.div_ceil(TILE).max(1);
+        let block_len = tiles.div_ceil(threads) * TILE;
+        let blocks = n.div_ceil(block_len).max(1);
+        let families = &self.sweep_families;
+        let len = forces::scratch_len(families.len(), block_len, max_offset(families));
+        if block_len != self.block_len
+            || self.block_scratch.len() != blocks
+            || self.block_scratch.first().map(Vec::len) != Some(len)
+        {
+            self.block_len = block_len;
+            self.block_scratch = vec![vec![0.0; len]; blocks];
         }
-        let law = ContactLaw {
-            stiffness: self.params.collision.stiffness,
-            thickness: self.params.collision.thickness,
-            friction: self.params.collision.friction,
-        };
-        let s = &self.state;
-        let broad = self.params.broad_phase;
-        let (mut tested, mut culled) = (0u64, 0u64);
-        for c in 0..self.cap_frames.len() {
-            if !self.cap_active[c] {
-                culled += (hi - lo) as u64;
-                continue;
-            }
-            let (clo, chi) = self.cap_aabb[c];
-            let (va, vb) = self.cap_vel[c];
-            let frame = self.cap_frames[c];
-            for t in t0..t1 {
-                let r = t * TILE..((t + 1) * TILE).min(hi);
-                if broad {
-                    let (blo, bhi) = self.tile_aabb[t];
-                    if !(0..3).all(|k| blo[k] <= chi[k] && bhi[k] >= clo[k]) {
-                        culled += r.len() as u64;
-                        continue;
-                    }
-                }
-                tested += r.len() as u64;
-                let parts = ContactParticles {
-                    x: &s.x[r.clone()],
-                    y: &s.y[r.clone()],
-                    z: &s.z[r.clone()],
-                    vx: &s.vx[r.clone()],
-                    vy: &s.vy[r.clone()],
-                    vz: &s.vz[r.clone()],
-                    damping: &self.contact_damping[r.clone()],
-                    m_over_dt: &self.m_over_dt[r.clone()],
-                };
-                let l = r.start - lo..r.end - lo;
-                accumulate_capsule_contacts(
-                    &frame,
-                    va,
-                    vb,
-                    &law,
-                    &parts,
-                    &mut fx[l.clone()],
-                    &mut fy[l.clone()],
-                    &mut fz[l.clone()],
-                    &mut pen[l],
-                );
-            }
-        }
-        (tested, culled)
     }
 
     fn substep(&mut self, h: Real, t0: Real, t1: Real) {
@@ -998,13 +897,13 @@ impl Simulation {
         match self.params.integrator {
             Integrator::FbEuler => {
                 self.place_capsules(t0, h, dtau);
-                self.place_pins(t0, h, dtau);
+                if t0 == 0.0 {
+                    // Later substeps start where the last one placed the pins (t1 == next t0).
+                    self.place_pins(t0, h, dtau);
+                }
                 self.evaluate_forces(time0);
                 let (s, f) = (&mut self.state, &self.forces);
-                // One axis at a time, every slice its own argument: the loop vectorises.
-                fb_euler_axis(&mut s.x, &mut s.vx, &f.fx, &self.inv_mass, h);
-                fb_euler_axis(&mut s.y, &mut s.vy, &f.fy, &self.inv_mass, h);
-                fb_euler_axis(&mut s.z, &mut s.vz, &f.fz, &self.inv_mass, h);
+                forces::fb_euler(self.isa, s, f, &self.inv_mass, h);
                 self.place_pins(t1, h, dtau);
             }
             Integrator::Euler => {
