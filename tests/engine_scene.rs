@@ -67,17 +67,11 @@ fn culling_on_and_off_agree() {
         a1 < a0,
         "the head and arms cannot reach the skirt: {a1} of {a0}"
     );
-    let (s0, s1) = (full.state(), culled.state());
-    let max_diff =
-        s0.x.iter()
-            .zip(&s1.x)
-            .chain(s0.y.iter().zip(&s1.y))
-            .chain(s0.z.iter().zip(&s1.z))
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0f32, f32::max);
+    // A culled capsule, and a tile the broad phase skips, would have added nothing: the
+    // contact kernel masks every lane farther than the capsule's reach either way.
     assert!(
-        max_diff <= 1e-6,
-        "culling changed the result by {max_diff} m"
+        bits(&full) == bits(&culled),
+        "culling changed the result"
     );
 }
 
@@ -214,18 +208,14 @@ fn two_threads_agree_with_one_and_are_deterministic() {
         dance(&mut sim, 0.5, 60.0);
         sim
     };
-    let (one, two, two_again) = (run(1), run(2), run(2));
+    let (one, two, two_again, auto) = (run(1), run(2), run(2), run(0));
     assert_eq!(
         bits(&two),
         bits(&two_again),
         "a thread count gives one result"
     );
-    let (a, b) = (one.state(), two.state());
-    let diff =
-        a.x.iter()
-            .zip(&b.x)
-            .chain(a.z.iter().zip(&b.z))
-            .map(|(p, q)| (p - q).abs())
-            .fold(0.0f32, f32::max);
-    assert!(diff < 1e-4, "threads change the result by {diff} m");
+    // Every particle's forces are summed in one order whatever the split (sim::forces), so
+    // every count gives the same bits (the block split itself is tested in sim::forces).
+    assert!(bits(&one) == bits(&two), "threads change the result");
+    assert!(bits(&one) == bits(&auto), "sim.threads = 0 changes the result");
 }

@@ -20,6 +20,28 @@
 use crate::sim::simd::{Isa, Mask, Scalar, Vector};
 use crate::sim::Real;
 
+/// `[e(0), e(1), e(2)]` written out: `array::map` is not always inlined into the
+/// `target_feature` kernels, and an intrinsic left outside them becomes a call.
+macro_rules! xyz {
+    ($k:ident => $e:expr) => {
+        [
+            {
+                let $k = 0usize;
+                $e
+            },
+            {
+                let $k = 1usize;
+                $e
+            },
+            {
+                let $k = 2usize;
+                $e
+            },
+        ]
+    };
+}
+
+
 /// A tapered capsule: segment `a`–`b`, radius `ra` at `a` and `rb` at `b`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Capsule {
@@ -419,10 +441,10 @@ impl<V: Vector> CapsuleConsts<V> {
     pub(crate) fn new(f: &CapsuleFrame, va: [Real; 3], vb: [Real; 3], law: &ContactLaw) -> Self {
         let reach = if f.ra > f.rb { f.ra } else { f.rb } + law.thickness;
         CapsuleConsts {
-            a: f.a.map(V::splat),
-            b: f.b.map(V::splat),
-            e: f.e.map(V::splat),
-            perp: f.perp.map(V::splat),
+            a: splat3(f.a),
+            b: splat3(f.b),
+            e: splat3(f.e),
+            perp: splat3(f.perp),
             len: V::splat(f.len),
             ra: V::splat(f.ra),
             rb: V::splat(f.rb),
@@ -431,8 +453,8 @@ impl<V: Vector> CapsuleConsts<V> {
             tmax: V::splat(f.len * f.cos_phi),
             inv_len: V::splat(if f.len > 0.0 { 1.0 / f.len } else { 0.0 }),
             degenerate: <V::M as Mask>::splat(f.len == 0.0),
-            va: va.map(V::splat),
-            dvab: [vb[0] - va[0], vb[1] - va[1], vb[2] - va[2]].map(V::splat),
+            va: splat3(va),
+            dvab: splat3([vb[0] - va[0], vb[1] - va[1], vb[2] - va[2]]),
             reach2: V::splat(reach * reach),
             stiffness: V::splat(law.stiffness),
             thickness: V::splat(law.thickness),
@@ -500,30 +522,33 @@ impl<V: Vector> CapsuleConsts<V> {
         let small = dc.le(eps);
         let idc = V::splat(1.0) / dc.max(eps);
         let d_cone = q * cp + h * sp - self.ra;
-        let nrm = [0, 1, 2].map(|k| {
-            V::select(
-                cone,
-                cp * u[k] + sp * self.e[k],
-                V::select(small, u[k], pc[k] * idc),
-            )
-        });
+        let nrm = xyz!(k => V::select(
+            cone,
+            cp * u[k] + sp * self.e[k],
+            V::select(small, u[k], pc[k] * idc)
+        ));
         let d = V::select(cone, d_cone, dc - rad) - self.thickness;
         let pen = (zero - d).max(zero);
         let s = (h * self.inv_len).max(zero).min(V::splat(1.0));
-        let vrel = [0, 1, 2].map(|k| v[k] - (self.va[k] + s * self.dvab[k]));
+        let vrel = xyz!(k => v[k] - (self.va[k] + s * self.dvab[k]));
         // Normal: k·pen − c·min(v_n, 0), never pulling; Coulomb friction capped at the force that
         // stops the sliding within the substep.
         let vn = vdot(vrel, nrm);
         let fnm = (self.stiffness * pen - damp * vn.min(zero)).max(zero);
-        let vt = [0, 1, 2].map(|k| vrel[k] - vn * nrm[k]);
+        let vt = xyz!(k => vrel[k] - vn * nrm[k]);
         let vtn = vdot(vt, vt).sqrt();
         let ft = (self.friction * fnm).min(mdt * vtn) / vtn.max(V::splat(1e-12));
         ContactResult {
-            f: [0, 1, 2].map(|k| fnm * nrm[k] - ft * vt[k]),
+            f: xyz!(k => fnm * nrm[k] - ft * vt[k]),
             pen: V::select(near, pen, zero),
             touching: pen.gt(zero) & near,
         }
     }
+}
+
+#[inline(always)]
+fn splat3<V: Vector>(a: [Real; 3]) -> [V; 3] {
+    [V::splat(a[0]), V::splat(a[1]), V::splat(a[2])]
 }
 
 #[inline(always)]

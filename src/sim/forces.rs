@@ -49,6 +49,18 @@ impl CapsuleSet {
         }
     }
 
+    /// Room for `n` capsules, so that filling the set never allocates in a step.
+    pub fn reserve(&mut self, n: usize) {
+        let padded = n.div_ceil(crate::sim::simd::MAX_LANES) * crate::sim::simd::MAX_LANES;
+        self.index.reserve(n);
+        self.frames.reserve(n);
+        self.vel.reserve(n);
+        for k in 0..3 {
+            self.lo[k].reserve(padded);
+            self.hi[k].reserve(padded);
+        }
+    }
+
     /// Add a capsule (in ascending `index` order).
     pub fn push(
         &mut self,
@@ -469,7 +481,8 @@ fn tile_contacts<V: Vector>(
     } else {
         ([Real::NEG_INFINITY; 3], [Real::INFINITY; 3])
     };
-    let (blo_v, bhi_v) = (blo.map(V::splat), bhi.map(V::splat));
+    let blo_v = [V::splat(blo[0]), V::splat(blo[1]), V::splat(blo[2])];
+    let bhi_v = [V::splat(bhi[0]), V::splat(bhi[1]), V::splat(bhi[2])];
     let mut c0 = 0;
     while c0 < caps.len() {
         // Box test of LANES capsules at once (the set is padded to whole vectors).

@@ -332,6 +332,7 @@ impl Simulation {
             report: FrameReport::default(),
         };
         sim.implicit.prepare(&sim.cloth.springs);
+        sim.caps_set.reserve(nc);
         let (seam, seam_slots) = seam_families(&sim.cloth.springs.list, sim.cloth.springs.families.len());
         sim.sweep_families = sim.cloth.springs.families.clone();
         sim.sweep_families.extend(seam);
@@ -468,6 +469,8 @@ impl Simulation {
         self.cap_frames = vec![empty.frame(); nc];
         self.cap_vel = vec![([0.0; 3], [0.0; 3]); nc];
         self.cap_aabb = vec![([0.0; 3], [0.0; 3]); nc];
+        self.caps_set = CapsuleSet::default();
+        self.caps_set.reserve(nc);
         fill_capsules(
             &self.body,
             &self.obstacles,
