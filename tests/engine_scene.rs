@@ -69,10 +69,7 @@ fn culling_on_and_off_agree() {
     );
     // A culled capsule, and a tile the broad phase skips, would have added nothing: the
     // contact kernel masks every lane farther than the capsule's reach either way.
-    assert!(
-        bits(&full) == bits(&culled),
-        "culling changed the result"
-    );
+    assert!(bits(&full) == bits(&culled), "culling changed the result");
 }
 
 #[test]
@@ -217,5 +214,8 @@ fn two_threads_agree_with_one_and_are_deterministic() {
     // Every particle's forces are summed in one order whatever the split (sim::forces), so
     // every count gives the same bits (the block split itself is tested in sim::forces).
     assert!(bits(&one) == bits(&two), "threads change the result");
-    assert!(bits(&one) == bits(&auto), "sim.threads = 0 changes the result");
+    assert!(
+        bits(&one) == bits(&auto),
+        "sim.threads = 0 changes the result"
+    );
 }

@@ -183,7 +183,13 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 /// Time `frames` frames of the default skirt on the dancer, one by one.
-fn skirt_frames(integ: Integrator, threads: usize, rate: f64, frames: usize, json: bool) -> Result<()> {
+fn skirt_frames(
+    integ: Integrator,
+    threads: usize,
+    rate: f64,
+    frames: usize,
+    json: bool,
+) -> Result<()> {
     use cloth_sim::sim::{BodyModel, GarmentSpec, SimParams, Simulation, SkirtSpec};
     use cloth_sim::skeleton::demo::HulaDancer;
     let dancer = HulaDancer::default();
@@ -216,7 +222,10 @@ fn skirt_frames(integ: Integrator, threads: usize, rate: f64, frames: usize, jso
     }
     let cpu = study::output::cpu_seconds() - cpu0;
     if sim.stats().non_finite_events > 0 {
-        bail!("the skirt blew up ({} non-finite events)", sim.stats().non_finite_events);
+        bail!(
+            "the skirt blew up ({} non-finite events)",
+            sim.stats().non_finite_events
+        );
     }
     let substeps = sim.stats().substeps - s0;
     let total: f64 = ms.iter().sum();

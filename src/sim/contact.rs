@@ -41,7 +41,6 @@ macro_rules! xyz {
     };
 }
 
-
 /// A tapered capsule: segment `a`–`b`, radius `ra` at `a` and `rb` at `b`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Capsule {

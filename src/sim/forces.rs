@@ -80,8 +80,8 @@ impl CapsuleSet {
 
     /// Pad the boxes to a whole vector with boxes that meet nothing.
     pub fn seal(&mut self) {
-        let padded = self.index.len().div_ceil(crate::sim::simd::MAX_LANES)
-            * crate::sim::simd::MAX_LANES;
+        let padded =
+            self.index.len().div_ceil(crate::sim::simd::MAX_LANES) * crate::sim::simd::MAX_LANES;
         for k in 0..3 {
             self.lo[k].resize(padded, Real::INFINITY);
             self.hi[k].resize(padded, Real::NEG_INFINITY);
@@ -220,7 +220,12 @@ unsafe fn fb_euler_avx512(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn fb_euler_avx2(s: &mut crate::sim::State, f: &crate::sim::world::Forces, im: &[Real], h: Real) {
+unsafe fn fb_euler_avx2(
+    s: &mut crate::sim::State,
+    f: &crate::sim::world::Forces,
+    im: &[Real],
+    h: Real,
+) {
     unsafe { fb_euler_with::<crate::sim::simd::Avx2>(s, f, im, h) }
 }
 
@@ -369,13 +374,31 @@ fn family_range<V: Vector>(
     let mut p = start;
     while p + V::LANES <= end {
         // SAFETY: p + LANES ≤ end ≤ len, so p + o + LANES ≤ n; the scratch bound is asserted.
-        unsafe { spring_vec::<V>(job, fam, out.scratch.as_mut_ptr(), off, stride, p + base - lo, p) };
+        unsafe {
+            spring_vec::<V>(
+                job,
+                fam,
+                out.scratch.as_mut_ptr(),
+                off,
+                stride,
+                p + base - lo,
+                p,
+            )
+        };
         p += V::LANES;
     }
     while p < end {
         // SAFETY: as above, one lane.
         unsafe {
-            spring_vec::<Scalar>(job, fam, out.scratch.as_mut_ptr(), off, stride, p + base - lo, p)
+            spring_vec::<Scalar>(
+                job,
+                fam,
+                out.scratch.as_mut_ptr(),
+                off,
+                stride,
+                p + base - lo,
+                p,
+            )
         };
         p += 1;
     }
@@ -602,18 +625,14 @@ fn add_masked<V: Vector>(out: &mut Block<'_>, i: usize, r: ContactResult<V>) {
             out.fz.as_mut_ptr().add(i),
             out.pen.as_mut_ptr().add(i),
         );
-        let (nx, ny, nz, np) = combine::<V>(
-            r,
-            [V::load(px), V::load(py), V::load(pz)],
-            V::load(pp),
-        );
+        let (nx, ny, nz, np) =
+            combine::<V>(r, [V::load(px), V::load(py), V::load(pz)], V::load(pp));
         nx.store(px);
         ny.store(py);
         nz.store(pz);
         np.store(pp);
     }
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -637,7 +656,8 @@ mod tests {
     fn dance(sim: &mut Simulation, frames: usize) {
         let d = HulaDancer::default();
         for k in 1..=frames {
-            sim.step_frame(&d.pose_at(k as f64 / 60.0), 1.0 / 60.0).unwrap();
+            sim.step_frame(&d.pose_at(k as f64 / 60.0), 1.0 / 60.0)
+                .unwrap();
         }
     }
 
@@ -676,7 +696,10 @@ mod tests {
             .collect();
         for (isa, b) in &runs[1..] {
             let differ = b.iter().zip(&runs[0].1).filter(|(a, b)| a != b).count();
-            assert!(differ == 0, "{isa:?}: {differ} values differ from the scalar kernels");
+            assert!(
+                differ == 0,
+                "{isa:?}: {differ} values differ from the scalar kernels"
+            );
         }
     }
 
@@ -710,7 +733,11 @@ mod tests {
             threads: 2,
             ..Default::default()
         });
-        assert_eq!(sim.force_threads(), 1, "960 particles do not pay for a thread");
+        assert_eq!(
+            sim.force_threads(),
+            1,
+            "960 particles do not pay for a thread"
+        );
         let sim = skirt(SimParams {
             threads: 0,
             ..Default::default()
@@ -787,7 +814,10 @@ mod tests {
                 fz[i] += f[2];
             }
         }
-        assert!(contacts > 10, "the dancing skirt touches the body ({contacts})");
+        assert!(
+            contacts > 10,
+            "the dancing skirt touches the body ({contacts})"
+        );
         let scale = fx
             .iter()
             .chain(&fy)

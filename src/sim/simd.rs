@@ -340,7 +340,10 @@ mod x86 {
         #[inline(always)]
         fn reduce_min(self) -> Real {
             unsafe {
-                let m = _mm_min_ps(_mm256_castps256_ps128(self.0), _mm256_extractf128_ps::<1>(self.0));
+                let m = _mm_min_ps(
+                    _mm256_castps256_ps128(self.0),
+                    _mm256_extractf128_ps::<1>(self.0),
+                );
                 let m = _mm_min_ps(m, _mm_movehl_ps(m, m));
                 _mm_cvtss_f32(_mm_min_ss(m, _mm_shuffle_ps::<1>(m, m)))
             }
@@ -348,7 +351,10 @@ mod x86 {
         #[inline(always)]
         fn reduce_max(self) -> Real {
             unsafe {
-                let m = _mm_max_ps(_mm256_castps256_ps128(self.0), _mm256_extractf128_ps::<1>(self.0));
+                let m = _mm_max_ps(
+                    _mm256_castps256_ps128(self.0),
+                    _mm256_extractf128_ps::<1>(self.0),
+                );
                 let m = _mm_max_ps(m, _mm_movehl_ps(m, m));
                 _mm_cvtss_f32(_mm_max_ss(m, _mm_shuffle_ps::<1>(m, m)))
             }

@@ -24,8 +24,8 @@ use crate::skeleton::Pose;
 /// Particles per broad-phase tile (consecutive indices: neighbouring particles of a row).
 pub const TILE: usize = forces::TILE;
 
-/// Fewest particles a force-evaluation thread gets: below this a fork–join costs more than the
-/// thread saves (measured: `cloth_bench throughput --threads 2`, README § Speed).
+/// Fewest particles a force-evaluation thread gets: below this a fork–join (a few µs) costs more
+/// than the thread saves (a 64² evaluation takes ≈50 µs on one core; README § Speed).
 pub const MIN_PARTICLES_PER_THREAD: usize = 4096;
 
 /// Positions beyond this magnitude count as a blow-up, m.
@@ -333,7 +333,8 @@ impl Simulation {
         };
         sim.implicit.prepare(&sim.cloth.springs);
         sim.caps_set.reserve(nc);
-        let (seam, seam_slots) = seam_families(&sim.cloth.springs.list, sim.cloth.springs.families.len());
+        let (seam, seam_slots) =
+            seam_families(&sim.cloth.springs.list, sim.cloth.springs.families.len());
         sim.sweep_families = sim.cloth.springs.families.clone();
         sim.sweep_families.extend(seam);
         sim.seam_slots = seam_slots;
