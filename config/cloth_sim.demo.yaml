@@ -1,6 +1,6 @@
 # cloth_node on the built-in hula dancer (the default): no mocap, no ROS install needed.
 #   cloth_node --ros-args --params-file config/cloth_sim.demo.yaml
-# Every parameter with its unit and range: `cloth_node --help`.
+# Every parameter with its unit and range: `cloth_node --print-parameters`.
 /**:
   ros__parameters:
     skeleton:

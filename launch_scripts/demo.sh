@@ -19,7 +19,7 @@ NODE_ARGS=()
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --) shift; NODE_ARGS=("$@"); break ;;
-        -h|--help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) VIS_ARGS+=("$1"); shift ;;
     esac
 done
@@ -61,4 +61,4 @@ kill -0 "$NODE_PID" 2>/dev/null || { wait "$NODE_PID" || true; echo "[demo] clot
 
 echo "[demo] visualiser (close the window or Ctrl-C to stop)"
 # The demo prefixes its /tf frames with the namespace (demo/pelvis), so two dancers do not clash.
-"$CLOTH_SIM_PYTHON" "$ROOT/launch_scripts/visualise.py" --ns "$NS" --joint-prefix "${NS#/}/" "${VIS_ARGS[@]}"
+"$CLOTH_SIM_PYTHON" "$ROOT/launch_scripts/visualise.py" --ns "$NS" "${VIS_ARGS[@]}"

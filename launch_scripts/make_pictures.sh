@@ -40,7 +40,7 @@ trap 'exit 130' INT TERM
 NODE_PID=$!
 
 # A view framed on the dancer; the same for both pictures.
-VIEW=(--ns "$NS" --joint-prefix "${NS#/}/" --bounds=-0.55,0.55,-0.55,0.55,0.0,1.65 --elev 10 --azim -65)
+VIEW=(--ns "$NS" --bounds=-0.55,0.55,-0.55,0.55,0.0,1.65 --elev 10 --azim -65)
 # The first seconds: the skirt falls from its rest shape onto the hips; let the dance get going.
 "$CLOTH_SIM_PYTHON" launch_scripts/visualise.py "${VIEW[@]}" --snapshot "$OUT/skirt.png" --frames 240 \
     --width 640 --height 640 --timeout 30

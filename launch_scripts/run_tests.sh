@@ -2,7 +2,7 @@
 # run_tests.sh: every test of cloth_sim in one command, on a fresh machine too: the Python side
 # (real rclpy wheels, rosidl-built tf2_msgs and cloth_sim msgs, rosbags), the Rust tests (engine,
 # ROS layer, node and replay against real peers), then the rclpy/pytest suite. DDS stays on loopback.
-# Usage: bash launch_scripts/run_tests.sh   (ROS_DOMAIN_ID defaults to 77; tests pick their own above it)
+# Usage: bash launch_scripts/run_tests.sh   (ROS_DOMAIN_ID, default 77, is the first of the CLOTH_SIM_DOMAIN_COUNT=16 domains the tests lease one each)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"

@@ -735,7 +735,9 @@ def parse_args(argv=None):
     ap.add_argument("--fps", type=float, default=10.0, help="frames per second drawn live and in the GIF (default 10)")
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for data before failing (default 30)")
     ap.add_argument("--fixed-frame", default="world", help="frame everything is drawn in (default world)")
-    ap.add_argument("--joint-prefix", default="", help="skeleton TF frames are <prefix><joint><suffix>")
+    ap.add_argument("--joint-prefix", default=None,
+                    help="skeleton TF frames are <prefix><joint><suffix> (default: as the node names its demo "
+                         "frames: '<ns>/' under --ns without --joint-suffix, else none)")
     ap.add_argument("--joint-suffix", default="")
     ap.add_argument("--no-tf", action="store_true", help="do not subscribe /tf (no skeleton)")
     ap.add_argument("--points", action="store_true", help="also draw the particles when a mesh is shown")
@@ -756,6 +758,10 @@ def parse_args(argv=None):
     if ns and not ns.startswith("/"):
         ns = "/" + ns
     args.ns = ns.rstrip("/")
+    if args.joint_prefix is None:
+        # The node's rule (cloth_node demo_frames): a namespace with no prefix or suffix set
+        # becomes the prefix, so `--ns /dancer` finds `dancer/pelvis`.
+        args.joint_prefix = f"{args.ns.strip('/')}/" if args.ns and not args.joint_suffix else ""
     args.points_topic = f"{args.ns}/cloth/points"
     args.markers_topic = f"{args.ns}/cloth/markers"
     for out in (args.snapshot, args.gif):

@@ -1,51 +1,21 @@
 //! Independence check of the bag code against the Python `rosbags` package: we read what
 //! rosbags writes, and rosbags reads (and deserializes every message of) what we write.
 //!
-//! Python: `.venv/bin/python` at the repository root (made by launch_scripts/setup_python.sh),
-//! else `$CLOTH_SIM_PYTHON`. Without a Python that imports `rosbags` the tests are skipped
-//! locally, and FAIL under CI (`CI=true`).
+//! Python: `$CLOTH_SIM_PYTHON`, else `.venv/bin/python` at the repository root (made by
+//! launch_scripts/setup_python.sh). Without a Python that imports `rosbags` the tests FAIL,
+//! unless `CLOTH_SIM_ALLOW_NO_PYTHON=1` says skipping is intended.
+
+mod support;
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use cloth_sim::bag::{
     cdr, BagReader, BagWriter, Compression, QosProfile, StorageKind, TopicSpec, WriterOptions,
 };
 use serde::{Deserialize, Serialize};
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// The Python to use, or `None` (after failing the test under CI) when there is none.
-fn python() -> Option<PathBuf> {
-    let venv = root().join(".venv/bin/python");
-    let candidate = if venv.exists() {
-        Some(venv)
-    } else {
-        std::env::var_os("CLOTH_SIM_PYTHON")
-            .filter(|p| !p.is_empty())
-            .map(PathBuf::from)
-    };
-    let problem = match &candidate {
-        None => "no .venv/bin/python and CLOTH_SIM_PYTHON is not set".to_string(),
-        Some(py) => match Command::new(py).args(["-c", "import rosbags"]).output() {
-            Ok(o) if o.status.success() => return candidate,
-            Ok(o) => format!(
-                "{} cannot import rosbags: {}",
-                py.display(),
-                String::from_utf8_lossy(&o.stderr).trim()
-            ),
-            Err(e) => format!("{} does not run: {e}", py.display()),
-        },
-    };
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("rosbags check needs Python with rosbags under CI: {problem} (run launch_scripts/setup_python.sh)");
-    }
-    eprintln!("SKIPPED rosbags check: {problem}");
-    None
-}
+use support::{python, root, scratch};
 
 fn run_json(py: &Path, script: &str, arg: &Path) -> serde_json::Value {
     let out = Command::new(py)
@@ -62,12 +32,6 @@ fn run_json(py: &Path, script: &str, arg: &Path) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("cloth_rosbags_{}_{}", name, std::process::id()));
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 // Wire mirrors of the few message types used here (field order is the .msg order).
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]

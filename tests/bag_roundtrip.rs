@@ -1,20 +1,16 @@
 //! rosbag2 storage: write then read back, determinism, atomic output, and damaged input.
 
-use std::fs;
-use std::path::{Path, PathBuf};
+mod support;
 
+use std::fs;
+use std::path::Path;
+
+use support::scratch;
 use cloth_sim::bag::{
     cdr, BagError, BagReader, BagWriter, Compression, QosProfile, StorageKind, TopicSpec,
     WriterOptions,
 };
 
-/// A fresh empty directory under the system temp dir, unique per test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("cloth_bag_{}_{}", name, std::process::id()));
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 const POINT_DEF: &str = "float64 x\nfloat64 y\nfloat64 z\n";
 

@@ -193,6 +193,25 @@ fn implicit_euler_is_stable_far_beyond_the_explicit_bound() {
 }
 
 #[test]
+fn implicit_euler_energy_decays_as_one_over_one_plus_z_squared() {
+    // Backward Euler on the undamped oscillator: (ωu, v) is multiplied by (I + zJ)⁻¹ each
+    // step, J the rotation by 90°, so the energy is divided by exactly 1 + z² per step.
+    let z = 0.1f32;
+    let dt = z / omega() as f32;
+    let mut sim = oscillator(M, K, Integrator::ImplicitEuler, dt);
+    displace(&mut sim, 0.05);
+    let e0 = energy(&sim);
+    let n = 500;
+    run(&mut sim, n, dt, |_| {});
+    let ratio = energy(&sim) / e0;
+    let expected = (1.0 + (z as f64).powi(2)).powi(-(n as i32));
+    assert!(
+        (ratio.ln() / expected.ln() - 1.0).abs() < 0.01,
+        "{ratio} vs {expected}"
+    );
+}
+
+#[test]
 fn fb_euler_free_fall_is_the_exact_discrete_solution() {
     let mut sheet = SheetSpec::hanging(2, 1, 0.1, 0.0, 10.0);
     sheet.pins = Pins::None;

@@ -422,6 +422,34 @@ fn thighs_whose_capsules_overlap_hold_the_skirt_outside() {
     let l = BodyModel::default_adult();
     let mut caps = vec![Capsule::uniform([0.0; 3], [0.0; 3], 0.0); l.capsule_count()];
     l.capsules_into(&pose, 1.0, &mut caps);
+    // The claim checked: sampled along each thigh's pieces (with the interpolated radius), most
+    // points of the left thigh lie inside the right one's volume.
+    let bones = l.capsule_bones();
+    let axis = |name: &str| -> Vec<([Real; 3], Real)> {
+        caps.iter()
+            .zip(&bones)
+            .filter(|(_, &b)| l.bones[b].name == name)
+            .flat_map(|(c, _)| {
+                (0..=10).map(move |k| {
+                    let s = k as Real / 10.0;
+                    let p = [0, 1, 2].map(|i| c.a[i] + (c.b[i] - c.a[i]) * s);
+                    (p, c.ra + (c.rb - c.ra) * s)
+                })
+            })
+            .collect()
+    };
+    let (left, right) = (axis("left_thigh"), axis("right_thigh"));
+    assert_eq!((left.len(), right.len()), (33, 33), "3 pieces per thigh");
+    let dist = |p: &[Real; 3], q: &[Real; 3]| (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<Real>().sqrt();
+    let inside = left
+        .iter()
+        .filter(|(p, r)| right.iter().any(|(q, r2)| dist(p, q) < r + r2))
+        .count();
+    assert!(
+        inside * 2 > left.len(),
+        "the thighs overlap along only {inside} of {} samples",
+        left.len()
+    );
     let sim = skirt_at(SkirtSpec::default(), &pose, 60);
     assert!(finite(&sim));
     assert_eq!(sim.stats().non_finite_events, 0);
@@ -497,11 +525,9 @@ fn a_skeleton_teleporting_one_metre_drags_the_skirt_along_intact() {
         "a skirt particle is {far} m from the pelvis axis"
     );
     assert!(deepest(&sim) < 0.01, "{} m inside the body", deepest(&sim));
-    eprintln!(
-        "teleport: {} rollbacks, {} resets",
-        sim.stats().non_finite_events,
-        sim.stats().resets
-    );
+    // Swept across the frame's substeps, the jump needs no rollback and no reset.
+    assert_eq!(sim.stats().non_finite_events, 0, "rollbacks");
+    assert_eq!(sim.stats().resets, 0, "resets");
 }
 
 #[test]

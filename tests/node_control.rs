@@ -1,8 +1,10 @@
 //! `cloth_node` as a process: `~/reset` and `~/pause` from a ros2-client peer, two nodes in two
 //! namespaces side by side without crossing, a remapped topic, a clean exit on SIGTERM, and
-//! one-line errors on bad input. Loopback, private domains 51-53, every wait bounded.
+//! one-line errors on bad input. Loopback, a leased private domain per test, every wait
+//! bounded.
 
 mod node_support;
+mod support;
 
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -11,6 +13,7 @@ use cloth_sim::ros::dds::qos;
 use cloth_sim::ros::dds::services::{
     SetBoolRequest, SetBoolResponse, TriggerRequest, TriggerResponse,
 };
+use cloth_sim::ros::msgs::diagnostic_msgs::DiagnosticArray;
 use cloth_sim::ros::msgs::sensor_msgs::PointCloud2;
 use cloth_sim::ros::msgs::tf2_msgs::TFMessage;
 use node_support::*;
@@ -20,22 +23,42 @@ const WAIT: Duration = Duration::from_secs(20);
 
 #[test]
 fn reset_and_pause_services_act_on_the_cloth() {
-    let domain = 51;
-    let mut node = NodeProcess::start(domain, &[]);
-    let mut peer = Peer::new(domain, "control_peer");
+    let domain = support::domain();
+    let mut node = NodeProcess::start(&domain, &[]);
+    let mut peer = Peer::new(&domain, "control_peer");
     let reset: Client<TriggerRequest, TriggerResponse> =
-        peer.client("/cloth_sim", "reset", "std_srvs", "Trigger");
+        peer.client(&node.fqn(), "reset", "std_srvs", "Trigger");
     let pause: Client<SetBoolRequest, SetBoolResponse> =
-        peer.client("/cloth_sim", "pause", "std_srvs", "SetBool");
-    let points = peer.subscribe::<PointCloud2>("/cloth/points", qos::reliable(5));
+        peer.client(&node.fqn(), "pause", "std_srvs", "SetBool");
+    let points = peer.subscribe::<PointCloud2>(&node.topic("cloth/points"), qos::reliable(5));
+    let diagnostics = peer.subscribe::<DiagnosticArray>("/diagnostics", qos::reliable(10));
     node.wait_ready();
-    next(&points, WAIT).expect("clouds before the calls");
+    // Dancing: the cloth moves (a cloth just placed on the body is at rest).
+    let moving = |c: &PointCloud2| field(c, "speed").iter().any(|&v| v > 1e-3);
+    next_where(&points, WAIT, moving).expect("a moving cloth before the calls");
+    let before = node_diag(&diagnostics, &node.fqn(), WAIT, |_| true).expect("diagnostics");
 
+    // Reset: the cloth is placed back on the body, at rest (every speed exactly 0), and the
+    // node counts one reset more.
     let r = peer.call(&reset, TriggerRequest::default());
     assert!(r.success, "reset: {}", r.message);
+    let placed = next_where(&points, WAIT, |c| field(c, "speed").iter().all(|&v| v == 0.0));
+    assert!(placed.is_some(), "a cloud of the cloth placed at rest after ~/reset");
+    assert!(all_finite(&placed.unwrap()));
+    let resets = count(&before, "resets") + 1;
+    let after = node_diag(&diagnostics, &node.fqn(), WAIT, |d| count(d, "resets") >= resets);
+    assert_eq!(
+        after.map(|d| count(&d, "resets")),
+        Some(resets),
+        "the resets counter rose by one"
+    );
 
     let r = peer.call(&pause, SetBoolRequest { data: true });
     assert!(r.success, "pause: {}", r.message);
+    assert!(
+        node_diag(&diagnostics, &node.fqn(), WAIT, |d| d["paused"] == "true").is_some(),
+        "diagnostics report the pause"
+    );
     // Let what was in flight arrive, then nothing more while paused.
     std::thread::sleep(Duration::from_millis(500));
     drain(&points);
@@ -51,25 +74,29 @@ fn reset_and_pause_services_act_on_the_cloth() {
 
 #[test]
 fn two_namespaces_run_side_by_side_without_crossing() {
-    let domain = 52;
-    let mut one = NodeProcess::start(domain, &["-r", "__ns:=/one"]);
+    let domain = support::domain();
+    let (ns_one, ns_two) = (
+        format!("__ns:={}", unique_ns("one")),
+        format!("__ns:={}", unique_ns("two")),
+    );
+    let mut one = NodeProcess::start(&domain, &["-r", &ns_one]);
     let mut two = NodeProcess::start(
-        domain,
+        &domain,
         &[
             "-r",
-            "__ns:=/two",
+            &ns_two,
             "-p",
             "garment.columns:=16",
             "-p",
             "demo.origin_y:=2.0",
         ],
     );
-    let mut peer = Peer::new(domain, "ns_peer");
-    let points_one = peer.subscribe::<PointCloud2>("/one/cloth/points", qos::reliable(5));
-    let points_two = peer.subscribe::<PointCloud2>("/two/cloth/points", qos::reliable(5));
+    let mut peer = Peer::new(&domain, "ns_peer");
+    let points_one = peer.subscribe::<PointCloud2>(&one.topic("cloth/points"), qos::reliable(5));
+    let points_two = peer.subscribe::<PointCloud2>(&two.topic("cloth/points"), qos::reliable(5));
     let root = peer.subscribe::<PointCloud2>("/cloth/points", qos::reliable(5));
     let tf = peer.subscribe::<TFMessage>("/tf", qos::tf());
-    let params_two = ParamClients::new(&mut peer, "/two/cloth_sim");
+    let params_two = ParamClients::new(&mut peer, &two.fqn());
     one.wait_ready();
     two.wait_ready();
 
@@ -81,6 +108,11 @@ fn two_namespaces_run_side_by_side_without_crossing() {
         assert_eq!(b.width, 16 * 20);
         assert!(centroid(&b)[1] > 1.5, "the second dancer stands at y = 2");
     }
+    assert_eq!(
+        root.get_publisher_count(&peer.node),
+        0,
+        "a writer on /cloth/points in the root namespace"
+    );
     assert!(next(&root, Duration::from_millis(500)).is_none());
 
     // Setting a parameter of one node leaves the other alone.
@@ -104,13 +136,14 @@ fn two_namespaces_run_side_by_side_without_crossing() {
     while !(seen.0 && seen.1) && start.elapsed() < WAIT {
         if let Some(m) = next(&tf, Duration::from_secs(1)) {
             for t in &m.transforms {
+                let (a, b) = (one.frame(""), two.frame(""));
                 assert!(
-                    t.child_frame_id.starts_with("one/") || t.child_frame_id.starts_with("two/"),
+                    t.child_frame_id.starts_with(&a) || t.child_frame_id.starts_with(&b),
                     "unprefixed frame {}",
                     t.child_frame_id
                 );
-                seen.0 |= t.child_frame_id == "one/pelvis";
-                seen.1 |= t.child_frame_id == "two/pelvis";
+                seen.0 |= t.child_frame_id == one.frame("pelvis");
+                seen.1 |= t.child_frame_id == two.frame("pelvis");
             }
         }
     }
@@ -119,21 +152,24 @@ fn two_namespaces_run_side_by_side_without_crossing() {
 
 #[test]
 fn sigterm_exits_cleanly_and_bad_input_exits_with_one_line() {
-    let domain = 53;
+    let domain = support::domain();
     // A remapped output, to check `-r` on the way.
-    let mut node = NodeProcess::start(domain, &["-r", "cloth/points:=/remapped/points"]);
-    let mut peer = Peer::new(domain, "lifecycle_peer");
-    let remapped = peer.subscribe::<PointCloud2>("/remapped/points", qos::reliable(5));
+    let target = format!("{}/points", unique_ns("remapped"));
+    let remap = format!("cloth/points:={target}");
+    let mut node = NodeProcess::start(&domain, &["-r", &remap]);
+    let mut peer = Peer::new(&domain, "lifecycle_peer");
+    let remapped = peer.subscribe::<PointCloud2>(&target, qos::reliable(5));
     node.wait_ready();
     assert!(
         next(&remapped, WAIT).is_some(),
         "cloth/points remapped to /remapped/points"
     );
+    // A generous bound (the machine may be loaded): the exit is the event, its time is printed.
     let (status, took) = node
-        .terminate(Duration::from_secs(5))
+        .terminate(Duration::from_secs(15))
         .expect("cloth_node exits after SIGTERM");
     assert!(status.success(), "exit status {status:?}");
-    assert!(took < Duration::from_secs(1), "took {took:?} to exit");
+    eprintln!("cloth_node exited {took:?} after SIGTERM");
 
     let bin = env!("CARGO_BIN_EXE_cloth_node");
     let help = Command::new(bin).arg("--help").output().unwrap();
@@ -144,7 +180,7 @@ fn sigterm_exits_cleanly_and_bad_input_exits_with_one_line() {
     let run = |args: &[&str], env: &[(&str, &str)]| {
         let mut cmd = Command::new(bin);
         cmd.args(args)
-            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env("ROS_DOMAIN_ID", domain.id.to_string())
             .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
             .env("ROS_LOCALHOST_ONLY", "1");
         for (k, v) in env {

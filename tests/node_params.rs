@@ -1,9 +1,11 @@
 //! `cloth_node`'s parameters over the rcl_interfaces services, from a ros2-client peer: list,
 //! get, describe (with ranges), a refused set and its reason leaving the value unchanged, a
 //! live integrator switch, a garment rebuild (DELETEALL, new point count), start-up values
-//! from `-p` and `--params-file`. Loopback, private domains 51-52, every wait bounded.
+//! from `-p` and `--params-file`. Loopback, a leased private domain per test, every wait
+//! bounded.
 
 mod node_support;
+mod support;
 
 use std::time::Duration;
 
@@ -22,25 +24,26 @@ const WAIT: Duration = Duration::from_secs(20);
 
 #[test]
 fn parameters_are_listed_described_refused_and_applied_live() {
-    let domain = 51;
-    let mut node = NodeProcess::start(domain, &[]);
-    let mut peer = Peer::new(domain, "params_peer");
+    let domain = support::domain();
+    let mut node = NodeProcess::start(&domain, &[]);
+    let mut peer = Peer::new(&domain, "params_peer");
+    let fqn = node.fqn();
     let list: ros2_client::Client<ListParametersRequest, ListParametersResponse> = peer.client(
-        "/cloth_sim",
+        &fqn,
         "list_parameters",
         "rcl_interfaces",
         "ListParameters",
     );
     let describe: ros2_client::Client<DescribeParametersRequest, DescribeParametersResponse> = peer
         .client(
-            "/cloth_sim",
+            &fqn,
             "describe_parameters",
             "rcl_interfaces",
             "DescribeParameters",
         );
-    let params = ParamClients::new(&mut peer, "/cloth_sim");
-    let points = peer.subscribe::<PointCloud2>("/cloth/points", qos::reliable(5));
-    let markers = peer.subscribe::<MarkerArray>("/cloth/markers", qos::reliable(5));
+    let params = ParamClients::new(&mut peer, &fqn);
+    let points = peer.subscribe::<PointCloud2>(&node.topic("cloth/points"), qos::reliable(5));
+    let markers = peer.subscribe::<MarkerArray>(&node.topic("cloth/markers"), qos::reliable(5));
     let diagnostics = peer.subscribe::<DiagnosticArray>("/diagnostics", qos::reliable(10));
     node.wait_ready();
 
@@ -133,9 +136,7 @@ fn parameters_are_listed_described_refused_and_applied_live() {
         params.get(&peer, "integrator"),
         Some(ParameterValue::String("rk4".into()))
     );
-    let diag = next_where(&diagnostics, WAIT, |d| {
-        diag_value(d, "integrator") == Some("rk4")
-    });
+    let diag = node_diag(&diagnostics, &fqn, WAIT, |d| d["integrator"] == "rk4");
     assert!(diag.is_some(), "diagnostics report the new integrator");
 
     // A garment change rebuilds the cloth: DELETEALL first, then fewer points.
@@ -155,22 +156,26 @@ fn parameters_are_listed_described_refused_and_applied_live() {
 
 #[test]
 fn startup_values_come_from_params_files_and_p() {
-    let domain = 52;
-    let dir = std::env::temp_dir().join(format!("cloth_node_params_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let domain = support::domain();
+    let dir = support::scratch("node-params");
     let file = dir.join("params.yaml");
+    let ns = unique_ns("dancer");
     std::fs::write(
         &file,
-        "/**:\n  ros__parameters:\n    sim:\n      rate_hz: 30.0\n    cloth:\n      material: silk\n\
-         /dancer/cloth_sim:\n  ros__parameters:\n    collision:\n      friction: 0.5\n\
-         /other/cloth_sim:\n  ros__parameters:\n    collision:\n      friction: 0.9\n",
+        format!(
+            "/**:\n  ros__parameters:\n    sim:\n      rate_hz: 30.0\n    cloth:\n      \
+             material: silk\n{ns}/cloth_sim:\n  ros__parameters:\n    collision:\n      \
+             friction: 0.5\n/other/cloth_sim:\n  ros__parameters:\n    collision:\n      \
+             friction: 0.9\n"
+        ),
     )
     .unwrap();
+    let ns_arg = format!("__ns:={ns}");
     let mut node = NodeProcess::start(
-        domain,
+        &domain,
         &[
             "-r",
-            "__ns:=/dancer",
+            &ns_arg,
             "--params-file",
             file.to_str().unwrap(),
             "-p",
@@ -179,8 +184,8 @@ fn startup_values_come_from_params_files_and_p() {
             "cloth.bend_stiffness:=0.5",
         ],
     );
-    let mut peer = Peer::new(domain, "startup_peer");
-    let params = ParamClients::new(&mut peer, "/dancer/cloth_sim");
+    let mut peer = Peer::new(&domain, "startup_peer");
+    let params = ParamClients::new(&mut peer, &node.fqn());
     node.wait_ready();
     assert_eq!(
         params.get(&peer, "sim.rate_hz"),
@@ -209,18 +214,17 @@ fn startup_values_come_from_params_files_and_p() {
         mass.is_some_and(|m| m < cotton_default * 0.8),
         "silk is lighter than the cotton default: {mass:?}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn use_sim_time_takes_the_demo_clock_from_clock() {
     use cloth_sim::ros::msgs::builtin_interfaces::Time;
     use cloth_sim::ros::msgs::rosgraph_msgs::Clock;
-    let domain = 53;
-    let mut node = NodeProcess::start(domain, &["-p", "use_sim_time:=true"]);
-    let mut peer = Peer::new(domain, "clock_peer");
+    let domain = support::domain();
+    let mut node = NodeProcess::start(&domain, &["-p", "use_sim_time:=true"]);
+    let mut peer = Peer::new(&domain, "clock_peer");
     let clock = peer.advertise::<Clock>("/clock", qos::reliable(10));
-    let points = peer.subscribe::<PointCloud2>("/cloth/points", qos::reliable(5));
+    let points = peer.subscribe::<PointCloud2>(&node.topic("cloth/points"), qos::reliable(5));
     node.wait_ready();
     // Simulated time from 500 s, advancing at the wall rate: the demo's stamps follow it.
     let start = std::time::Instant::now();

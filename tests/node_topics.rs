@@ -1,8 +1,10 @@
 //! `cloth_node` as a process, seen by a ros2-client peer: the outputs' types and layouts on
 //! the demo dancer, and the `skeleton` topic and `/tf` inputs moving the cloth with the body,
-//! bad samples included. Loopback, private domains 51-53, every wait bounded.
+//! bad samples included, each counted under its own reason. Loopback, a leased private domain
+//! per test, every wait bounded.
 
 mod node_support;
+mod support;
 
 use std::time::{Duration, Instant};
 
@@ -25,11 +27,11 @@ const WAIT: Duration = Duration::from_secs(20);
 
 #[test]
 fn demo_outputs_have_their_types_and_layouts() {
-    let domain = 51;
-    let mut node = NodeProcess::start(domain, &[]);
-    let mut peer = Peer::new(domain, "topics_peer");
-    let points = peer.subscribe::<PointCloud2>("/cloth/points", qos::reliable(5));
-    let markers = peer.subscribe::<MarkerArray>("/cloth/markers", qos::reliable(5));
+    let domain = support::domain();
+    let mut node = NodeProcess::start(&domain, &[]);
+    let mut peer = Peer::new(&domain, "topics_peer");
+    let points = peer.subscribe::<PointCloud2>(&node.topic("cloth/points"), qos::reliable(5));
+    let markers = peer.subscribe::<MarkerArray>(&node.topic("cloth/markers"), qos::reliable(5));
     let diagnostics = peer.subscribe::<DiagnosticArray>("/diagnostics", qos::reliable(10));
     let tf = peer.subscribe::<TFMessage>("/tf", qos::tf());
     node.wait_ready();
@@ -67,11 +69,8 @@ fn demo_outputs_have_their_types_and_layouts() {
     assert_eq!((mesh.scale.x, mesh.scale.y, mesh.scale.z), (1.0, 1.0, 1.0));
     assert!(array.markers.iter().any(|k| k.ns == "body"));
 
-    let diag = next_where(&diagnostics, WAIT, |d| {
-        d.status.iter().any(|s| s.name.contains("cloth_sim"))
-    })
-    .expect("diagnostics of the node");
-    assert_eq!(diag_value(&diag, "particles"), Some("960"));
+    let diag = node_diag(&diagnostics, &node.fqn(), WAIT, |_| true).expect("the node's diagnostics");
+    assert_eq!(diag.get("particles").map(String::as_str), Some("960"));
     for key in [
         "step_time_ms",
         "substeps",
@@ -82,17 +81,18 @@ fn demo_outputs_have_their_types_and_layouts() {
         "points_dropped",
         "latency_ms_mean",
     ] {
-        assert!(diag_value(&diag, key).is_some(), "diagnostics lack {key}");
+        assert!(diag.contains_key(key), "diagnostics lack {key}");
     }
 
+    let pelvis_frame = node.frame("pelvis");
     let frames = next_where(&tf, WAIT, |m| {
-        m.transforms.iter().any(|t| t.child_frame_id == "pelvis")
+        m.transforms.iter().any(|t| t.child_frame_id == pelvis_frame)
     })
     .expect("the dancer on /tf");
     let pelvis = frames
         .transforms
         .iter()
-        .find(|t| t.child_frame_id == "pelvis")
+        .find(|t| t.child_frame_id == pelvis_frame)
         .unwrap();
     assert_eq!(pelvis.header.frame_id, "world");
     assert!(pelvis.transform.translation.z > 0.5);
@@ -162,16 +162,32 @@ fn stream_skeleton(
 
 #[test]
 fn skeleton_topic_moves_the_cloth_and_bad_samples_leave_it_finite() {
-    let domain = 52;
-    let mut node = NodeProcess::start(domain, &["-p", "skeleton.source:=topic"]);
-    let mut peer = Peer::new(domain, "skeleton_peer");
-    let points = peer.subscribe::<PointCloud2>("/cloth/points", qos::reliable(5));
+    let domain = support::domain();
+    let mut node = NodeProcess::start(&domain, &["-p", "skeleton.source:=topic"]);
+    let mut peer = Peer::new(&domain, "skeleton_peer");
+    let points = peer.subscribe::<PointCloud2>(&node.topic("cloth/points"), qos::reliable(5));
     let diagnostics = peer.subscribe::<DiagnosticArray>("/diagnostics", qos::reliable(10));
-    let publisher = peer.advertise::<Skeleton>("/skeleton", qos::reliable(10));
+    let publisher = peer.advertise::<Skeleton>(&node.topic("skeleton"), qos::reliable(10));
     node.wait_ready();
 
-    // Nothing is published before a skeleton arrives.
-    assert!(next(&points, Duration::from_millis(500)).is_none());
+    // Nothing is published before a skeleton arrives: once the cloud reader has matched the
+    // node's writer (before that, reliable volatile delivery would drop a cloud unseen) and
+    // two diagnostics later (the node is running), no cloud came and the node counts none.
+    assert!(
+        wait_matched(&peer, &points, WAIT),
+        "the cloud reader matched"
+    );
+    let mut seen = 0;
+    let idle = node_diag(&diagnostics, &node.fqn(), WAIT, |_| {
+        seen += 1;
+        seen == 2
+    })
+    .expect("the node's diagnostics");
+    assert_eq!(count(&idle, "frames_published"), 0);
+    assert!(
+        next(&points, Duration::from_millis(200)).is_none(),
+        "a cloud before any skeleton"
+    );
 
     // Until the node hears us (discovery), then half a second of samples at x = 0.
     let start = Instant::now();
@@ -195,8 +211,10 @@ fn skeleton_topic_moves_the_cloth_and_bad_samples_leave_it_finite() {
     });
     assert!(moved.is_some(), "the cloth follows the body to x = 3");
 
-    // Bad samples: NaN joints, absurd values, mismatched arrays, repeated and backward stamps,
-    // bad confidences, unknown names. The node keeps publishing finite points.
+    // Bad samples: NaN joints, absurd values, mismatched arrays, a stamp far back (a loop),
+    // bad confidences, unknown names. The node keeps publishing finite points and counts each
+    // under its reason.
+    let before = node_diag(&diagnostics, &node.fqn(), WAIT, |_| true).expect("diagnostics");
     stream_skeleton(&publisher, t, 1.0, 3.0, |k, m| match k % 7 {
         0 => m.positions[0].x = f64::NAN,
         1 => m.positions[3].z = 1e30,
@@ -211,12 +229,29 @@ fn skeleton_topic_moves_the_cloth_and_bad_samples_leave_it_finite() {
     drain(&points);
     let after = next(&points, Duration::from_secs(5)).expect("still publishing");
     assert!(all_finite(&after), "points stay finite");
-    let diag = next_where(&diagnostics, Duration::from_secs(5), |d| {
-        diag_value(d, "samples_rejected").is_some_and(|v| v != "0")
-            || diag_value(d, "input_decode_errors").is_some_and(|v| v != "0")
-    })
-    .expect("rejections are counted in diagnostics");
-    assert!(diag_value(&diag, "particles").is_some());
+    let reasons = [
+        "input_joints_non_finite",
+        "input_joints_absurd",
+        "input_decode_errors",
+        "input_reset_loop",
+        "input_unknown_names",
+        "input_joints_low_confidence",
+    ];
+    let raised = |d: &std::collections::HashMap<String, String>| {
+        reasons
+            .iter()
+            .filter(|k| count(d, k) <= count(&before, k))
+            .copied()
+            .collect::<Vec<_>>()
+    };
+    let after = node_diag(&diagnostics, &node.fqn(), Duration::from_secs(10), |d| {
+        raised(d).is_empty()
+    });
+    assert!(
+        after.is_some(),
+        "every bad kind counted under its reason; not raised: {:?}",
+        node_diag(&diagnostics, &node.fqn(), WAIT, |_| true).map(|d| raised(&d))
+    );
 
     // Input stops: the cloth settles on the last pose, still published.
     drain(&points);
@@ -250,9 +285,9 @@ fn tf_message(t: f64, dx: f64) -> TFMessage {
 
 #[test]
 fn tf_input_moves_the_cloth_with_the_body() {
-    let domain = 53;
+    let domain = support::domain();
     let mut node = NodeProcess::start(
-        domain,
+        &domain,
         &[
             "-p",
             "skeleton.source:=tf",
@@ -260,8 +295,8 @@ fn tf_input_moves_the_cloth_with_the_body() {
             "skeleton.frame_prefix:=h1_",
         ],
     );
-    let mut peer = Peer::new(domain, "tf_peer");
-    let points = peer.subscribe::<PointCloud2>("/cloth/points", qos::reliable(5));
+    let mut peer = Peer::new(&domain, "tf_peer");
+    let points = peer.subscribe::<PointCloud2>(&node.topic("cloth/points"), qos::reliable(5));
     let publisher = peer.advertise::<TFMessage>("/tf", qos::tf());
     node.wait_ready();
 

@@ -2,6 +2,7 @@
 //! run after run and with two replays competing for the CPU at once.
 
 mod replay_util;
+mod support;
 
 use std::process::Stdio;
 

@@ -2,6 +2,7 @@
 //! exit, and no output (nor temporary file) left behind; an interrupt (SIGINT) too.
 
 mod replay_util;
+mod support;
 
 use std::path::Path;
 use std::process::{Output, Stdio};

@@ -5,6 +5,7 @@
 //! The outputs are read back with our reader and, where Python is available, with `rosbags`.
 
 mod replay_util;
+mod support;
 
 use std::path::Path;
 
@@ -180,8 +181,95 @@ fn glitches_are_dropped_or_held_and_counted() {
     assert_eq!(f["reset_teleport"], 0, "{s}");
 }
 
+/// The joints of `demo_100hz` (flat `world` -> joint transforms, the same body as every
+/// fixture) by stamp (ns): the independent reference of where the body is.
+fn demo_joints() -> std::collections::HashMap<i64, Vec<(String, [f64; 3])>> {
+    use cloth_sim::ros::msgs::tf2_msgs::TFMessage;
+    BagReader::open(&fixture("demo_100hz"))
+        .unwrap()
+        .messages_on(&["/tf"])
+        .map(|m| {
+            let tf: TFMessage = from_cdr_bytes(&m.data).unwrap();
+            let joints = tf
+                .transforms
+                .iter()
+                .map(|t| {
+                    let v = t.transform.translation;
+                    (t.child_frame_id.clone(), [v.x, v.y, v.z])
+                })
+                .collect();
+            (tf.transforms[0].header.stamp.to_nanos(), joints)
+        })
+        .collect()
+}
+
 #[test]
 fn ros4hri_tree_composes_through_the_camera() {
+    let dir = scratch("ros4hri-where");
+    let out = dir.join("out.mcap");
+    replay(
+        &fixture("ros4hri_tf"),
+        &out,
+        &[
+            "--ros-args",
+            "-p",
+            "skeleton.source:=tf",
+            "-p",
+            "skeleton.preset:=ros4hri",
+            "-p",
+            "skeleton.body_id:=k3f9q",
+        ],
+    );
+    // Where the body is: at the frames that fall on a sample of both bags (every 0.1 s), each
+    // joint the ROS4HRI tree has is a capsule end (a body sphere marker) within 1 mm of the
+    // same joint in demo_100hz. In another fixed frame (camera_link) they are metres apart.
+    let reference = demo_joints();
+    let tree_joints = [
+        "pelvis",
+        "left_hip",
+        "left_knee",
+        "left_ankle",
+        "right_hip",
+        "right_knee",
+        "right_ankle",
+        "left_shoulder",
+        "left_elbow",
+        "left_wrist",
+        "right_shoulder",
+        "right_elbow",
+        "right_wrist",
+    ];
+    let mut frames = 0;
+    for m in BagReader::open(&out).unwrap().messages_on(&["/cloth/markers"]) {
+        let a: MarkerArray = from_cdr_bytes(&m.data).unwrap();
+        let Some(joints) = reference.get(&(m.log_time_ns as i64)) else {
+            continue;
+        };
+        if (m.log_time_ns - 1_700_000_000_000_000_000) % 100_000_000 != 0 {
+            continue;
+        }
+        let spheres: Vec<[f64; 3]> = a
+            .markers
+            .iter()
+            .filter(|k| k.ns == "body" && k.type_ == Marker::SPHERE)
+            .map(|k| [k.pose.position.x, k.pose.position.y, k.pose.position.z])
+            .collect();
+        for name in tree_joints {
+            let p = joints.iter().find(|(n, _)| n == name).unwrap().1;
+            let nearest = spheres
+                .iter()
+                .map(|q| (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f64>().sqrt())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                nearest < 1e-3,
+                "{name} at t {} ns: nearest capsule end {nearest:.4} m from {p:?}",
+                m.log_time_ns
+            );
+        }
+        frames += 1;
+    }
+    assert!(frames >= 25, "only {frames} frames compared");
+
     replay_fixture(&Golden {
         bag: "ros4hri_tf",
         args: &[
@@ -268,7 +356,8 @@ fn sqlite3_bag_replays_and_the_output_opens_with_rosbags() {
     );
 
     let Some(py) = python() else { return };
-    let file = scratch("rosbags").join("out.mcap");
+    let dir = scratch("rosbags");
+    let file = dir.join("out.mcap");
     replay(&fixture("demo_100hz_sqlite3"), &file, &[]);
     for bag in [file.as_path(), out.as_path()] {
         let r = rosbags_read(&py, bag);

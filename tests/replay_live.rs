@@ -2,6 +2,7 @@
 //! onto `/tf` is recorded back with every message and stamp, and the recording replays.
 
 mod replay_util;
+mod support;
 
 use std::collections::BTreeSet;
 use std::process::{Command, Stdio};
@@ -12,8 +13,8 @@ use cloth_sim::ros::msgs::from_cdr_bytes;
 use cloth_sim::ros::msgs::tf2_msgs::TFMessage;
 use replay_util::*;
 
-fn dds(mut c: Command) -> Command {
-    c.env("ROS_DOMAIN_ID", "62")
+fn dds(mut c: Command, domain: &support::Domain) -> Command {
+    c.env("ROS_DOMAIN_ID", domain.id.to_string())
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .env("ROS_LOCALHOST_ONLY", "1");
     c
@@ -34,10 +35,11 @@ fn stamps(bag: &std::path::Path) -> BTreeSet<i64> {
 
 #[test]
 fn a_played_bag_is_recorded_back_and_replays() {
+    let domain = support::domain();
     let dir = scratch("live");
     let input = dancer_bag(&dir.join("input.mcap"), 100.0, 1.5);
     let recorded = dir.join("recorded.mcap");
-    let recorder = dds(cloth_replay())
+    let recorder = dds(cloth_replay(), &domain)
         .args([
             "record",
             "--duration",
@@ -52,7 +54,7 @@ fn a_played_bag_is_recorded_back_and_replays() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(500));
-    let player = dds(cloth_replay())
+    let player = dds(cloth_replay(), &domain)
         .arg("play")
         .arg(&input)
         .args([
@@ -95,13 +97,14 @@ fn a_played_bag_is_recorded_back_and_replays() {
 
 #[test]
 fn record_and_play_refuse_bad_arguments_in_one_line() {
+    let domain = support::domain();
     let dir = scratch("live-args");
     for (args, what) in [
         (vec!["record"], "missing --out"),
         (vec!["play"], "missing BAG"),
         (vec!["play", "nope.mcap", "--rate", "0"], "--rate"),
     ] {
-        let o = dds(cloth_replay())
+        let o = dds(cloth_replay(), &domain)
             .args(&args)
             .current_dir(&dir)
             .output()
@@ -109,7 +112,7 @@ fn record_and_play_refuse_bad_arguments_in_one_line() {
         assert_eq!(o.status.code(), Some(2), "{args:?}");
         assert!(stderr(&o).contains(what), "{args:?}: {}", stderr(&o));
     }
-    let o = dds(cloth_replay())
+    let o = dds(cloth_replay(), &domain)
         .args(["play", "missing.mcap"])
         .current_dir(&dir)
         .output()

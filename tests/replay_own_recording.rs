@@ -4,12 +4,13 @@
 //! Re-record: start `cloth_node` (demo), then
 //! `cloth_replay record --out tests/data/own_recorder_demo.mcap --duration 3 --compression zstd`.
 
+mod support;
+
 use std::process::Command;
 
 #[test]
 fn own_recording_of_the_demo_node_replays_cleanly() {
-    let dir = std::env::temp_dir().join(format!("cloth_own_rec_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = support::scratch("own-rec");
     let out = dir.join("out.mcap");
     let summary = dir.join("summary.json");
     let input = concat!(
@@ -34,5 +35,4 @@ fn own_recording_of_the_demo_node_replays_cleanly() {
     assert_eq!(s["samples_rejected"].as_u64(), Some(0));
     assert!(s["max_penetration_m"].as_f64().unwrap() < 0.01);
     assert!(out.metadata().unwrap().len() > 0);
-    std::fs::remove_dir_all(&dir).ok();
 }

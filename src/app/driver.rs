@@ -504,4 +504,51 @@ mod tests {
         });
         assert!(frames[0].topology_changed);
     }
+
+    fn positions(sim: &Simulation) -> Vec<[f64; 3]> {
+        let st = sim.state();
+        (0..sim.particle_count())
+            .map(|i| [st.x[i] as f64, st.y[i] as f64, st.z[i] as f64])
+            .collect()
+    }
+
+    #[test]
+    fn reset_puts_the_cloth_back_where_a_fresh_cloth_starts_and_counts() {
+        let mut d = Driver::new(DriverConfig::default()).unwrap();
+        assert!(!d.reset(&mut |_, _| panic!("nothing to emit")), "no pose yet");
+        let dancer = HulaDancer::default();
+        feed(&mut d, &dancer, 60.0, 1.5);
+        let pose = d.last_pose().unwrap().clone();
+        // The reference: a cloth built fresh on the same pose (as the first sample places it).
+        let cfg = d.config().clone();
+        let fresh = Simulation::new(&cfg.garment, cfg.body.clone(), cfg.sim, &pose).unwrap();
+        let want = positions(&fresh);
+        let far = |a: &[[f64; 3]]| {
+            a.iter()
+                .zip(&want)
+                .map(|(p, q)| (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0, f64::max))
+                .fold(0.0, f64::max)
+        };
+        let before = positions(d.sim().unwrap());
+        assert!(far(&before) > 1e-3, "the dance moved the cloth off its start");
+        let resets = d.sim().unwrap().stats().resets;
+        let mut events = vec![];
+        assert!(d.reset(&mut |e, _| events.push(*e)));
+        assert_eq!(events.len(), 1);
+        assert!(events[0].reset && events[0].time == pose.time);
+        let sim = d.sim().unwrap();
+        assert!(far(&positions(sim)) < 1e-6, "off by {}", far(&positions(sim)));
+        let st = sim.state();
+        assert!([&st.vx, &st.vy, &st.vz]
+            .iter()
+            .all(|v| v.iter().all(|&x| x == 0.0)));
+        assert_eq!(sim.stats().resets, resets + 1);
+        // The frame clock goes on from the reset: the next sample steps one frame on.
+        let mut next = vec![];
+        d.push(
+            &RawSample::from_pose(&dancer.pose_at(pose.time + 1.0 / 60.0)),
+            &mut |e, _| next.push(*e),
+        );
+        assert!(next.iter().all(|e| !e.reset && e.time > pose.time));
+    }
 }

@@ -10,6 +10,11 @@
 //!   time of [`TF_GRACE_S`] without that, with the latest transform of the frames that lag.
 //!   Stamps that do not advance make no sample, so a repeated or backward stamp is dropped
 //!   here, before the filter.
+//! - **Loops**: a `/tf` transform stamped more than `loop_backward_s` before its frame's newest
+//!   one (a bag played with `--loop`, a restarted source) clears the dynamic frames, as tf2
+//!   clears its buffer when time jumps back, and sampling starts again at the new stamps; the
+//!   filter then sees the stamp jump back and resets the cloth. Without this the old, newer
+//!   history would hide every sample of the second pass and the cloth would freeze.
 //! - **Skeleton topic**: one sample per message, positions in `header.frame_id`; a frame other
 //!   than the fixed frame (and not empty) is moved into it through TF (at the stamp, else the
 //!   latest transform).
@@ -60,6 +65,8 @@ pub struct TfStats {
     pub samples: u64,
     /// Samples taken after the grace time with some joint frames lagging.
     pub late_samples: u64,
+    /// Jumps back in time (loops) that cleared the dynamic frames.
+    pub loops: u64,
 }
 
 /// Builds samples from `/tf` and `/tf_static` (see the module docs). The clock (`now_s`) is
@@ -73,6 +80,10 @@ pub struct TfSampler {
     newest: Option<Time>,
     newest_since: Option<f64>,
     last_sampled: Option<Time>,
+    loop_backward_ns: i64,
+    /// Frames were cleared by a loop and not all have come back: a missing joint frame waits
+    /// for the grace time, as a lagging one does.
+    refilling: bool,
     stats: TfStats,
 }
 
@@ -105,8 +116,33 @@ impl TfSampler {
             newest: None,
             newest_since: None,
             last_sampled: None,
+            loop_backward_ns: 500_000_000,
+            refilling: false,
             stats: TfStats::default(),
         }
+    }
+
+    /// How far back (s) a frame's stamp must jump to count as a loop (`skeleton.loop_backward`,
+    /// the filter's threshold for the same event).
+    pub fn set_loop_backward(&mut self, seconds: f64) {
+        self.loop_backward_ns = (seconds.max(0.0) * 1e9).min(i64::MAX as f64) as i64;
+    }
+
+    /// True (and the dynamic frames cleared) if `msg` jumps back past the loop threshold.
+    fn forget_on_loop(&mut self, msg: &TFMessage, receive_ns: i64) -> bool {
+        let jumped = msg.transforms.iter().any(|t| {
+            let stamp = stamp_or(t.header.stamp, receive_ns).to_nanos();
+            self.buffer
+                .newest_dynamic_ns(&t.child_frame_id)
+                .is_some_and(|newest| newest - stamp > self.loop_backward_ns)
+        });
+        if jumped {
+            self.buffer.clear_dynamic();
+            self.restart();
+            self.refilling = true;
+            self.stats.loops += 1;
+        }
+        jumped
     }
 
     /// Read other joint frames or another fixed frame from now on (the buffer is kept).
@@ -142,6 +178,9 @@ impl TfSampler {
             self.stats.static_messages += 1;
         } else {
             self.stats.messages += 1;
+        }
+        if !is_static {
+            self.forget_on_loop(msg, receive_ns);
         }
         let mut related = false;
         for t in &msg.transforms {
@@ -179,6 +218,7 @@ impl TfSampler {
             .newest_since
             .is_some_and(|s| now_s - s >= TF_GRACE_S - 1e-9);
         let mut ready = true;
+        let refilling = self.refilling;
         let buffer = &self.buffer;
         let fixed = self.fixed_frame.as_str();
         let positions =
@@ -196,6 +236,10 @@ impl TfSampler {
                             None
                         }
                     }
+                    Err(TfError::UnknownFrame(_)) if refilling && !late => {
+                        ready = false;
+                        None
+                    }
                     Err(_) => None,
                 },
             );
@@ -206,6 +250,7 @@ impl TfSampler {
             self.stats.late_samples += 1;
         }
         self.last_sampled = Some(t);
+        self.refilling = false;
         self.stats.samples += 1;
         Some(RawSample::from_positions(t.as_secs_f64(), &positions))
     }
@@ -321,6 +366,59 @@ mod tests {
         s.insert(&dancer_tf(0.25, ns), false, 0, 1.0);
         s.insert(&dancer_tf(0.24, ns - 10_000_000), false, 0, 1.0);
         assert!(s.sample(2.0).is_none());
+    }
+
+    /// One pass of the dancer at 100 Hz from `t0_ns`, each message sampled as it arrives.
+    fn play_pass(s: &mut TfSampler, t0_ns: i64, n: usize, clock: &mut f64) -> Vec<RawSample> {
+        (0..n)
+            .filter_map(|k| {
+                let t = k as f64 * 0.01;
+                *clock += 0.01;
+                s.insert(&dancer_tf(t, t0_ns + k as i64 * 10_000_000), false, 0, *clock);
+                s.sample(*clock)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_looping_source_samples_again_from_its_first_stamp() {
+        let mut s = sampler();
+        let t0 = 1_000_000_000_000;
+        let mut clock = 0.0;
+        let first = play_pass(&mut s, t0, 200, &mut clock);
+        assert_eq!(first.len(), 200);
+        assert_eq!(s.stats().loops, 0);
+        // The bag starts again: stamps 2 s back. Every message of the second pass samples.
+        let second = play_pass(&mut s, t0, 200, &mut clock);
+        assert_eq!(s.stats().loops, 1);
+        assert_eq!(second.len(), 200, "the second pass froze");
+        for (k, sample) in second.iter().enumerate() {
+            assert_eq!(sample.time, (t0 + k as i64 * 10_000_000) as f64 * 1e-9);
+            let pose = HulaDancer::default().pose_at(k as f64 * 0.01);
+            let knee = sample.joints[Joint::LeftKnee.index()].unwrap();
+            let want = pose.positions[Joint::LeftKnee.index()];
+            assert!((0..3).all(|i| (knee[i] - want[i]).abs() < 1e-6), "sample {k}");
+        }
+        // Back by less than the threshold is no loop: dropped, as before.
+        s.insert(&dancer_tf(1.5, t0 + 1_500_000_000), false, 0, clock + 0.01);
+        assert!(s.sample(clock + 0.05).is_none());
+        assert_eq!(s.stats().loops, 1);
+    }
+
+    #[test]
+    fn after_a_loop_frames_split_over_messages_are_waited_for() {
+        let mut s = sampler();
+        let mut clock = 0.0;
+        play_pass(&mut s, 5_000_000_000, 100, &mut clock);
+        let mut msg = dancer_tf(0.0, 5_000_000_000);
+        let rest = msg.transforms.split_off(5);
+        s.insert(&msg, false, 0, clock);
+        assert_eq!(s.stats().loops, 1);
+        assert!(s.sample(clock + 0.001).is_none(), "waits for the other frames");
+        s.insert(&TFMessage { transforms: rest }, false, 0, clock + 0.002);
+        let sample = s.sample(clock + 0.003).unwrap();
+        assert!(sample.joints.iter().all(Option::is_some));
+        assert_eq!(sample.time, 5.0);
     }
 
     #[test]

@@ -393,7 +393,7 @@ pub fn specs() -> Vec<ParameterSpec> {
         s(
             "skeleton.topic",
             "skeleton",
-            "Topic of cloth_sim/msg/Skeleton for skeleton.source = topic (start-up only)",
+            "Topic of cloth_sim/msg/Skeleton for skeleton.source = topic",
         )
         .read_only(),
         s(

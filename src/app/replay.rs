@@ -448,6 +448,7 @@ pub fn replay(
     ];
 
     let mut tf = TfSampler::new(config.skeleton.naming.clone(), &config.skeleton.fixed_frame);
+    tf.set_loop_backward(config.driver.filter.loop_backward_s);
     let mut sink = Sink {
         out: OutputBuilder::new(config.skeleton.fixed_frame.clone()),
         frames: Vec::new(),

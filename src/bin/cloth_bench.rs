@@ -45,21 +45,24 @@ enum Command {
     /// Error against cost for every integrator over a sweep of substeps (spring–mass, settling
     /// sheets, skirt on the dancer): CSV, JSON and SVG plots.
     Accuracy {
-        /// Output directory.
-        #[arg(long, default_value = "benches/results")]
-        out: PathBuf,
+        /// Output directory [default: target/cloth_bench/<study>; `--out benches/results`
+        /// rewrites the committed results].
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Largest stable substep by bisection beside 2/√λmax, and energy over 10⁶ steps.
     Stability {
-        /// Output directory.
-        #[arg(long, default_value = "benches/results")]
-        out: PathBuf,
+        /// Output directory [default: target/cloth_bench/<study>; `--out benches/results`
+        /// rewrites the committed results].
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Skirt scene: all capsules vs culled, broad phase on/off, fixed vs automatic substeps.
     Culling {
-        /// Output directory.
-        #[arg(long, default_value = "benches/results")]
-        out: PathBuf,
+        /// Output directory [default: target/cloth_bench/<study>; `--out benches/results`
+        /// rewrites the committed results].
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -98,6 +101,7 @@ fn run(cli: Cli) -> Result<()> {
             pool.install(|| throughput(grid, capsules, integ, threads, seconds, json))
         }
         Command::Accuracy { out } => {
+            let out = output_dir(out, "accuracy")?;
             let c0 = study::output::cpu_seconds();
             let r = study::accuracy::run(&out, &mut |m| eprintln!("{m}"))?;
             print!("{}", study::output::runs_table(&r.runs).markdown());
@@ -115,6 +119,7 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Stability { out } => {
+            let out = output_dir(out, "stability")?;
             let c0 = study::output::cpu_seconds();
             let text = study::stability::run(&out, &mut |m| eprintln!("{m}"))?;
             print!("{text}");
@@ -126,6 +131,7 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Culling { out } => {
+            let out = output_dir(out, "culling")?;
             let c0 = study::output::cpu_seconds();
             let text = study::culling::run(&out, &mut |m| eprintln!("{m}"))?;
             print!("{text}");
@@ -137,6 +143,19 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// The study's output folder, made and proved writable before any work: the default is a
+/// fresh folder in the build tree, so following README never overwrites the committed results.
+fn output_dir(out: Option<PathBuf>, study: &str) -> Result<PathBuf> {
+    let out = out.unwrap_or_else(|| PathBuf::from("target/cloth_bench").join(study));
+    std::fs::create_dir_all(&out)
+        .map_err(|e| anyhow::anyhow!("--out {}: cannot create the folder: {e}", out.display()))?;
+    let probe = out.join(format!(".cloth_bench-probe-{}", std::process::id()));
+    std::fs::write(&probe, b"")
+        .map_err(|e| anyhow::anyhow!("--out {}: cannot write there: {e}", out.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(out)
 }
 
 fn throughput(

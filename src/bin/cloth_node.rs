@@ -54,6 +54,8 @@ const POLL: Duration = Duration::from_millis(2);
 const DIAGNOSTICS_PERIOD: Duration = Duration::from_secs(1);
 /// Input silent this long (wall time) counts as stopped: the cloth settles on the last pose.
 const INPUT_TIMEOUT: Duration = Duration::from_millis(250);
+/// How often a node with no input yet says again what it waits for, s.
+const WAITING_LOG_S: f64 = 10.0;
 /// Messages taken from one subscription per loop turn (a flood cannot stall the loop).
 const MAX_TAKE: usize = 64;
 /// Frames a reliable subscriber may leave unacknowledged before frames are dropped. A reader
@@ -194,6 +196,15 @@ impl RateLimited {
             last: None,
             suppressed: 0,
         }
+    }
+
+    /// True (and the interval restarted) when a report is due at `now`.
+    fn due(&mut self, now: f64) -> bool {
+        if self.last.is_some_and(|t| now - t < self.interval_s) {
+            return false;
+        }
+        self.last = Some(now);
+        true
     }
 
     fn warn(&mut self, now: f64, text: impl FnOnce() -> String) {
@@ -570,6 +581,7 @@ fn run(args: Vec<String>) -> Result<()> {
         config.skeleton.naming.clone(),
         config.skeleton.fixed_frame.clone(),
     );
+    tf.set_loop_backward(config.driver.filter.loop_backward_s);
     let mut clock: Option<f64> = None;
     let now = |clock: &Option<f64>, config: &NodeConfig| match (config.use_sim_time, clock) {
         (true, Some(c)) => *c,
@@ -594,6 +606,12 @@ fn run(args: Vec<String>) -> Result<()> {
         config.driver.rate_hz
     );
     info!("cloth_node ready");
+    let mut waiting_log = RateLimited::new(WAITING_LOG_S);
+    let mut budget_log = RateLimited::new(WAITING_LOG_S);
+    if let Some(what) = waiting_for(&config, &resolver) {
+        waiting_log.due(wall_now());
+        info!("{what}");
+    }
 
     while !shutdown.load(Ordering::SeqCst) {
         let turn = Instant::now();
@@ -699,9 +717,16 @@ fn run(args: Vec<String>) -> Result<()> {
                 match sub.take() {
                     Ok(Some((msg, _))) => {
                         if source != SkeletonSource::Demo {
-                            let refused = tf.stats().refused_transforms;
+                            let (refused, loops) =
+                                (tf.stats().refused_transforms, tf.stats().loops);
                             let now_s = wall_now();
                             tf.insert(&msg, is_static, (now_s * 1e9) as i64, now_s);
+                            if tf.stats().loops > loops {
+                                info!(
+                                    "/tf jumped back in time (a looping bag?): TF frames \
+                                     cleared, sampling from the new stamps"
+                                );
+                            }
                             if tf.stats().refused_transforms > refused {
                                 input_log.warn(now_s, || {
                                     "refused a transform (NaN, zero quaternion, empty or \
@@ -820,6 +845,13 @@ fn run(args: Vec<String>) -> Result<()> {
                 rejected_at_last_log = rejected;
             }
         }
+        // Nothing yet: say again, now and then, what the node waits for.
+        if last_input_stamp.is_none() && config.skeleton.source != SkeletonSource::Demo {
+            let what = waiting_for(&config, &resolver);
+            if let Some(what) = what.filter(|_| waiting_log.due(wall_now())) {
+                info!("still {what}");
+            }
+        }
         // Input stopped: settle on the last pose, in stamp time advanced by the wall clock.
         if samples.is_empty() && last_input.elapsed() >= INPUT_TIMEOUT {
             if let Some(stamp) = last_input_stamp {
@@ -844,6 +876,22 @@ fn run(args: Vec<String>) -> Result<()> {
             last_diag_wall = Instant::now();
             let rate = (out.frames - frames_at_last_diag) as f64 / elapsed;
             frames_at_last_diag = out.frames;
+            let budget_s = driver.period();
+            // Only while input flows (a held pose costs what it costs, nobody waits for it).
+            let live = config.skeleton.source == SkeletonSource::Demo
+                || last_input.elapsed() < INPUT_TIMEOUT;
+            if live && pacer.frame_cost_s > budget_s {
+                budget_log.warn(wall_now(), || {
+                    format!(
+                        "a frame takes {:.1} ms, over the {:.1} ms budget of sim.rate_hz {}: \
+                         {rate:.0} Hz delivered (a cheaper integrator, a coarser garment or a \
+                         lower sim.rate_hz keeps up)",
+                        1e3 * pacer.frame_cost_s,
+                        1e3 * budget_s,
+                        config.driver.rate_hz
+                    )
+                });
+            }
             let lat = out.latency.take();
             let extra = [
                 ("skeleton_source", config.skeleton.source.name().to_string()),
@@ -864,6 +912,7 @@ fn run(args: Vec<String>) -> Result<()> {
                 ("frame_cost_ms", format!("{:.3}", 1e3 * pacer.frame_cost_s)),
                 ("input_decode_errors", decode_errors.to_string()),
                 ("tf_errors", tf.stats().refused_transforms.to_string()),
+                ("tf_loops", tf.stats().loops.to_string()),
                 ("paused", driver.paused().to_string()),
             ];
             let extra: Vec<(&str, String)> = extra.iter().map(|(k, v)| (*k, v.clone())).collect();
@@ -899,6 +948,29 @@ fn run(args: Vec<String>) -> Result<()> {
     Ok(())
 }
 
+/// What a `tf` or `topic` node waits for before its first sample (None for the demo).
+fn waiting_for(config: &NodeConfig, resolver: &NameResolver) -> Option<String> {
+    match config.skeleton.source {
+        SkeletonSource::Demo => None,
+        SkeletonSource::Tf => {
+            let frames = config.skeleton.naming.frames();
+            let shown = frames.iter().take(4).copied().collect::<Vec<_>>().join(", ");
+            Some(format!(
+                "waiting for /tf: {} joint frames ({shown}, ...; preset {:?}) composed up to `{}`",
+                frames.len(),
+                config.skeleton.naming.preset(),
+                config.skeleton.fixed_frame
+            ))
+        }
+        SkeletonSource::Topic => {
+            let topic = resolver
+                .resolve_topic(&config.skeleton.topic)
+                .unwrap_or_else(|_| config.skeleton.topic.clone());
+            Some(format!("waiting for cloth_sim/msg/Skeleton on {topic}"))
+        }
+    }
+}
+
 /// Applies changed parameters (already checked by the store's validator).
 #[allow(clippy::too_many_arguments)]
 fn apply_parameters(
@@ -931,6 +1003,7 @@ fn apply_parameters(
     if fresh.skeleton.fixed_frame != config.skeleton.fixed_frame {
         out.builder.set_frame_id(&fresh.skeleton.fixed_frame);
     }
+    tf.set_loop_backward(fresh.driver.filter.loop_backward_s);
     if fresh.skeleton.naming != config.skeleton.naming
         || fresh.skeleton.fixed_frame != config.skeleton.fixed_frame
     {

@@ -59,8 +59,8 @@ RECORD (live DDS -> MCAP bag; ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE fr
   --duration S          stop after S seconds (default: until Ctrl-C / SIGTERM)
   --max-messages N      stop after N messages
   --compression C       chunk compression: none, zstd, lz4 [none]
-  --reliable            subscribe /tf and skeleton reliable (default best effort, which never
-                        slows a publisher down; /tf_static is always reliable transient local)
+  --best-effort         subscribe /tf and skeleton best effort (default: reliable, tf2's QoS;
+                        /tf_static is always reliable transient local, as tf2's listener)
   TOPIC ...             topics to record [/tf /tf_static skeleton]; a name ending in tf or
                         tf_static is tf2_msgs/msg/TFMessage, any other cloth_sim/msg/Skeleton.
                         Log time is the receive time, as ros2 bag record writes it.
@@ -293,6 +293,11 @@ fn replay_cmd(ros: &RosArgs, args: &[String], stop: &'static AtomicBool) -> Resu
     if same_path(&input, &output) {
         return Err(anyhow!("{}: the output would overwrite the input", output.display()).into());
     }
+    // Every output path is checked before the work starts (the bag's own folder by the writer).
+    if let Some(path) = &summary {
+        probe_writable(path)
+            .map_err(|e| anyhow!("--summary-json {}: cannot write there: {e}", path.display()))?;
+    }
     let tty = std::io::stderr().is_terminal();
     let forced = progress == Some(true);
     let show = progress.unwrap_or(tty);
@@ -344,8 +349,11 @@ fn replay_cmd(ros: &RosArgs, args: &[String], stop: &'static AtomicBool) -> Resu
     };
     let json = serde_json::to_string_pretty(&s).map_err(|e| anyhow!(e))?;
     if let Some(path) = summary {
-        write_atomic(&path, json.as_bytes())
-            .with_context(|| format!("{}: cannot write the summary", path.display()))?;
+        if let Err(e) = write_atomic(&path, json.as_bytes()) {
+            // All or nothing: no output bag without its summary.
+            let _ = std::fs::remove_file(&output).or_else(|_| std::fs::remove_dir_all(&output));
+            return Err(anyhow!("--summary-json {}: cannot write the summary: {e}", path.display()).into());
+        }
     }
     eprintln!(
         "cloth_replay: {} frames ({:.2} s simulated) into {} in {:.2} s ({:.1}x real time); \
@@ -368,6 +376,18 @@ fn same_path(a: &Path, b: &Path) -> bool {
         (Ok(x), Ok(y)) => x == y,
         _ => false,
     }
+}
+
+/// Proves a file can be made at `path` (its folder exists and is writable) without leaving one.
+fn probe_writable(path: &Path) -> std::io::Result<()> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| std::io::Error::other("no file name"))?
+        .to_string_lossy()
+        .into_owned();
+    let probe = path.with_file_name(format!(".{name}.probe-{}", std::process::id()));
+    std::fs::write(&probe, b"")?;
+    std::fs::remove_file(&probe)
 }
 
 /// Writes a file through a temporary name, so a reader never sees half of it.
@@ -429,16 +449,17 @@ impl Kind {
         }
     }
 
-    /// What the recorder subscribes with: best effort for the streams (a reliable reader
-    /// would hold a publisher's send window open, and the node's publishers drop frames rather
-    /// than wait; on one host best effort loses nothing), reliable transient local for
-    /// `/tf_static` (published once, must reach a late recorder). `--reliable`: all reliable.
-    fn record_qos(self, reliable: bool) -> ros2_client::QosProfile {
+    /// What the recorder subscribes with: tf2's QoS by default (reliable; `/tf_static`
+    /// reliable transient local, published once and due to a late recorder too), as README
+    /// says. `--best-effort` for the streams: it never holds a publisher's send window open.
+    fn record_qos(self, best_effort: bool) -> ros2_client::QosProfile {
         use cloth_sim::ros::dds::qos;
         match self {
             Kind::TfStatic => qos::tf_static(),
-            _ if reliable => self.dds_qos(),
-            _ => qos::sensor_data().history(ros2_client::qos::History::KeepLast { depth: 1000 }),
+            _ if best_effort => {
+                qos::sensor_data().history(ros2_client::qos::History::KeepLast { depth: 1000 })
+            }
+            _ => self.dds_qos(),
         }
     }
 
@@ -497,12 +518,14 @@ fn record(ros: &RosArgs, args: &[String], stop: &'static AtomicBool) -> Result<(
     let mut max_messages: Option<u64> = None;
     let mut names: Vec<String> = Vec::new();
     let mut compression = Compression::None;
-    let mut reliable = false;
+    let mut best_effort = false;
     while let Some((a, inline)) = o.next() {
         match a.as_str() {
             "-o" | "--out" => output = Some(o.value(&a, inline)?.into()),
             "--compression" => compression = parse_compression(&o.value(&a, inline)?)?,
-            "--reliable" => reliable = true,
+            "--best-effort" => best_effort = true,
+            // The default now; still accepted.
+            "--reliable" => best_effort = false,
             "--duration" => duration = Some(o.number(&a, inline, 0.0)?),
             "--max-messages" => max_messages = Some(o.number(&a, inline, 1.0)? as u64),
             f if is_flag(f) => return Err(usage(format!("record: unknown option {f}"))),
@@ -549,7 +572,7 @@ fn record(ros: &RosArgs, args: &[String], stop: &'static AtomicBool) -> Result<(
             ))
             .map_err(|e| anyhow!(e))?;
         let topic = dds_topic(&node, &full, kind)?;
-        let qos = Some(kind.record_qos(reliable));
+        let qos = Some(kind.record_qos(best_effort));
         let (tf, skel) = match kind {
             Kind::Skeleton => (
                 None,

@@ -213,6 +213,14 @@ impl TfBuffer {
         self.links.retain(|_, l| l.is_static);
     }
 
+    /// The newest stamp (nanoseconds) of the dynamic frame `frame`, if it has one.
+    pub fn newest_dynamic_ns(&self, frame: &str) -> Option<i64> {
+        self.links
+            .get(strip(frame))
+            .filter(|l| !l.is_static)
+            .and_then(|l| l.samples.back().map(|(ns, _)| *ns))
+    }
+
     /// Number of child frames known.
     pub fn len(&self) -> usize {
         self.links.len()

@@ -1,7 +1,12 @@
-//! Shared helpers of the `node_*` tests: the built `cloth_node` started as a process, and a
-//! `ros2-client` peer in its own participant, on loopback in a private domain. Every wait is
-//! bounded.
+//! The DDS test peer of the `node_*` tests, one copy: the built `cloth_node` started as a
+//! process and a `ros2-client` peer in its own participant, on loopback in a leased private
+//! domain (`support::domain`). Each node runs in a namespace unique to this run, so two runs
+//! (or two tests) never read each other's topics, and diagnostics are read per node. Every wait
+//! is bounded. A test crate using it declares `mod support;` too.
 #![allow(dead_code)]
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -15,6 +20,7 @@ use cloth_sim::ros::dds::qos;
 use cloth_sim::ros::msgs::diagnostic_msgs::DiagnosticArray;
 use cloth_sim::ros::msgs::sensor_msgs::PointCloud2;
 use cloth_sim::ros::msgs::RosMessage;
+use crate::support::Domain;
 use ros2_client::{
     parameters::raw,
     rcl_interfaces::{
@@ -30,22 +36,42 @@ pub const READY_TIMEOUT: Duration = Duration::from_secs(30);
 const CALL_TIMEOUT: Duration = Duration::from_secs(2);
 const CALL_ATTEMPTS: usize = 10;
 
+/// A namespace unique to this run: `/<tag>_p<pid>`.
+pub fn unique_ns(tag: &str) -> String {
+    format!("/{tag}_p{}", std::process::id())
+}
+
 /// The node process; killed on drop if still running.
 pub struct NodeProcess {
     child: Child,
     lines: Arc<Mutex<Vec<String>>>,
     ready: mpsc::Receiver<()>,
+    ns: String,
+    name: String,
 }
 
 impl NodeProcess {
-    /// Starts `cloth_node` in `domain` with `ros_args` after `--ros-args` (none: no block).
-    pub fn start(domain: u16, ros_args: &[&str]) -> NodeProcess {
+    /// Starts `cloth_node` in `domain` with `ros_args` after `--ros-args`. Without a
+    /// `__ns:=` among them the node gets a namespace unique to this run (see [`unique_ns`]).
+    pub fn start(domain: &Domain, ros_args: &[&str]) -> NodeProcess {
+        static N: AtomicUsize = AtomicUsize::new(0);
+        let value = |key: &str| {
+            ros_args
+                .iter()
+                .find_map(|a| a.strip_prefix(key))
+                .map(str::to_string)
+        };
+        let ns = value("__ns:=").unwrap_or_else(|| {
+            unique_ns(&format!("t{}", N.fetch_add(1, Ordering::SeqCst)))
+        });
+        let name = value("__node:=").unwrap_or_else(|| "cloth_sim".into());
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_cloth_node"));
-        if !ros_args.is_empty() {
-            cmd.arg("--ros-args").args(ros_args);
+        cmd.arg("--ros-args").args(ros_args);
+        if value("__ns:=").is_none() {
+            cmd.args(["-r", &format!("__ns:={ns}")]);
         }
         let mut child = cmd
-            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env("ROS_DOMAIN_ID", domain.id.to_string())
             .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
             .env("ROS_LOCALHOST_ONLY", "1")
             .stdout(Stdio::null())
@@ -69,7 +95,29 @@ impl NodeProcess {
             child,
             lines,
             ready,
+            ns,
+            name,
         }
+    }
+
+    /// The node's namespace (`/t0_p123`).
+    pub fn ns(&self) -> &str {
+        &self.ns
+    }
+
+    /// The node's fully qualified name (`/t0_p123/cloth_sim`).
+    pub fn fqn(&self) -> String {
+        format!("{}/{}", self.ns.trim_end_matches('/'), self.name)
+    }
+
+    /// A topic name relative to the node's namespace (`cloth/points` -> `/t0_p123/cloth/points`).
+    pub fn topic(&self, relative: &str) -> String {
+        format!("{}/{relative}", self.ns.trim_end_matches('/'))
+    }
+
+    /// A demo `/tf` frame: the namespace is its prefix (`t0_p123/pelvis`).
+    pub fn frame(&self, joint: &str) -> String {
+        format!("{}/{joint}", self.ns.trim_matches('/'))
     }
 
     /// Blocks until the node logged `cloth_node ready`; panics (with its log) otherwise.
@@ -132,14 +180,15 @@ pub struct Peer {
 }
 
 impl Peer {
-    pub fn new(domain: u16, name: &str) -> Peer {
+    /// A peer node named `<name>_p<pid>` in `domain`.
+    pub fn new(domain: &Domain, name: &str) -> Peer {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .enable_all()
             .build()
             .unwrap();
         let ctx = DdsSettings {
-            domain_id: domain,
+            domain_id: domain.id,
             discovery_range: DiscoveryRange::Localhost,
             ignored_static_peers: None,
         }
@@ -147,7 +196,7 @@ impl Peer {
         .expect("peer context");
         let mut node = ctx
             .new_node(
-                NodeName::new("/", name).unwrap(),
+                NodeName::new("/", &format!("{name}_p{}", std::process::id())).unwrap(),
                 NodeOptions::new().start_parameter_services(false),
             )
             .unwrap();
@@ -224,6 +273,56 @@ impl Peer {
     }
 }
 
+/// Waits (bounded) until `sub` has matched a publisher: only then can a reliable, volatile
+/// reader tell that nothing was sent. False on timeout.
+pub fn wait_matched<M: 'static>(peer: &Peer, sub: &Subscription<M>, timeout: Duration) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < timeout {
+        if sub.get_publisher_count(&peer.node) > 0 {
+            return true;
+        }
+        thread::sleep(Duration::from_millis(10));
+    }
+    false
+}
+
+/// The next status of the node `fqn` on `/diagnostics` (other nodes publish there too) for
+/// which `pred` holds, within `timeout`, as key -> value.
+pub fn node_diag(
+    sub: &Subscription<DiagnosticArray>,
+    fqn: &str,
+    timeout: Duration,
+    mut pred: impl FnMut(&HashMap<String, String>) -> bool,
+) -> Option<HashMap<String, String>> {
+    let name = format!("{fqn}:");
+    let start = Instant::now();
+    while start.elapsed() < timeout {
+        let Some(d) = next(sub, timeout.saturating_sub(start.elapsed())) else {
+            break;
+        };
+        for s in d.status.iter().filter(|s| s.name.starts_with(&name)) {
+            let values: HashMap<String, String> = s
+                .values
+                .iter()
+                .map(|kv| (kv.key.clone(), kv.value.clone()))
+                .collect();
+            if pred(&values) {
+                return Some(values);
+            }
+        }
+    }
+    None
+}
+
+/// A diagnostics counter as a number (panics, naming it, when it is missing or not one).
+pub fn count(values: &HashMap<String, String>, key: &str) -> u64 {
+    values
+        .get(key)
+        .unwrap_or_else(|| panic!("diagnostics lack {key}"))
+        .parse()
+        .unwrap_or_else(|e| panic!("{key}: {e}"))
+}
+
 /// The next message of `sub` within `timeout`.
 pub fn next<M: 'static + serde::de::DeserializeOwned>(
     sub: &Subscription<M>,
@@ -288,15 +387,6 @@ pub fn all_finite(cloud: &PointCloud2) -> bool {
     ["x", "y", "z"]
         .iter()
         .all(|f| field(cloud, f).iter().all(|v| v.is_finite()))
-}
-
-/// A diagnostics value by key.
-pub fn diag_value<'a>(d: &'a DiagnosticArray, key: &str) -> Option<&'a str> {
-    d.status
-        .iter()
-        .flat_map(|s| s.values.iter())
-        .find(|kv| kv.key == key)
-        .map(|kv| kv.value.as_str())
 }
 
 /// The parameter as a wire `Parameter`.

@@ -189,10 +189,12 @@ def main() -> int:
                 from tf2_msgs.msg import TFMessage
 
                 transforms = []
+                # As the node's demo names them: the namespace is the frames' prefix.
+                prefix = f"{ns.strip('/')}/" if ns else ""
                 for name in fixtures.CANONICAL:
                     rot, pos = sample.joints[name]
                     tr = TransformStamped()
-                    tr.header.stamp, tr.header.frame_id, tr.child_frame_id = stamp, "world", name
+                    tr.header.stamp, tr.header.frame_id, tr.child_frame_id = stamp, "world", prefix + name
                     tr.transform.translation.x, tr.transform.translation.y, tr.transform.translation.z = (
                         float(pos[0]), float(pos[1]), float(pos[2]))
                     q = fixtures.quat_xyzw(rot)

@@ -1,7 +1,7 @@
 """test_demo_snapshot.py: the one-command demo, headless: launch_scripts/demo.sh (cloth_node on the demo dancer + visualise.py --snapshot), and check_snapshot.py finds the node's skirt in the picture.
 
-Needs the built node (run_tests.sh builds it) and the venv; DDS on loopback in its own domain
-(CLOTH_SIM_DEMO_TEST_DOMAIN, default 75).
+Needs the built node (run_tests.sh builds it) and the venv; DDS on loopback in the module's leased
+domain (conftest.py).
 """
 
 import os
@@ -17,18 +17,16 @@ DEMO = REPO / "launch_scripts" / "demo.sh"
 CHECK = REPO / "tests" / "python" / "check_snapshot.py"
 NODE = REPO / "target" / "release" / "cloth_node"
 CLOTH_RGB = "0.86,0.18,0.24"  # the node's cloth colour (its mesh marker's)
-DOMAIN = os.environ.get("CLOTH_SIM_DEMO_TEST_DOMAIN", "75")
 
-pytestmark = pytest.mark.skipif(
-    "FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ, reason="source launch_scripts/env.sh first")
+pytestmark = pytest.mark.usefixtures("ros_env")
 
 
-def test_demo_sh_snapshot_shows_the_skirt_and_stops_the_node(tmp_path):
+def test_demo_sh_snapshot_shows_the_skirt_and_stops_the_node(tmp_path, ros_domain):
     if not NODE.is_file():
         pytest.fail(f"{NODE} is not built: run `cargo build --release --bin cloth_node`")
     png = tmp_path / "demo.png"
     ns = f"/snap_test_{os.getpid()}"
-    env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN, CLOTH_SIM_NS=ns, MPLBACKEND="Agg")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain), CLOTH_SIM_NS=ns, MPLBACKEND="Agg")
     r = subprocess.run(["bash", str(DEMO), "--snapshot", str(png), "--frames", "60", "--timeout", "30"],
                        env=env, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]

@@ -1,7 +1,7 @@
 """test_end_to_end.py: pytest round trips over DDS: fake publisher -> visualise.py --snapshot -> check_snapshot.py, and the failure paths.
 
-Run after `source launch_scripts/env.sh` with a private ROS_DOMAIN_ID:
-    ROS_DOMAIN_ID=41 .venv/bin/python -m pytest tests/python -q
+Run after `source launch_scripts/env.sh`: the module's processes inherit its leased domain (conftest.py):
+    .venv/bin/python -m pytest tests/python -q
 Every subprocess is bounded by a timeout.
 """
 
@@ -18,8 +18,7 @@ VISUALISE = REPO / "launch_scripts" / "visualise.py"
 FAKE = REPO / "tests" / "python" / "fake_cloth_publisher.py"
 CHECK = REPO / "tests" / "python" / "check_snapshot.py"
 
-pytestmark = pytest.mark.skipif(
-    "FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ, reason="source launch_scripts/env.sh first")
+pytestmark = pytest.mark.usefixtures("ros_env")
 
 
 def run(*args, timeout=60):
@@ -29,6 +28,7 @@ def run(*args, timeout=60):
 @pytest.fixture
 def publisher(request):
     ns, *extra = request.param
+    ns = f"{ns}_p{os.getpid()}"  # unique to this run
     proc = subprocess.Popen([PY, str(FAKE), "--ns", ns, "--seconds", "40", *extra],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     yield ns

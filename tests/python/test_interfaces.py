@@ -10,7 +10,7 @@ import pytest
 HERE = Path(__file__).resolve().parent
 
 
-@pytest.mark.skipif("FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ, reason="source launch_scripts/env.sh first")
+@pytest.mark.usefixtures("ros_env")
 def test_built_types_round_trip_through_rclpy():
     r = subprocess.run([sys.executable, str(HERE / "check_interfaces.py"), "--timeout", "20"],
                        capture_output=True, text=True, timeout=60)

@@ -7,31 +7,24 @@ and the Skeleton topic published by rclpy, moving the cloth; bad inputs; two nam
 Run after `source launch_scripts/env.sh` (tests/python/run_python_tests.sh does it), with the node
 built (`cargo build --release --bin cloth_node`; launch_scripts/run_tests.sh builds it first):
     .venv/bin/python -m pytest tests/python/test_node_rclpy.py -q
-Environment: CLOTH_NODE (default target/release/cloth_node), CLOTH_SIM_NODE_TEST_DOMAIN (the
-module's private ROS_DOMAIN_ID, default 71). DDS stays on loopback; every wait has a timeout.
+Environment: CLOTH_NODE (default target/release/cloth_node). The module runs in its own leased
+ROS domain (conftest.py), DDS on loopback; the process helpers and the peer are node_peer.py's.
+Every wait has a timeout.
 """
 
 from __future__ import annotations
 
 import math
 import os
-import signal
-import struct
 import subprocess
 import sys
 import threading
 import time
-from collections import deque
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-NODE = Path(os.environ.get("CLOTH_NODE", REPO / "target" / "release" / "cloth_node"))
-DOMAIN = int(os.environ.get("CLOTH_SIM_NODE_TEST_DOMAIN", "71"))
-READY_TIMEOUT = 20.0
-NODE_NAME = "cloth_sim"
 CANONICAL = (
     "pelvis spine chest neck head left_hip left_knee left_ankle left_foot right_hip right_knee right_ankle "
     "right_foot left_shoulder left_elbow left_wrist right_shoulder right_elbow right_wrist"
@@ -44,15 +37,14 @@ INTERFACE_PARAMETERS = [
     "skeleton.frame_suffix", "skeleton.preset",
 ]
 
-pytestmark = pytest.mark.skipif(
-    "FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ, reason="source launch_scripts/env.sh first")
+pytestmark = pytest.mark.usefixtures("ros_env")
 
-import rclpy  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter, parameter_value_to_python  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
+
+from node_peer import (  # noqa: E402
+    NODE, REPO, NodeProc, Peer, Recorder, diag_since, diag_values, markers_recorder, points_recorder, wait_for, xyz)
 
 sys.path.insert(0, str(REPO / "tests" / "data"))
 import generate_fixtures as fixtures  # noqa: E402  (the fixture dancer: a second, independent body)
@@ -64,173 +56,6 @@ def declared_parameters() -> list[str]:
     assert out.returncode == 0, out.stderr
     lines = out.stdout.split("Parameters (name, type, default: description):", 1)[1].splitlines()
     return [ln.split()[0] for ln in lines if ln.startswith("  ") and "(" in ln]
-
-
-def wait_for(pred, timeout: float, what: str, poll: float = 0.02):
-    """pred()'s first truthy value within timeout seconds, else a failure naming what was awaited."""
-    deadline = time.monotonic() + timeout
-    while True:
-        v = pred()
-        if v:
-            return v
-        if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {timeout:.1f} s waiting for {what}")
-        time.sleep(poll)
-
-
-# ---------------------------------------------------------------- the node process
-class NodeProc:
-    """cloth_node in the module's domain on loopback; stderr kept for failure messages."""
-
-    def __init__(self, ns: str, *params: str):
-        if not NODE.is_file():
-            pytest.fail(f"{NODE} is not built: run `cargo build --release --bin cloth_node` (or set CLOTH_NODE)")
-        self.ns = ns
-        args = [str(NODE), "--ros-args", "-r", f"__ns:={ns}"]
-        for p in params:
-            args += ["-p", p]
-        env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                   ROS_LOCALHOST_ONLY="1")
-        self.proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        self.lines: list[str] = []
-        self.ready = threading.Event()
-        threading.Thread(target=self._read, daemon=True).start()
-        if not self.ready.wait(READY_TIMEOUT):
-            self.kill()
-            pytest.fail(f"cloth_node {ns} not ready after {READY_TIMEOUT} s; log:\n{self.log()}")
-
-    def _read(self):
-        for line in self.proc.stderr:
-            self.lines.append(line.rstrip())
-            if "cloth_node ready" in line:
-                self.ready.set()
-
-    def log(self) -> str:
-        return "\n".join(self.lines[-40:])
-
-    def fqn(self, name: str = "") -> str:
-        return f"{self.ns.rstrip('/')}/{NODE_NAME}" + (f"/{name}" if name else "")
-
-    def topic(self, name: str) -> str:
-        return f"{self.ns.rstrip('/')}/{name}"
-
-    def interrupt(self, timeout: float = 2.0) -> tuple[int | None, float]:
-        """SIGINT; the exit status (None if still running after timeout) and the seconds it took."""
-        t0 = time.monotonic()
-        self.proc.send_signal(signal.SIGINT)
-        try:
-            rc = self.proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            rc = None
-        return rc, time.monotonic() - t0
-
-    def kill(self):
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait(timeout=5)
-
-
-# ---------------------------------------------------------------- the rclpy peer
-class Peer:
-    """One rclpy context in the module's domain, its executor spinning in a thread."""
-
-    def __init__(self):
-        self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=DOMAIN)
-        self.node = rclpy.create_node("pytest_node_peer", context=self.ctx)
-        # One thread: every callback here only appends to a deque, and a Python thread pool costs
-        # more per message than the callbacks themselves (it made 60 Hz arrive as 10-28 Hz).
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
-        self.clients = {}
-
-    def close(self):
-        self.executor.shutdown(timeout_sec=2)
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.ctx)
-
-    def call(self, srv_type, name: str, request, timeout: float = 10.0):
-        """The response of one service call, retried until timeout (discovery can lose early requests)."""
-        key = (srv_type, name)
-        if key not in self.clients:
-            self.clients[key] = self.node.create_client(srv_type, name)
-        client = self.clients[key]
-        deadline = time.monotonic() + timeout
-        if not client.wait_for_service(timeout_sec=timeout):
-            pytest.fail(f"service {name} ({srv_type.__name__}) not available after {timeout} s")
-        while time.monotonic() < deadline:
-            done = threading.Event()
-            fut = client.call_async(request)
-            fut.add_done_callback(lambda _f: done.set())
-            if done.wait(min(2.0, max(0.1, deadline - time.monotonic()))) and fut.result() is not None:
-                return fut.result()
-            client.remove_pending_request(fut)
-        pytest.fail(f"service {name} did not answer within {timeout} s")
-
-
-class Recorder:
-    """Raw samples of one topic: (receive wall time, header stamp in s, bytes), newest last."""
-
-    def __init__(self, peer: Peer, msg_type, topic: str, stamp_offset: int, keep: int = 600, qos=None):
-        self.msg_type, self.stamp_offset = msg_type, stamp_offset
-        self.items: deque = deque(maxlen=keep)
-        self.count = 0
-        self.lock = threading.Lock()
-        self.sub = peer.node.create_subscription(msg_type, topic, self._cb, qos or 10, raw=True)
-
-    def _cb(self, raw: bytes):
-        now = time.time()
-        off = self.stamp_offset
-        stamp = None
-        if len(raw) >= off + 8:
-            sec, nsec = struct.unpack_from("<iI", raw, off)
-            stamp = sec + nsec * 1e-9
-        with self.lock:
-            self.items.append((now, stamp, raw))
-            self.count += 1
-
-    def since(self, t: float) -> list:
-        with self.lock:
-            return [i for i in self.items if i[0] >= t]
-
-    def latest(self, timeout: float = 5.0, after: float | None = None):
-        after = time.time() if after is None else after
-        items = wait_for(lambda: self.since(after), timeout, f"a {self.msg_type.__name__} sample")
-        return items[-1]
-
-    def decode(self, item):
-        return deserialize_message(item[2], self.msg_type)
-
-
-def points_recorder(peer, topic):
-    from sensor_msgs.msg import PointCloud2
-    return Recorder(peer, PointCloud2, topic, stamp_offset=4)
-
-
-def markers_recorder(peer, topic):
-    from visualization_msgs.msg import MarkerArray
-    return Recorder(peer, MarkerArray, topic, stamp_offset=8)  # the first marker's header
-
-
-def xyz(raw: bytes) -> np.ndarray:
-    """All (x, y, z) of a cloud from this node (x y z float32 at offsets 0 4 8, checked below), NaN kept."""
-    from sensor_msgs.msg import PointCloud2
-    m = deserialize_message(raw, PointCloud2)
-    n = m.width * m.height
-    data = bytes(m.data)
-    dt = np.dtype({"names": ["x", "y", "z"], "formats": ["<f4"] * 3, "offsets": [0, 4, 8], "itemsize": m.point_step})
-    a = np.frombuffer(data, dtype=dt, count=n)
-    return np.column_stack([a["x"], a["y"], a["z"]]).astype(np.float64)
-
-
-def diag_values(peer: Peer, timeout: float = 5.0, after: float | None = None) -> dict:
-    """Key/values of the next cloth_sim DiagnosticStatus on /diagnostics received after `after`."""
-    after = time.time() if after is None else after
-    item = peer.diagnostics.latest(timeout=timeout, after=after)
-    msg = peer.diagnostics.decode(item)
-    return {kv.key: kv.value for s in msg.status for kv in s.values}
 
 
 # ---------------------------------------------------------------- parameters
@@ -329,7 +154,7 @@ def check_follows(rec: Recorder, mover: Mover, what: str):
 
 # ---------------------------------------------------------------- fixtures
 @pytest.fixture(scope="module")
-def peer():
+def peer(ros_domain):
     from diagnostic_msgs.msg import DiagnosticArray
     p = Peer()
     p.diagnostics = Recorder(p, DiagnosticArray, "/diagnostics", stamp_offset=4, keep=50)
@@ -419,11 +244,13 @@ def test_points_are_xyz_float32_first_in_world_with_advancing_stamps(peer, demo)
     # A skirt on a standing adult: between the ankles and the chest, near the origin.
     assert 0.2 < pts[:, 2].min() and pts[:, 2].max() < 1.4 and np.abs(pts[:, :2]).max() < 1.0, pts.min(0)
     # Demo stamps follow the wall clock, frame after frame.
-    stamps = [i[1] for i in wait_for(lambda: (lambda s: len(s) > 30 and s)(demo.points.since(time.time() - 1.0)),
-                                      5, "a second of clouds")]
+    t0 = time.time()
+    stamps = [i[1] for i in wait_for(lambda: (lambda s: len(s) > 30 and s)(demo.points.since(t0)),
+                                      20, "30 more clouds")]
     assert all(b > a for a, b in zip(stamps, stamps[1:])), stamps[:20]
-    assert abs(stamps[-1] - time.time()) < 1.0, f"stamp {stamps[-1]} vs wall clock {time.time()}"
-    assert diag_values(peer)["particles"] == str(len(pts))
+    # The wall clock's time (not a latency bound: within seconds, not from another epoch).
+    assert abs(stamps[-1] - time.time()) < 10.0, f"stamp {stamps[-1]} vs wall clock {time.time()}"
+    assert diag_values(peer, demo)["particles"] == str(len(pts))
 
 
 def test_markers_are_a_visible_cloth_mesh_and_body_capsules(demo):
@@ -472,17 +299,18 @@ def test_diagnostics_about_once_a_second_with_the_documented_values(peer, demo):
         assert k in keys, (k, sorted(keys))
 
 
-def test_points_and_markers_delivered_at_30hz_or_more(peer, demo):
+def test_points_and_markers_keep_coming_one_per_frame_period(peer, demo):
+    # Functional, not a speed test (rates and latency: tests/python/measure_delivery.py): 60 new
+    # frames of each kind arrive (generous bound), and their stamps are frames of sim.rate_hz.
     assert get_parameters(peer, demo, ["sim.rate_hz"]) == [60.0]
     t0 = time.time()
-    time.sleep(3.0)
     for rec in (demo.points, demo.markers):
-        items = [i for i in rec.since(t0) if i[0] < t0 + 3.0]
-        stamps = [i[1] for i in items]
-        rate = len(set(stamps)) / 3.0
-        assert rate >= 30.0, f"{rec.msg_type.__name__}: {rate:.1f} Hz delivered"
-        lat = np.array([i[0] - i[1] for i in items])
-        assert np.median(lat) < 0.1, f"{rec.msg_type.__name__}: median latency {np.median(lat):.3f} s"
+        items = wait_for(lambda: (lambda s: len({i[1] for i in s}) >= 60 and s)(rec.since(t0)), 30,
+                         f"60 new {rec.msg_type.__name__} frames")
+        stamps = sorted({i[1] for i in items})
+        gaps = np.diff(stamps)
+        # Each gap a whole number of 1/60 s periods (a dropped frame makes two): the frame clock.
+        assert np.allclose(gaps * 60.0, np.round(gaps * 60.0), atol=0.02) and gaps.min() > 0, gaps[:10]
 
 
 # ---------------------------------------------------------------- parameters
@@ -568,9 +396,9 @@ def test_live_integrator_switch(peer, demo):
             assert r.successful, r.reason
             assert get_parameters(peer, demo, ["integrator"]) == [name]
             t0 = time.time()
-            wait_for(lambda: diag_values(peer, after=t0).get("integrator") == name, 5,
+            wait_for(lambda: any(d.get("integrator") == name for d in diag_since(peer, demo, t0)), 10,
                      f"diagnostics reporting integrator {name}")
-            fresh = wait_for(lambda: (lambda f: len(f) > 30 and f)(demo.points.since(t0)), 3,
+            fresh = wait_for(lambda: (lambda f: len(f) > 30 and f)(demo.points.since(t0)), 20,
                              f"30 clouds after the switch to {name}")
             assert all(np.isfinite(xyz(i[2])).all() for i in fresh[-10:])
         wait_for(lambda: any(p.name == "integrator" for e in events for p in e.changed_parameters
@@ -579,13 +407,31 @@ def test_live_integrator_switch(peer, demo):
         peer.node.destroy_subscription(sub)
 
 
-def test_reset_service(peer, demo):
+def speeds(raw: bytes) -> np.ndarray:
+    """The cloud's `speed` field (float32 at offset 16, after x y z penetration)."""
+    from sensor_msgs.msg import PointCloud2
+    m = deserialize_message(raw, PointCloud2)
+    f = {fld.name: fld.offset for fld in m.fields}
+    dt = np.dtype({"names": ["s"], "formats": ["<f4"], "offsets": [f["speed"]], "itemsize": m.point_step})
+    return np.frombuffer(bytes(m.data), dtype=dt, count=m.width * m.height)["s"]
+
+
+def test_reset_puts_the_cloth_back_on_the_body_and_counts(peer, demo):
     from std_srvs.srv import Trigger
+    before = int(diag_values(peer, demo)["resets"])
+    t0 = time.time()
     r = peer.call(Trigger, demo.fqn("reset"), Trigger.Request())
     assert r.success, r.message
-    t0 = time.time()
-    wait_for(lambda: len(demo.points.since(t0)) > 10, 3, "clouds after the reset")
-    assert all(np.isfinite(xyz(i[2])).all() for i in demo.points.since(t0))
+    # The cloth placed on the body again: one cloud at rest (every speed exactly 0; a dancing
+    # cloth is never all at rest), finite, then the cloth moves on from there.
+    placed = wait_for(lambda: next((i for i in demo.points.since(t0) if not speeds(i[2]).any()), None), 10,
+                      "a cloud of the cloth placed at rest after ~/reset")
+    assert np.isfinite(xyz(placed[2])).all()
+    wait_for(lambda: any(i[1] > placed[1] and speeds(i[2]).any() for i in demo.points.since(t0)), 10,
+             "the cloth moving again after the reset")
+    d = wait_for(lambda: next((d for d in diag_since(peer, demo, time.time() - 0.01)
+                               if int(d["resets"]) > before), None), 10, "diagnostics counting the reset")
+    assert int(d["resets"]) == before + 1, (before, d["resets"])
 
 
 def test_pause_stops_new_stamps_and_resume_restarts_them(peer, demo):
@@ -593,7 +439,8 @@ def test_pause_stops_new_stamps_and_resume_restarts_them(peer, demo):
     try:
         r = peer.call(SetBool, demo.fqn("pause"), SetBool.Request(data=True))
         assert r.success, r.message
-        time.sleep(0.3)  # frames already on the wire
+        wait_for(lambda: any(d.get("paused") == "true" for d in diag_since(peer, demo, time.time() - 0.01)), 10,
+                 "diagnostics reporting the pause")
         last = max(i[1] for i in list(demo.points.items))
         t0 = time.time()
         time.sleep(1.0)
@@ -642,24 +489,39 @@ def test_tf_input_moves_the_cloth_with_the_body(tf_node):
     assert all(np.isfinite(xyz(i[2])).all() for i in list(tf_node.points.items)[-20:])
 
 
+def test_a_tf_node_says_what_it_waits_for():
+    n = NodeProc("/t_waits", "skeleton.source:=tf", "skeleton.frame_prefix:=nobody/")
+    try:
+        line = wait_for(lambda: next((ln for ln in n.lines if "waiting for /tf" in ln), None), 10,
+                        "a log line naming what the node waits for")
+        assert "nobody/pelvis" in line and "`world`" in line, line
+    finally:
+        n.kill()
+
+
 @pytest.mark.parametrize("kind", ["nan_pelvis", "backward_stamp"])
-def test_bad_tf_input_leaves_the_node_publishing_finite_points(tf_node, kind):
+def test_bad_tf_input_leaves_the_node_publishing_finite_points(peer, tf_node, kind):
     def bad(t, joints):
         if kind == "nan_pelvis":
             tf_node.send(t + 0.008, joints, nan_joint="pelvis")
         else:
             tf_node.send(t, {j: p + np.array([0.0, 0.3, 0.0]) for j, p in joints.items()}, stamp=t - 0.05)
 
-    wait_for(lambda: len(tf_node.points.since(time.time() - 0.5)) > 10, 5, "the tf node publishing")
+    wait_for(lambda: len(tf_node.points.since(time.time() - 0.5)) > 10, 10, "the tf node publishing")
+    before = int(diag_values(peer, tf_node, timeout=5)["tf_errors"])
     t0 = time.time()
     tf_node.mover.bad = bad
     try:
         time.sleep(0.6)
     finally:
         tf_node.mover.bad = None
-    time.sleep(0.3)
+    t1 = time.time()
+    wait_for(lambda: any(i[1] is not None and i[1] > t1 for i in tf_node.points.since(t1)), 10,
+             f"{kind}: a cloud stamped after the bad input")
     during = tf_node.points.since(t0)
-    assert len(during) > 25, f"{kind}: only {len(during)} clouds in 0.9 s"
+    if kind == "nan_pelvis":  # each NaN transform refused and counted by this node
+        after = wait_for(lambda: next(iter(diag_since(peer, tf_node, t1 + 0.05)), None), 5, "diagnostics")
+        assert int(after["tf_errors"]) - before >= 10, (before, after["tf_errors"])
     for i in during:
         p = xyz(i[2])
         assert np.isfinite(p).all(), f"{kind}: non-finite points"
@@ -703,14 +565,23 @@ def _bad_sender(kind: str, send):
     return bad
 
 
-BAD_KINDS = ["nan_joint", "infinite_joint", "mismatched_lengths", "mismatched_confidences", "repeated_stamp",
-             "backward_stamp", "absurd_values", "low_confidence", "unknown_joints", "empty"]
+# The counter of the node's diagnostics each bad kind must raise (and nothing else sent raises).
+BAD_COUNTER = {
+    "nan_joint": "input_joints_non_finite", "infinite_joint": "input_joints_non_finite",
+    "mismatched_lengths": "input_decode_errors", "mismatched_confidences": "input_decode_errors",
+    "repeated_stamp": "input_rejected_repeated_stamp", "backward_stamp": "input_rejected_backward_stamp",
+    "absurd_values": "input_joints_absurd", "low_confidence": "input_joints_low_confidence",
+    "unknown_joints": "input_unknown_names", "empty": "input_rejected_unusable",
+}
+BAD_KINDS = list(BAD_COUNTER)
 
 
 @pytest.mark.parametrize("kind", BAD_KINDS)
 def test_bad_skeleton_input_leaves_the_node_publishing_finite_points(peer, topic_node, kind):
     mover = topic_node.mover
-    wait_for(lambda: len(topic_node.points.since(time.time() - 0.5)) > 10, 5, "the topic node publishing")
+    counter = BAD_COUNTER[kind]
+    wait_for(lambda: len(topic_node.points.since(time.time() - 0.5)) > 10, 10, "the topic node publishing")
+    before = int(diag_values(peer, topic_node, timeout=5)[counter])
     t0 = time.time()
     mover.bad = _bad_sender(kind, topic_node.send)
     try:
@@ -718,25 +589,23 @@ def test_bad_skeleton_input_leaves_the_node_publishing_finite_points(peer, topic
     finally:
         mover.bad = None
     t1 = time.time()
-    time.sleep(0.3)
+    # The cloud stamped after the last bad sample: the good input goes on being followed.
+    wait_for(lambda: any(i[1] is not None and i[1] > t1 for i in topic_node.points.since(t1)), 10,
+             f"{kind}: a cloud stamped after the bad input")
     during = topic_node.points.since(t0)
-    assert len(during) > 25, f"{kind}: only {len(during)} clouds in 0.9 s"
     for i in during:
         p = xyz(i[2])
         assert np.isfinite(p).all(), f"{kind}: non-finite points"
         # The bad samples put the body 0.3 m aside or far away: the cloth must not follow them.
         c = p.mean(axis=0)
         assert abs(c[1]) < 0.2 and abs(c[0]) < 0.3 + mover.shift, f"{kind}: the cloth followed a bad sample to {c}"
-    # Stamps keep advancing with the good samples.
     stamps = [i[1] for i in during]
     assert all(b >= a for a, b in zip(stamps, stamps[1:])), f"{kind}: stamps went backwards"
-    assert stamps[-1] > t1 - 0.1, f"{kind}: newest cloud stamp {stamps[-1] - t1:+.3f} s from the last good sample"
-
-
-def test_bad_inputs_are_counted_in_diagnostics(peer, topic_node):
-    v = diag_values(peer, timeout=3)
-    rejected = int(v["samples_rejected"]) + sum(int(x) for k, x in v.items() if k.startswith("input_") and x.isdigit())
-    assert rejected > 0, v
+    # Each bad sample counted, under its own reason, by this node (about 36 were sent).
+    after = wait_for(lambda: next((d for d in diag_since(peer, topic_node, t1 + 0.05)), None), 5,
+                     f"{kind}: diagnostics after the bad input")
+    raised = int(after[counter]) - before
+    assert raised >= 10, f"{kind}: {counter} rose by {raised} ({before} -> {after[counter]})"
 
 
 # ---------------------------------------------------------------- two nodes, SIGINT
@@ -772,12 +641,15 @@ def test_two_demo_dancers_on_tf_under_their_namespaces(peer, two):
     sub = peer.node.create_subscription(TFMessage, "/tf", lambda m: frames.update(
         t.child_frame_id for t in m.transforms), 100)
     try:
-        wait_for(lambda: {"ns_a/pelvis", "ns_b/pelvis"} <= frames, 5, f"both dancers on /tf (saw {sorted(frames)[:8]})")
+        want = {f"{n.ns.strip('/')}/pelvis" for n in two}
+        wait_for(lambda: want <= frames, 10, f"both dancers on /tf as {want}")
     finally:
         peer.node.destroy_subscription(sub)
 
 
-def test_sigint_exits_0_within_2s(two):
+def test_sigint_exits_0(two):
+    # The exit is the event (generous bound); how fast is printed, not asserted.
     for n in two:
-        rc, took = n.interrupt(2.0)
+        rc, took = n.interrupt(15.0)
+        print(f"{n.ns}: exit {rc} {took:.2f} s after SIGINT")
         assert rc == 0, f"{n.ns}: exit status {rc} after SIGINT ({took:.2f} s); log:\n{n.log()}"

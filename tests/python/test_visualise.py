@@ -226,3 +226,12 @@ def test_raw_markers_fall_back_to_rclpy_and_report_garbage():
     st = v.State()
     st.on_markers_raw(b"\x00\x01\x00\x00" + bytes(3))
     assert "markers" in st.errors and st.snapshot().shapes == []
+
+
+def test_a_namespace_gives_the_demo_frames_prefix_as_the_node_names_them():
+    # cloth_node in /dancer (no frame prefix set) publishes dancer/pelvis: --ns alone must find it.
+    assert v.parse_args(["--ns", "/dancer"]).joint_prefix == "dancer/"
+    assert v.parse_args(["--ns", "dancer/"]).joint_prefix == "dancer/"
+    assert v.parse_args([]).joint_prefix == ""
+    assert v.parse_args(["--ns", "/dancer", "--joint-prefix", ""]).joint_prefix == ""
+    assert v.parse_args(["--ns", "/d", "--joint-prefix", "h1_"]).joint_prefix == "h1_"

@@ -1,10 +1,12 @@
 //! Shared helpers for the `cloth_replay` tests: running the binary, scratch folders, test
-//! bags written with our own writer, and the Python `rosbags` check.
+//! bags written with our own writer, and the Python `rosbags` check. The root, scratch folders
+//! and the Python are `support`'s (a test crate using this declares `mod support;` too).
 #![allow(dead_code)]
+
+pub use crate::support::{python, root, scratch, Scratch};
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use cloth_sim::bag::{BagWriter, QosProfile, TopicSpec, WriterOptions};
 use cloth_sim::ros::msgs::builtin_interfaces::Time;
@@ -15,27 +17,9 @@ use cloth_sim::ros::msgs::{to_cdr_bytes, RosMessage};
 use cloth_sim::skeleton::demo::HulaDancer;
 use cloth_sim::skeleton::Joint;
 
-/// The repository root.
-pub fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
 /// A committed fixture bag (`tests/data/NAME`).
 pub fn fixture(name: &str) -> PathBuf {
     root().join("tests/data").join(name)
-}
-
-/// A fresh, empty scratch folder under the target dir, unique per call.
-pub fn scratch(tag: &str) -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let dir = root().join("target/tmp").join(format!(
-        "replay-{tag}-{}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 /// The `cloth_replay` command.
@@ -162,36 +146,6 @@ pub fn dancer_bag(path: &Path, rate: f64, seconds: f64) -> PathBuf {
         &[("/tf", TFMessage::TYPE_NAME, TFMessage::definition())],
         &msgs,
     )
-}
-
-/// The Python with `rosbags`, or `None` (after failing under CI) when there is none:
-/// `.venv/bin/python` at the root, else `$CLOTH_SIM_PYTHON`.
-pub fn python() -> Option<PathBuf> {
-    let venv = root().join(".venv/bin/python");
-    let candidate = if venv.exists() {
-        Some(venv)
-    } else {
-        std::env::var_os("CLOTH_SIM_PYTHON")
-            .filter(|p| !p.is_empty())
-            .map(PathBuf::from)
-    };
-    let problem = match &candidate {
-        None => "no .venv/bin/python and CLOTH_SIM_PYTHON is not set".to_string(),
-        Some(py) => match Command::new(py).args(["-c", "import rosbags"]).output() {
-            Ok(o) if o.status.success() => return candidate,
-            Ok(o) => format!(
-                "{} cannot import rosbags: {}",
-                py.display(),
-                String::from_utf8_lossy(&o.stderr).trim()
-            ),
-            Err(e) => format!("{} does not run: {e}", py.display()),
-        },
-    };
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("the rosbags check needs Python with rosbags under CI: {problem} (run launch_scripts/setup_python.sh)");
-    }
-    eprintln!("SKIPPED rosbags check: {problem}");
-    None
 }
 
 /// `tests/python/rosbags_read_check.py BAG` as JSON.
