@@ -1,7 +1,9 @@
 //! `LOCALHOST` discovery over real DDS: a peer on this host is found, and everything it
 //! learns about our endpoints points at the loopback interface only.
 //!
-//! Domain 42, every wait under a timeout.
+//! A leased private domain per test (`support::domain`), every wait under a timeout.
+
+mod support;
 
 use std::time::{Duration, Instant};
 
@@ -11,9 +13,9 @@ use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
 
 const DISCOVERY_TIMEOUT: Duration = Duration::from_secs(20);
 
-fn localhost_context() -> ros2_client::Context {
+fn localhost_context(domain: &support::Domain) -> ros2_client::Context {
     DdsSettings {
-        domain_id: 42,
+        domain_id: domain.id,
         discovery_range: DiscoveryRange::Localhost,
         ignored_static_peers: None,
     }
@@ -23,8 +25,9 @@ fn localhost_context() -> ros2_client::Context {
 
 #[test]
 fn localhost_range_advertises_only_loopback_and_delivers() {
-    let ours = localhost_context();
-    let peer = localhost_context();
+    let domain = support::domain();
+    let ours = localhost_context(&domain);
+    let peer = localhost_context(&domain);
     let mut node = ours
         .new_node(
             NodeName::new("/dds_test", "loopback_probe").unwrap(),
@@ -85,8 +88,9 @@ fn localhost_range_advertises_only_loopback_and_delivers() {
 /// at once as counted drops instead of waiting.
 #[test]
 fn full_window_drops_and_counts_instead_of_blocking() {
-    let ours = localhost_context();
-    let peer = localhost_context();
+    let domain = support::domain();
+    let ours = localhost_context(&domain);
+    let peer = localhost_context(&domain);
     let mut node = ours
         .new_node(
             NodeName::new("/dds_test", "window_probe").unwrap(),
@@ -146,7 +150,8 @@ fn full_window_drops_and_counts_instead_of_blocking() {
 /// acknowledge, and the writer would refuse every write after the first `window`.)
 #[test]
 fn own_tf_subscription_does_not_stall_the_tf_publisher() {
-    let ctx = localhost_context();
+    let domain = support::domain();
+    let ctx = localhost_context(&domain);
     let mut node = ctx
         .new_node(
             NodeName::new("/dds_test", "tf_self_probe").unwrap(),

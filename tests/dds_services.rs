@@ -2,7 +2,10 @@
 //! gets, describes and sets parameters on a [`ParameterServer`], sees a rejection reason and
 //! the value unchanged, receives `/parameter_events`, and calls `~/reset` and `~/pause`.
 //!
-//! Loopback only, domain 42, every wait under a timeout.
+//! Loopback only, a leased private domain per test (`support::domain`), every wait under a
+//! timeout.
+
+mod support;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
@@ -31,8 +34,10 @@ use ros2_client::{
     ServiceTypeName,
 };
 
-const DOMAIN: u16 = 42;
-const NAMESPACE: &str = "/dds_test";
+/// The nodes' namespace, unique to this run.
+fn namespace() -> String {
+    format!("/dds_test_p{}", std::process::id())
+}
 /// Longest any one test may take.
 const TEST_TIMEOUT: Duration = Duration::from_secs(60);
 /// One service call attempt; discovery may lose the first request, so calls are retried.
@@ -40,9 +45,9 @@ const TEST_TIMEOUT: Duration = Duration::from_secs(60);
 const CALL_TIMEOUT: Duration = Duration::from_secs(2);
 const CALL_ATTEMPTS: usize = 8;
 
-fn context() -> Context {
+fn context(domain: u16) -> Context {
     DdsSettings {
-        domain_id: DOMAIN,
+        domain_id: domain,
         discovery_range: DiscoveryRange::Localhost,
         ignored_static_peers: None,
     }
@@ -78,10 +83,10 @@ struct ServerNode {
 }
 
 impl ServerNode {
-    fn start(rt: &tokio::runtime::Runtime, name: &str) -> ServerNode {
-        let ctx = context();
+    fn start(rt: &tokio::runtime::Runtime, domain: u16, name: &str) -> ServerNode {
+        let ctx = context(domain);
         let mut node = ctx
-            .new_node(NodeName::new(NAMESPACE, name).unwrap(), node_options())
+            .new_node(NodeName::new(&namespace(), name).unwrap(), node_options())
             .unwrap();
         let store = ParameterStore::new(specs()).unwrap();
         let mut params = ParameterServer::new(&mut node, store).unwrap();
@@ -148,11 +153,11 @@ struct Peer {
 }
 
 impl Peer {
-    fn start(rt: &tokio::runtime::Runtime, name: &str, target: &str) -> Peer {
-        let ctx = context();
+    fn start(rt: &tokio::runtime::Runtime, domain: u16, name: &str, target: &str) -> Peer {
+        let ctx = context(domain);
         let mut node = ctx
             .new_node(
-                NodeName::new(NAMESPACE, name).unwrap(),
+                NodeName::new(&namespace(), name).unwrap(),
                 NodeOptions::new().start_parameter_services(false),
             )
             .unwrap();
@@ -160,7 +165,7 @@ impl Peer {
         Peer {
             _ctx: ctx,
             node,
-            target: format!("{NAMESPACE}/{target}"),
+            target: format!("{}/{target}", namespace()),
         }
     }
 
@@ -215,8 +220,9 @@ fn runtime() -> tokio::runtime::Runtime {
 #[test]
 fn parameters_are_listed_described_and_set_over_services() {
     let rt = runtime();
-    let server = ServerNode::start(&rt, "cloth_params");
-    let mut peer = Peer::start(&rt, "param_peer", "cloth_params");
+    let domain = support::domain();
+    let server = ServerNode::start(&rt, domain.id, "cloth_params");
+    let mut peer = Peer::start(&rt, domain.id, "param_peer", "cloth_params");
 
     let list: Client<ListParametersRequest, ListParametersResponse> =
         peer.client("list_parameters", "rcl_interfaces", "ListParameters");
@@ -383,7 +389,7 @@ fn parameters_are_listed_described_and_set_over_services() {
                     .expect("no /parameter_events message")
                     .unwrap()
                     .unwrap();
-                if event.node == format!("{NAMESPACE}/cloth_params")
+                if event.node == format!("{}/cloth_params", namespace())
                     && !event.changed_parameters.is_empty()
                 {
                     break event;
@@ -444,8 +450,9 @@ fn parameters_are_listed_described_and_set_over_services() {
 #[test]
 fn reset_and_pause_reach_the_node_loop() {
     let rt = runtime();
-    let server = ServerNode::start(&rt, "cloth_control");
-    let mut peer = Peer::start(&rt, "control_peer", "cloth_control");
+    let domain = support::domain();
+    let server = ServerNode::start(&rt, domain.id, "cloth_control");
+    let mut peer = Peer::start(&rt, domain.id, "control_peer", "cloth_control");
     let reset: Client<TriggerRequest, TriggerResponse> =
         peer.client("reset", "std_srvs", "Trigger");
     let pause: Client<SetBoolRequest, SetBoolResponse> =

@@ -393,7 +393,8 @@ mod tests {
         assert_eq!(s.stats().loops, 1);
         assert_eq!(second.len(), 200, "the second pass froze");
         for (k, sample) in second.iter().enumerate() {
-            assert_eq!(sample.time, (t0 + k as i64 * 10_000_000) as f64 * 1e-9);
+            let stamp = Time::from_nanos(t0 + k as i64 * 10_000_000);
+            assert_eq!(sample.time, stamp.as_secs_f64());
             let pose = HulaDancer::default().pose_at(k as f64 * 0.01);
             let knee = sample.joints[Joint::LeftKnee.index()].unwrap();
             let want = pose.positions[Joint::LeftKnee.index()];

@@ -3,6 +3,7 @@
 //! and the Python are `support`'s (a test crate using this declares `mod support;` too).
 #![allow(dead_code)]
 
+#[allow(unused_imports)]
 pub use crate::support::{python, root, scratch, Scratch};
 
 use std::path::{Path, PathBuf};

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+#[allow(unused_imports)]
 pub use domain::{domain, Domain};
 
 /// The opt-out: with `CLOTH_SIM_ALLOW_NO_PYTHON=1` a test that finds no usable Python is
