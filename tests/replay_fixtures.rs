@@ -242,12 +242,15 @@ fn ros4hri_tree_composes_through_the_camera() {
     let mut frames = 0;
     for m in BagReader::open(&out).unwrap().messages_on(&["/cloth/markers"]) {
         let a: MarkerArray = from_cdr_bytes(&m.data).unwrap();
-        let Some(joints) = reference.get(&(m.log_time_ns as i64)) else {
-            continue;
-        };
-        if (m.log_time_ns - 1_700_000_000_000_000_000) % 100_000_000 != 0 {
+        // Frame times are sums of 1/60 s in f64 near 1.7e9 s: on a 0.1 s mark within 0.1 ms.
+        let t = m.log_time_ns as i64 - 1_700_000_000_000_000_000;
+        let mark = (t + 50_000_000) / 100_000_000 * 100_000_000;
+        if (t - mark).abs() > 100_000 {
             continue;
         }
+        let Some(joints) = reference.get(&(1_700_000_000_000_000_000 + mark)) else {
+            continue;
+        };
         let spheres: Vec<[f64; 3]> = a
             .markers
             .iter()
