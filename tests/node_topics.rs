@@ -235,7 +235,7 @@ fn skeleton_topic_moves_the_cloth_and_bad_samples_leave_it_finite() {
         "input_decode_errors",
         "input_reset_loop",
         "input_unknown_names",
-        "input_joints_low_confidence",
+        "input_rejected_unusable", // every joint below min_confidence: no usable joint
     ];
     let raised = |d: &std::collections::HashMap<String, String>| {
         reasons

@@ -570,7 +570,8 @@ BAD_COUNTER = {
     "nan_joint": "input_joints_non_finite", "infinite_joint": "input_joints_non_finite",
     "mismatched_lengths": "input_decode_errors", "mismatched_confidences": "input_decode_errors",
     "repeated_stamp": "input_rejected_repeated_stamp", "backward_stamp": "input_rejected_backward_stamp",
-    "absurd_values": "input_joints_absurd", "low_confidence": "input_joints_low_confidence",
+    "absurd_values": "input_joints_absurd",
+    "low_confidence": "input_rejected_unusable",  # every joint below min_confidence: nothing usable left
     "unknown_joints": "input_unknown_names", "empty": "input_rejected_unusable",
 }
 BAD_KINDS = list(BAD_COUNTER)
