@@ -213,5 +213,6 @@ fn sigterm_exits_cleanly_and_bad_input_exits_with_one_line() {
         assert!(!status.success(), "{args:?} must fail");
         assert_eq!(err.lines().count(), 1, "one line for {args:?}: {err}");
         assert!(err.contains(expect), "{args:?}: {err}");
+        assert!(err.matches("os error").count() <= 1, "a cause repeated: {err}");
     }
 }

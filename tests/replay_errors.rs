@@ -154,6 +154,36 @@ fn an_unwritable_output_is_refused() {
 }
 
 #[test]
+fn an_unwritable_summary_path_is_refused_before_the_work_and_leaves_nothing() {
+    let dir = scratch("summary-path");
+    let out = dir.join("out.mcap");
+    let o = run(&[
+        fixture("demo_100hz").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--summary-json",
+        "/nonexistent/s.json",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("--summary-json /nonexistent/s.json") && e.lines().count() == 1, "{e}");
+    assert!(listing(&dir).is_empty(), "left behind: {:?}", listing(&dir));
+}
+
+#[test]
+fn a_study_with_an_unwritable_out_fails_before_it_runs() {
+    // The culling study takes seconds; refused at once, with no study output on stderr.
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cloth_bench"))
+        .args(["culling", "--out", "/proc/nope"])
+        .output()
+        .unwrap();
+    let e = stderr(&o);
+    assert!(!o.status.success());
+    assert_eq!(e.lines().count(), 1, "{e}");
+    assert!(e.contains("--out /proc/nope"), "{e}");
+}
+
+#[test]
 fn bad_parameters_and_arguments_are_one_line_errors() {
     let dir = scratch("params");
     let input = fixture("demo_100hz_sqlite3");

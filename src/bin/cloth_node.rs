@@ -87,11 +87,22 @@ fn main() {
         Ok(()) => {}
         Err(e) => {
             // One line, as every executable of the crate reports bad input.
-            let text = format!("{e:#}").replace('\n', " ");
-            eprintln!("cloth_node: error: {text}");
+            eprintln!("cloth_node: error: {}", one_line(&e));
             std::process::exit(2);
         }
     }
+}
+
+/// The error and its causes on one line, each cause once (an error whose message already
+/// quotes its source would otherwise repeat it: "...: No such file ...: No such file ...").
+fn one_line(e: &anyhow::Error) -> String {
+    let mut text = e.to_string();
+    for cause in e.chain().skip(1).map(|c| c.to_string()) {
+        if !text.contains(&cause) {
+            text = format!("{text}: {cause}");
+        }
+    }
+    text.replace('\n', " ")
 }
 
 fn help_text() -> String {
