@@ -32,7 +32,6 @@ fn run_json(py: &Path, script: &str, arg: &Path) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
-
 // Wire mirrors of the few message types used here (field order is the .msg order).
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 struct Time {

@@ -5,12 +5,11 @@ mod support;
 use std::fs;
 use std::path::Path;
 
-use support::scratch;
 use cloth_sim::bag::{
     cdr, BagError, BagReader, BagWriter, Compression, QosProfile, StorageKind, TopicSpec,
     WriterOptions,
 };
-
+use support::scratch;
 
 const POINT_DEF: &str = "float64 x\nfloat64 y\nfloat64 z\n";
 

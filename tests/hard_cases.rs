@@ -440,7 +440,8 @@ fn thighs_whose_capsules_overlap_hold_the_skirt_outside() {
     };
     let (left, right) = (axis("left_thigh"), axis("right_thigh"));
     assert_eq!((left.len(), right.len()), (33, 33), "3 pieces per thigh");
-    let dist = |p: &[Real; 3], q: &[Real; 3]| (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<Real>().sqrt();
+    let dist =
+        |p: &[Real; 3], q: &[Real; 3]| (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<Real>().sqrt();
     let inside = left
         .iter()
         .filter(|(p, r)| right.iter().any(|(q, r2)| dist(p, q) < r + r2))

@@ -42,11 +42,18 @@ fn reset_and_pause_services_act_on_the_cloth() {
     // node counts one reset more.
     let r = peer.call(&reset, TriggerRequest::default());
     assert!(r.success, "reset: {}", r.message);
-    let placed = next_where(&points, WAIT, |c| field(c, "speed").iter().all(|&v| v == 0.0));
-    assert!(placed.is_some(), "a cloud of the cloth placed at rest after ~/reset");
+    let placed = next_where(&points, WAIT, |c| {
+        field(c, "speed").iter().all(|&v| v == 0.0)
+    });
+    assert!(
+        placed.is_some(),
+        "a cloud of the cloth placed at rest after ~/reset"
+    );
     assert!(all_finite(&placed.unwrap()));
     let resets = count(&before, "resets") + 1;
-    let after = node_diag(&diagnostics, &node.fqn(), WAIT, |d| count(d, "resets") >= resets);
+    let after = node_diag(&diagnostics, &node.fqn(), WAIT, |d| {
+        count(d, "resets") >= resets
+    });
     assert_eq!(
         after.map(|d| count(&d, "resets")),
         Some(resets),
@@ -213,6 +220,9 @@ fn sigterm_exits_cleanly_and_bad_input_exits_with_one_line() {
         assert!(!status.success(), "{args:?} must fail");
         assert_eq!(err.lines().count(), 1, "one line for {args:?}: {err}");
         assert!(err.contains(expect), "{args:?}: {err}");
-        assert!(err.matches("os error").count() <= 1, "a cause repeated: {err}");
+        assert!(
+            err.matches("os error").count() <= 1,
+            "a cause repeated: {err}"
+        );
     }
 }

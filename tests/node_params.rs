@@ -28,12 +28,8 @@ fn parameters_are_listed_described_refused_and_applied_live() {
     let mut node = NodeProcess::start(&domain, &[]);
     let mut peer = Peer::new(&domain, "params_peer");
     let fqn = node.fqn();
-    let list: ros2_client::Client<ListParametersRequest, ListParametersResponse> = peer.client(
-        &fqn,
-        "list_parameters",
-        "rcl_interfaces",
-        "ListParameters",
-    );
+    let list: ros2_client::Client<ListParametersRequest, ListParametersResponse> =
+        peer.client(&fqn, "list_parameters", "rcl_interfaces", "ListParameters");
     let describe: ros2_client::Client<DescribeParametersRequest, DescribeParametersResponse> = peer
         .client(
             &fqn,

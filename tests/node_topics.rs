@@ -69,7 +69,8 @@ fn demo_outputs_have_their_types_and_layouts() {
     assert_eq!((mesh.scale.x, mesh.scale.y, mesh.scale.z), (1.0, 1.0, 1.0));
     assert!(array.markers.iter().any(|k| k.ns == "body"));
 
-    let diag = node_diag(&diagnostics, &node.fqn(), WAIT, |_| true).expect("the node's diagnostics");
+    let diag =
+        node_diag(&diagnostics, &node.fqn(), WAIT, |_| true).expect("the node's diagnostics");
     assert_eq!(diag.get("particles").map(String::as_str), Some("960"));
     for key in [
         "step_time_ms",
@@ -86,7 +87,9 @@ fn demo_outputs_have_their_types_and_layouts() {
 
     let pelvis_frame = node.frame("pelvis");
     let frames = next_where(&tf, WAIT, |m| {
-        m.transforms.iter().any(|t| t.child_frame_id == pelvis_frame)
+        m.transforms
+            .iter()
+            .any(|t| t.child_frame_id == pelvis_frame)
     })
     .expect("the dancer on /tf");
     let pelvis = frames

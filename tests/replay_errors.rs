@@ -166,7 +166,10 @@ fn an_unwritable_summary_path_is_refused_before_the_work_and_leaves_nothing() {
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let e = stderr(&o);
-    assert!(e.contains("--summary-json /nonexistent/s.json") && e.lines().count() == 1, "{e}");
+    assert!(
+        e.contains("--summary-json /nonexistent/s.json") && e.lines().count() == 1,
+        "{e}"
+    );
     assert!(listing(&dir).is_empty(), "left behind: {:?}", listing(&dir));
 }
 

@@ -240,7 +240,10 @@ fn ros4hri_tree_composes_through_the_camera() {
         "right_wrist",
     ];
     let mut frames = 0;
-    for m in BagReader::open(&out).unwrap().messages_on(&["/cloth/markers"]) {
+    for m in BagReader::open(&out)
+        .unwrap()
+        .messages_on(&["/cloth/markers"])
+    {
         let a: MarkerArray = from_cdr_bytes(&m.data).unwrap();
         // Frame times are sums of 1/60 s in f64 near 1.7e9 s: on a 0.1 s mark within 0.1 ms.
         let t = m.log_time_ns as i64 - 1_700_000_000_000_000_000;

@@ -515,7 +515,10 @@ mod tests {
     #[test]
     fn reset_puts_the_cloth_back_where_a_fresh_cloth_starts_and_counts() {
         let mut d = Driver::new(DriverConfig::default()).unwrap();
-        assert!(!d.reset(&mut |_, _| panic!("nothing to emit")), "no pose yet");
+        assert!(
+            !d.reset(&mut |_, _| panic!("nothing to emit")),
+            "no pose yet"
+        );
         let dancer = HulaDancer::default();
         feed(&mut d, &dancer, 60.0, 1.5);
         let pose = d.last_pose().unwrap().clone();
@@ -530,14 +533,21 @@ mod tests {
                 .fold(0.0, f64::max)
         };
         let before = positions(d.sim().unwrap());
-        assert!(far(&before) > 1e-3, "the dance moved the cloth off its start");
+        assert!(
+            far(&before) > 1e-3,
+            "the dance moved the cloth off its start"
+        );
         let resets = d.sim().unwrap().stats().resets;
         let mut events = vec![];
         assert!(d.reset(&mut |e, _| events.push(*e)));
         assert_eq!(events.len(), 1);
         assert!(events[0].reset && events[0].time == pose.time);
         let sim = d.sim().unwrap();
-        assert!(far(&positions(sim)) < 1e-6, "off by {}", far(&positions(sim)));
+        assert!(
+            far(&positions(sim)) < 1e-6,
+            "off by {}",
+            far(&positions(sim))
+        );
         let st = sim.state();
         assert!([&st.vx, &st.vy, &st.vz]
             .iter()

@@ -374,7 +374,12 @@ mod tests {
             .filter_map(|k| {
                 let t = k as f64 * 0.01;
                 *clock += 0.01;
-                s.insert(&dancer_tf(t, t0_ns + k as i64 * 10_000_000), false, 0, *clock);
+                s.insert(
+                    &dancer_tf(t, t0_ns + k as i64 * 10_000_000),
+                    false,
+                    0,
+                    *clock,
+                );
                 s.sample(*clock)
             })
             .collect()
@@ -398,7 +403,10 @@ mod tests {
             let pose = HulaDancer::default().pose_at(k as f64 * 0.01);
             let knee = sample.joints[Joint::LeftKnee.index()].unwrap();
             let want = pose.positions[Joint::LeftKnee.index()];
-            assert!((0..3).all(|i| (knee[i] - want[i]).abs() < 1e-6), "sample {k}");
+            assert!(
+                (0..3).all(|i| (knee[i] - want[i]).abs() < 1e-6),
+                "sample {k}"
+            );
         }
         // Back by less than the threshold is no loop: dropped, as before.
         s.insert(&dancer_tf(1.5, t0 + 1_500_000_000), false, 0, clock + 0.01);
@@ -415,7 +423,10 @@ mod tests {
         let rest = msg.transforms.split_off(5);
         s.insert(&msg, false, 0, clock);
         assert_eq!(s.stats().loops, 1);
-        assert!(s.sample(clock + 0.001).is_none(), "waits for the other frames");
+        assert!(
+            s.sample(clock + 0.001).is_none(),
+            "waits for the other frames"
+        );
         s.insert(&TFMessage { transforms: rest }, false, 0, clock + 0.002);
         let sample = s.sample(clock + 0.003).unwrap();
         assert!(sample.joints.iter().all(Option::is_some));

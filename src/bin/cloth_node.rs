@@ -965,7 +965,12 @@ fn waiting_for(config: &NodeConfig, resolver: &NameResolver) -> Option<String> {
         SkeletonSource::Demo => None,
         SkeletonSource::Tf => {
             let frames = config.skeleton.naming.frames();
-            let shown = frames.iter().take(4).copied().collect::<Vec<_>>().join(", ");
+            let shown = frames
+                .iter()
+                .take(4)
+                .copied()
+                .collect::<Vec<_>>()
+                .join(", ");
             Some(format!(
                 "waiting for /tf: {} joint frames ({shown}, ...; preset {:?}) composed up to `{}`",
                 frames.len(),

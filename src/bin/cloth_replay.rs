@@ -352,7 +352,11 @@ fn replay_cmd(ros: &RosArgs, args: &[String], stop: &'static AtomicBool) -> Resu
         if let Err(e) = write_atomic(&path, json.as_bytes()) {
             // All or nothing: no output bag without its summary.
             let _ = std::fs::remove_file(&output).or_else(|_| std::fs::remove_dir_all(&output));
-            return Err(anyhow!("--summary-json {}: cannot write the summary: {e}", path.display()).into());
+            return Err(anyhow!(
+                "--summary-json {}: cannot write the summary: {e}",
+                path.display()
+            )
+            .into());
         }
     }
     eprintln!(

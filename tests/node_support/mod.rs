@@ -14,13 +14,13 @@ use std::sync::{mpsc, Arc, Mutex};
 use std::thread;
 use std::time::{Duration, Instant};
 
+use crate::support::Domain;
 use cloth_sim::ros::dds::context::{DdsSettings, DiscoveryRange};
 use cloth_sim::ros::dds::parameters::ParameterValue;
 use cloth_sim::ros::dds::qos;
 use cloth_sim::ros::msgs::diagnostic_msgs::DiagnosticArray;
 use cloth_sim::ros::msgs::sensor_msgs::PointCloud2;
 use cloth_sim::ros::msgs::RosMessage;
-use crate::support::Domain;
 use ros2_client::{
     parameters::raw,
     rcl_interfaces::{
@@ -61,9 +61,8 @@ impl NodeProcess {
                 .find_map(|a| a.strip_prefix(key))
                 .map(str::to_string)
         };
-        let ns = value("__ns:=").unwrap_or_else(|| {
-            unique_ns(&format!("t{}", N.fetch_add(1, Ordering::SeqCst)))
-        });
+        let ns = value("__ns:=")
+            .unwrap_or_else(|| unique_ns(&format!("t{}", N.fetch_add(1, Ordering::SeqCst))));
         let name = value("__node:=").unwrap_or_else(|| "cloth_sim".into());
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_cloth_node"));
         cmd.arg("--ros-args").args(ros_args);

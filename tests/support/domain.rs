@@ -36,7 +36,10 @@ fn env_number(name: &str, default: u16) -> u16 {
 pub fn domain_range() -> std::ops::RangeInclusive<u16> {
     let base = env_number("ROS_DOMAIN_ID", 77);
     let count = env_number("CLOTH_SIM_DOMAIN_COUNT", 16).max(1);
-    assert!(base <= MAX_DOMAIN, "ROS_DOMAIN_ID {base}: at most {MAX_DOMAIN}");
+    assert!(
+        base <= MAX_DOMAIN,
+        "ROS_DOMAIN_ID {base}: at most {MAX_DOMAIN}"
+    );
     base..=(base.saturating_add(count - 1)).min(MAX_DOMAIN)
 }
 
