@@ -185,7 +185,7 @@ fn glitches_are_dropped_or_held_and_counted() {
 /// fixture) by stamp (ns): the independent reference of where the body is.
 fn demo_joints() -> std::collections::HashMap<i64, Vec<(String, [f64; 3])>> {
     use cloth_sim::ros::msgs::tf2_msgs::TFMessage;
-    BagReader::open(&fixture("demo_100hz"))
+    BagReader::open(fixture("demo_100hz"))
         .unwrap()
         .messages_on(&["/tf"])
         .map(|m| {
