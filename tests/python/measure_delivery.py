@@ -2,7 +2,7 @@
 """measure_delivery.py: delivered rate and latency of cloth_node's cloud and markers at an rclpy subscriber, against message size, with and without the Fast DDS profile.
 
 Not a test: a measurement that prints a markdown table (for README). Run from the repository root
-after `cargo build --release --bin cloth_node` and launch_scripts/setup_python.sh:
+after `bash launch_scripts/build.sh` and launch_scripts/setup_python.sh:
 
     .venv/bin/python tests/python/measure_delivery.py [--domain 72] [--seconds 4] [--sizes 48x20,96x40]
         [--profiles off,on] [--link loopback|veth]
@@ -164,7 +164,7 @@ def main() -> int:
     if args.worker:
         return worker(args)
     if not args.node.is_file():
-        ap.error(f"{args.node} does not exist (cargo build --release --bin cloth_node)")
+        ap.error(f"{args.node} does not exist (bash launch_scripts/build.sh)")
     for size in args.sizes.split(","):
         try:
             c, r = (int(v) for v in size.split("x"))

@@ -2,7 +2,7 @@
 
 launch/launch_ros are not on PyPI, so the launch file cannot run here. What can be checked without
 them: it compiles; every repository path it builds (REPO / "a" / "b") exists (build outputs too:
-run after `cargo build --release` and setup_python.sh, as run_tests.sh does); every parameter it
+run after `bash launch_scripts/build.sh` and setup_python.sh, as run_tests.sh does); every parameter it
 sets and every parameter in the parameter files it names is declared by the node (the names from
 `cloth_node --help`); every LaunchConfiguration it reads is declared; its remaps are the node's
 topic names. Pure static checks, no DDS.
@@ -34,7 +34,7 @@ def tree() -> ast.Module:
 @pytest.fixture(scope="module")
 def declared() -> set[str]:
     if not NODE.is_file():
-        pytest.fail(f"{NODE} is not built: run `cargo build --release --bin cloth_node`")
+        pytest.fail(f"{NODE} is not built: run `bash launch_scripts/build.sh`")
     out = subprocess.run([str(NODE), "--help"], capture_output=True, text=True, timeout=10)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.split("Parameters (name, type, default: description):", 1)[1].splitlines()

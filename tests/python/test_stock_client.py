@@ -16,7 +16,7 @@ These fail without our rustdds patches (patches/rustdds/, README "Patched depend
 Bounds are functional and generous (the machine is shared); the rates themselves are measured by
 tests/python/measure_delivery.py (README "Delivered rate to rclpy").
 
-Environment: CLOTH_NODE (default target/release/cloth_node), CLOTH_SIM_STOCK_TEST_DOMAIN (default 78).
+Environment: CLOTH_NODE (default target/release/cloth_node); the module leases its own domain (conftest.py).
 DDS stays on loopback.
 """
 
@@ -35,7 +35,6 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 NODE = Path(os.environ.get("CLOTH_NODE", REPO / "target" / "release" / "cloth_node"))
 PEER = REPO / "tests" / "python" / "stock_peer.py"
-DOMAIN = int(os.environ.get("CLOTH_SIM_STOCK_TEST_DOMAIN", "78"))
 NS = "/stock"
 # The median first call of new clients (target 1 s); a request lost to the discovery race waits
 # for Fast DDS's 3 s heartbeat.
@@ -47,13 +46,13 @@ RATE_BOUND_HZ = 30.0
 SERVICES = ["list_parameters", "describe_parameters", "get_parameters", "set_parameters",
             "set_parameters_atomically", "reset", "pause"]
 
-pytestmark = pytest.mark.skipif("CLOTH_SIM_ROOT" not in os.environ, reason="source launch_scripts/env.sh first")
+pytestmark = pytest.mark.usefixtures("ros_env")
 
 
 def stock_env() -> dict:
     """The caller's environment minus anything that configures Fast DDS: a user's shell."""
     env = {k: v for k, v in os.environ.items() if not k.startswith(("FASTRTPS_", "FASTDDS_"))}
-    env.update(ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOCALHOST_ONLY="1")
+    env.update(ROS_DOMAIN_ID=os.environ["ROS_DOMAIN_ID"], ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOCALHOST_ONLY="1")
     return env
 
 

@@ -10,8 +10,8 @@ checks every parameter service, ~/reset, ~/pause, a > 64 KB reply and the skirt'
 link, where RustDDS sizes datagrams for the 1500-byte MTU and fragments every large sample.
 
 Needs root and `ip netns` (iproute2; launch_scripts/run_tests.sh installs it when missing); skips
-with a one-line reason where namespaces cannot be made. Environment: CLOTH_NODE,
-CLOTH_SIM_TWO_HOSTS_DOMAIN (default 79; inside its own namespaces anyway).
+with a one-line reason where namespaces cannot be made. Environment: CLOTH_NODE. The
+module leases its own domain (conftest.py), although its namespaces keep it apart anyway.
 """
 
 from __future__ import annotations
@@ -32,7 +32,6 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 NODE = Path(os.environ.get("CLOTH_NODE", REPO / "target" / "release" / "cloth_node"))
 PEER = REPO / "tests" / "python" / "stock_peer.py"
-DOMAIN = int(os.environ.get("CLOTH_SIM_TWO_HOSTS_DOMAIN", "79"))
 NS = "/twohosts"
 ADDR_A, ADDR_B = "192.0.2.1/24", "192.0.2.2/24"
 MTU = 1500
@@ -40,7 +39,7 @@ MTU = 1500
 FIRST_CALL_MEDIAN_BOUND_S = 1.0
 RATE_BOUND_HZ = 30.0
 
-pytestmark = pytest.mark.skipif("CLOTH_SIM_ROOT" not in os.environ, reason="source launch_scripts/env.sh first")
+pytestmark = pytest.mark.usefixtures("ros_env")
 
 
 def ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -107,7 +106,7 @@ def namespace_env() -> dict:
     """A stock user's environment inside a namespace: no Fast DDS profile, SUBNET discovery."""
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(("FASTRTPS_", "FASTDDS_")) and k != "ROS_LOCALHOST_ONLY"}
-    env.update(ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET")
+    env.update(ROS_DOMAIN_ID=os.environ["ROS_DOMAIN_ID"], ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET")
     return env
 
 
