@@ -2,10 +2,11 @@
 //! `skeleton` topic), the simulated skirt out (`cloth/points`, `cloth/markers`,
 //! `/diagnostics`), live parameters, `~/reset` and `~/pause`.
 //!
-//! One thread runs the loop below and owns everything but the DDS spinner: it polls the
-//! inputs and services without blocking, feeds samples to the [`Driver`] (which steps in the
+//! One thread runs the loop below and owns everything but RustDDS's own threads: it polls
+//! the inputs and services without blocking, feeds samples to the [`Driver`] (which steps in the
 //! samples' time) and publishes each frame at once, so a frame's latency is the step itself.
-//! When input stops, the wall clock drives [`Driver::hold`] so the cloth settles. Nothing in
+//! When input stops, the clock (wall, or `/clock` with `use_sim_time`) drives
+//! [`Driver::hold`] so the cloth settles. Nothing in
 //! the loop waits on a peer: a full publisher window drops a frame and counts it.
 
 use std::io::Write;
@@ -14,7 +15,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{anyhow, bail, Context as _, Result};
-use log::{debug, error, info, warn, LevelFilter};
+use log::{debug, info, warn, LevelFilter};
 use ros2_client::{NodeName, QosProfile, Subscription};
 
 use cloth_sim::app::input::{skeleton_sample, TfSampler};
@@ -376,6 +377,8 @@ struct Demo {
     dancer: HulaDancer,
     /// "Now" at which the dance started.
     t0: Option<f64>,
+    /// "Now" of the last sample: a clock that has not advanced gives no new sample.
+    last_t: Option<f64>,
     next_tick: Instant,
     frame_names: Vec<(Joint, String)>,
 }
@@ -387,9 +390,31 @@ impl Demo {
         Ok(Demo {
             dancer,
             t0: None,
+            last_t: None,
             next_tick: Instant::now(),
             frame_names: demo_frames(config, namespace),
         })
+    }
+}
+
+impl Demo {
+    /// The dancer's pose at clock time `t`, if the clock runs and has advanced since the last
+    /// pose (a simulated clock may stand still or not have started). A clock that went back
+    /// (a looping bag) restarts the dance.
+    fn next_pose(&mut self, t: Option<f64>) -> Option<cloth_sim::skeleton::Pose> {
+        let t = t?;
+        if self.last_t.is_some_and(|last| t <= last) {
+            if self.last_t.is_some_and(|last| t < last) {
+                self.t0 = Some(t);
+                self.last_t = Some(t);
+            }
+            return None;
+        }
+        self.last_t = Some(t);
+        let t0 = *self.t0.get_or_insert(t);
+        let mut pose = self.dancer.pose_at(t - t0);
+        pose.time = t;
+        Some(pose)
     }
 }
 
@@ -415,14 +440,65 @@ fn demo_frames(config: &NodeConfig, namespace: &str) -> Vec<(Joint, String)> {
 // ---------------------------------------------------------------------------------------
 // The node.
 
+/// The node's inputs: only what the configuration uses is subscribed, so the graph shows no
+/// reader that nothing reads (and one type per topic).
+#[derive(Default)]
 struct Subscriptions {
     // Only while the skeleton comes from TF or the topic: a `/tf` reader in the same participant
     // as the demo's `/tf` writer never acknowledges it under RustDDS (no locators for a local
     // reader), which filled the writer's window and stopped the demo's `/tf` after a few messages.
     tf: Option<Subscription<TFMessage>>,
     tf_static: Option<Subscription<TFMessage>>,
-    skeleton: Subscription<Skeleton>,
-    clock: Subscription<Clock>,
+    /// Only while `skeleton.source` is `topic`.
+    skeleton: Option<Subscription<Skeleton>>,
+    /// `rosgraph_msgs/msg/Clock`, only while `use_sim_time` is true.
+    clock: Option<Subscription<Clock>>,
+}
+
+impl Subscriptions {
+    /// Subscribes what `config` needs and drops what it no longer needs.
+    fn update(
+        &mut self,
+        node: &mut ros2_client::Node,
+        resolver: &NameResolver,
+        config: &NodeConfig,
+    ) -> Result<()> {
+        let source = config.skeleton.source;
+        if source != SkeletonSource::Demo && self.tf.is_none() {
+            self.tf = Some(subscribe(node, resolver, "/tf", qos::tf())?);
+            self.tf_static = Some(subscribe(node, resolver, "/tf_static", qos::tf_static())?);
+        }
+        if source == SkeletonSource::Topic && self.skeleton.is_none() {
+            let depth = ros2_client::qos::History::KeepLast { depth: 20 };
+            let qos = qos::sensor_data().history(depth);
+            self.skeleton = Some(subscribe(node, resolver, &config.skeleton.topic, qos)?);
+        } else if source != SkeletonSource::Topic {
+            self.skeleton = None;
+        }
+        if config.use_sim_time && self.clock.is_none() {
+            self.clock = Some(subscribe(node, resolver, "/clock", qos::sensor_data())?);
+        } else if !config.use_sim_time {
+            self.clock = None;
+        }
+        Ok(())
+    }
+
+    /// The newest `/clock` time received since the last call, if any.
+    fn take_clock(&self, decode_errors: &mut u64) -> Option<f64> {
+        let sub = self.clock.as_ref()?;
+        let mut newest = None;
+        for _ in 0..MAX_TAKE {
+            match sub.take() {
+                Ok(Some((c, _))) => newest = Some(c.clock.as_secs_f64()),
+                Ok(None) => break,
+                Err(e) => {
+                    *decode_errors += 1;
+                    debug!("bad /clock message: {e:?}");
+                }
+            }
+        }
+        newest
+    }
 }
 
 fn subscribe<M: RosMessage + 'static>(
@@ -504,19 +580,10 @@ fn run(args: Vec<String>) -> Result<()> {
         )
         .context("cannot create the node")?;
 
-    let mut server = ParameterServer::new(&mut node, store)?;
-    let control = ControlServices::new(&mut node)?;
-    let mut subs = Subscriptions {
-        tf: None,
-        tf_static: None,
-        skeleton: subscribe(
-            &mut node,
-            &resolver,
-            &config.skeleton.topic,
-            qos::sensor_data().history(ros2_client::qos::History::KeepLast { depth: 20 }),
-        )?,
-        clock: subscribe(&mut node, &resolver, "/clock", qos::sensor_data())?,
-    };
+    let mut server = ParameterServer::with_names(&mut node, store, &resolver)?;
+    let control = ControlServices::with_names(&mut node, &resolver)?;
+    let mut subs = Subscriptions::default();
+    subs.update(&mut node, &resolver, &config)?;
     let tf_pub: NonBlockingPublisher<TFMessage> =
         advertise(&ctx, &mut node, &resolver, "/tf", qos::tf(), 16)?;
     let mut out = Outputs {
@@ -553,15 +620,10 @@ fn run(args: Vec<String>) -> Result<()> {
         publish_failures: RateLimited::new(5.0),
     };
 
-    let spinner = node.spinner().context("cannot start the DDS spinner")?;
-    std::thread::Builder::new()
-        .name("dds-spinner".into())
-        .spawn(move || {
-            if let Err(e) = futures::executor::block_on(spinner.spin()) {
-                error!("DDS spinner stopped: {e:?}");
-            }
-        })
-        .context("cannot start the spinner thread")?;
+    // No ros2-client spinner: all it would do here is keep match bookkeeping nothing reads,
+    // and subscribe `/clock` as `builtin_interfaces/msg/Time` (ros2-client 0.12 always does),
+    // which put a second type on `/clock` in the graph. Discovery, services and rosout run
+    // in RustDDS's own threads and this loop.
     let shutdown = shutdown_flag()?;
 
     let mut driver = Driver::new(config.driver.clone()).map_err(|e| anyhow!("{e}"))?;
@@ -571,9 +633,10 @@ fn run(args: Vec<String>) -> Result<()> {
         config.skeleton.fixed_frame.clone(),
     );
     let mut clock: Option<f64> = None;
+    // "Now": the system clock, or with use_sim_time the newest /clock (none before the first).
     let now = |clock: &Option<f64>, config: &NodeConfig| match (config.use_sim_time, clock) {
-        (true, Some(c)) => *c,
-        _ => wall_now(),
+        (true, c) => *c,
+        (false, _) => Some(wall_now()),
     };
     let mut pacer = Pacer::default();
     let mut rejected_at_last_log = 0u64;
@@ -593,6 +656,9 @@ fn run(args: Vec<String>) -> Result<()> {
         config.skeleton.fixed_frame,
         config.driver.rate_hz
     );
+    if config.use_sim_time {
+        info!("use_sim_time: time comes from /clock (rosgraph_msgs/msg/Clock)");
+    }
     info!("cloth_node ready");
 
     while !shutdown.load(Ordering::SeqCst) {
@@ -671,28 +737,16 @@ fn run(args: Vec<String>) -> Result<()> {
         }
 
         // Clock.
-        for _ in 0..MAX_TAKE {
-            match subs.clock.take() {
-                Ok(Some((c, _))) => clock = Some(c.clock.as_secs_f64()),
-                Ok(None) => break,
-                Err(e) => {
-                    decode_errors += 1;
-                    debug!("bad /clock message: {e:?}");
-                }
-            }
+        subs.update(&mut node, &resolver, &config)?;
+        if let Some(c) = subs.take_clock(&mut decode_errors) {
+            clock = Some(c);
+        }
+        if !config.use_sim_time {
+            clock = None;
         }
 
         // TF (also used to place a Skeleton given in another frame).
         let source = config.skeleton.source;
-        if source != SkeletonSource::Demo && subs.tf.is_none() {
-            subs.tf = Some(subscribe(&mut node, &resolver, "/tf", qos::tf())?);
-            subs.tf_static = Some(subscribe(
-                &mut node,
-                &resolver,
-                "/tf_static",
-                qos::tf_static(),
-            )?);
-        }
         for (sub, is_static) in [(&subs.tf_static, true), (&subs.tf, false)] {
             let Some(sub) = sub else { continue };
             for _ in 0..MAX_TAKE {
@@ -725,14 +779,12 @@ fn run(args: Vec<String>) -> Result<()> {
         match source {
             SkeletonSource::Demo => {
                 if Instant::now() >= demo.next_tick {
-                    let t = now(&clock, &config);
-                    let t0 = *demo.t0.get_or_insert(t);
-                    let mut pose = demo.dancer.pose_at(t - t0);
-                    pose.time = t;
-                    if config.demo.publish_tf {
-                        publish_demo_tf(&tf_pub, &demo, &pose, &config.skeleton.fixed_frame);
+                    if let Some(pose) = demo.next_pose(now(&clock, &config)) {
+                        if config.demo.publish_tf {
+                            publish_demo_tf(&tf_pub, &demo, &pose, &config.skeleton.fixed_frame);
+                        }
+                        samples.push(RawSample::from_pose(&pose));
                     }
-                    samples.push(RawSample::from_pose(&pose));
                     let period = Duration::from_secs_f64(1.0 / config.driver.rate_hz);
                     demo.next_tick += period;
                     // Behind by more than a frame (a slow step): skip, do not burst.
@@ -749,11 +801,11 @@ fn run(args: Vec<String>) -> Result<()> {
             SkeletonSource::Topic => {}
         }
         for _ in 0..MAX_TAKE {
-            match subs.skeleton.take() {
+            let Some(skeleton) = &subs.skeleton else {
+                break;
+            };
+            match skeleton.take() {
                 Ok(Some((msg, _))) => {
-                    if source != SkeletonSource::Topic {
-                        continue;
-                    }
                     let receive_ns = (wall_now() * 1e9) as i64;
                     match skeleton_sample(
                         &msg,
@@ -820,10 +872,14 @@ fn run(args: Vec<String>) -> Result<()> {
                 rejected_at_last_log = rejected;
             }
         }
-        // Input stopped: settle on the last pose, in stamp time advanced by the wall clock.
+        // Input stopped: settle on the last pose, in stamp time advanced by the wall clock (or
+        // up to /clock with use_sim_time: a paused simulation clock holds the cloth too).
         if samples.is_empty() && last_input.elapsed() >= INPUT_TIMEOUT {
             if let Some(stamp) = last_input_stamp {
-                let until = stamp + last_input.elapsed().as_secs_f64();
+                let until = match (config.use_sim_time, clock) {
+                    (true, c) => c.unwrap_or(stamp),
+                    (false, _) => stamp + last_input.elapsed().as_secs_f64(),
+                };
                 let until = pacer.hold_until(until, driver.period());
                 out.sample_received = Instant::now();
                 let (started, frames_before) = (Instant::now(), out.frames);
@@ -868,7 +924,7 @@ fn run(args: Vec<String>) -> Result<()> {
             ];
             let extra: Vec<(&str, String)> = extra.iter().map(|(k, v)| (*k, v.clone())).collect();
             let event = out.last_event.unwrap_or(FrameEvent {
-                time: now(&clock, &config),
+                time: now(&clock, &config).unwrap_or_else(wall_now),
                 index: 0,
                 report: FrameReport::default(),
                 topology_changed: false,

@@ -806,4 +806,32 @@ mod tests {
         assert_eq!(r.resolve_topic("a").unwrap(), "/b");
         assert_eq!(r.node_name(), "y");
     }
+
+    #[test]
+    fn service_names_follow_node_namespace_and_service_remaps() {
+        let (ros, _) = parse(
+            "--ros-args -r __ns:=/a -r __node:=b -r ~/reset:=/x/reset \
+             -r rosservice://~/list_parameters:=/p/list -r /a/b/get_parameters:=get \
+             -r rostopic://~/pause:=/not/for/services",
+        )
+        .unwrap();
+        let r = NameResolver::new("cloth_sim", "/", &ros).unwrap();
+        assert_eq!(r.resolve_service("~/reset").unwrap(), "/x/reset");
+        assert_eq!(r.resolve_service("~/pause").unwrap(), "/a/b/pause");
+        assert_eq!(r.resolve_service("~/list_parameters").unwrap(), "/p/list");
+        // An absolute `from` matches the expanded name; a relative `to` lands in the namespace.
+        assert_eq!(r.resolve_service("~/get_parameters").unwrap(), "/a/get");
+        assert_eq!(
+            r.resolve_service("~/set_parameters").unwrap(),
+            "/a/b/set_parameters"
+        );
+        // A rule written for the node's name in code does not follow a rename of the node.
+        let (ros, _) = parse("--ros-args -r __node:=b -r /cloth_sim/reset:=/old").unwrap();
+        let r = NameResolver::new("cloth_sim", "/", &ros).unwrap();
+        assert_eq!(r.resolve_service("~/reset").unwrap(), "/b/reset");
+        // Rules for another node leave ours alone.
+        let (ros, _) = parse("--ros-args -r other:~/reset:=/x").unwrap();
+        let r = NameResolver::new("cloth_sim", "/", &ros).unwrap();
+        assert_eq!(r.resolve_service("~/reset").unwrap(), "/cloth_sim/reset");
+    }
 }

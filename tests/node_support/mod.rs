@@ -40,14 +40,37 @@ pub struct NodeProcess {
 impl NodeProcess {
     /// Starts `cloth_node` in `domain` with `ros_args` after `--ros-args` (none: no block).
     pub fn start(domain: u16, ros_args: &[&str]) -> NodeProcess {
+        Self::start_with_env(
+            domain,
+            ros_args,
+            &[
+                ("ROS_AUTOMATIC_DISCOVERY_RANGE", Some("LOCALHOST")),
+                ("ROS_LOCALHOST_ONLY", Some("1")),
+            ],
+        )
+    }
+
+    /// As [`start`](Self::start), with the discovery variables given by `env` (`None`: unset).
+    /// Callers keep DDS on loopback.
+    pub fn start_with_env(
+        domain: u16,
+        ros_args: &[&str],
+        env: &[(&str, Option<&str>)],
+    ) -> NodeProcess {
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_cloth_node"));
         if !ros_args.is_empty() {
             cmd.arg("--ros-args").args(ros_args);
         }
+        cmd.env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+            .env_remove("ROS_LOCALHOST_ONLY");
+        for (name, value) in env {
+            match value {
+                Some(v) => cmd.env(name, v),
+                None => cmd.env_remove(name),
+            };
+        }
         let mut child = cmd
             .env("ROS_DOMAIN_ID", domain.to_string())
-            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-            .env("ROS_LOCALHOST_ONLY", "1")
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()

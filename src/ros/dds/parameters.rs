@@ -41,11 +41,12 @@ use ros2_client::{
         ListParametersRequest, ListParametersResponse, ListParametersResult,
         SetParametersAtomicallyResponse, SetParametersRequest, SetParametersResponse,
     },
-    MessageTypeName, Name, Node, NodeOptions, Publisher, Server,
+    MessageTypeName, Node, NodeOptions, Publisher, Server,
 };
 
-use super::qos;
-use super::services::{create_service, serve, ServiceSetupError};
+use super::services::{create_service, plain_resolver, serve, ServiceSetupError};
+use super::{names, qos};
+use crate::ros::args::NameResolver;
 
 /// A parameter's value: the one type of the ROS layer, shared with the command line and
 /// parameter files ([`crate::ros::param_value`]); this module adds its wire form and kind.
@@ -859,27 +860,62 @@ pub struct ParameterServer {
 
 impl ParameterServer {
     /// Creates the services on `node` (made with [`node_options`]) and announces every
-    /// parameter in one `/parameter_events` message, as rclcpp does on declaration.
+    /// parameter in one `/parameter_events` message, as rclcpp does on declaration. The
+    /// services are named after the node, with no remaps.
     pub fn new(node: &mut Node, store: ParameterStore) -> Result<Self, ServiceSetupError> {
+        let resolver = plain_resolver(node)?;
+        Self::with_names(node, store, &resolver)
+    }
+
+    /// As [`new`](Self::new), with every service name (`~/get_parameters`, ...) and
+    /// `/parameter_events` resolved by `resolver`: the node's name, namespace and `-r`
+    /// rules, as rclcpp's parameter service names follow remaps.
+    pub fn with_names(
+        node: &mut Node,
+        store: ParameterStore,
+        resolver: &NameResolver,
+    ) -> Result<Self, ServiceSetupError> {
         const PKG: &str = "rcl_interfaces";
+        let events_name = resolver
+            .resolve_topic("/parameter_events")
+            .map_err(|e| e.to_string())
+            .and_then(|n| names::absolute(&n).map_err(|e| e.to_string()))
+            .map_err(|reason| ServiceSetupError::Name {
+                node: resolver.fully_qualified_node_name(),
+                service: "/parameter_events".to_string(),
+                reason,
+            })?;
         let topic = node.create_topic(
-            &Name::new("/", "parameter_events").expect("a constant valid name"),
+            &events_name,
             MessageTypeName::new(PKG, "ParameterEvent"),
             &qos::parameter_events(),
         )?;
         let server = ParameterServer {
             node_name: node.fully_qualified_name(),
-            list: create_service(node, "list_parameters", PKG, "ListParameters")?,
-            get: create_service(node, "get_parameters", PKG, "GetParameters")?,
-            get_types: create_service(node, "get_parameter_types", PKG, "GetParameterTypes")?,
-            set: create_service(node, "set_parameters", PKG, "SetParameters")?,
+            list: create_service(node, resolver, "~/list_parameters", PKG, "ListParameters")?,
+            get: create_service(node, resolver, "~/get_parameters", PKG, "GetParameters")?,
+            get_types: create_service(
+                node,
+                resolver,
+                "~/get_parameter_types",
+                PKG,
+                "GetParameterTypes",
+            )?,
+            set: create_service(node, resolver, "~/set_parameters", PKG, "SetParameters")?,
             set_atomically: create_service(
                 node,
-                "set_parameters_atomically",
+                resolver,
+                "~/set_parameters_atomically",
                 PKG,
                 "SetParametersAtomically",
             )?,
-            describe: create_service(node, "describe_parameters", PKG, "DescribeParameters")?,
+            describe: create_service(
+                node,
+                resolver,
+                "~/describe_parameters",
+                PKG,
+                "DescribeParameters",
+            )?,
             events: node.create_publisher(&topic, Some(qos::parameter_events()))?,
             store,
         };

@@ -9,10 +9,11 @@
 //! loop as a [`ControlRequest`]; the loop acts on it and returns the [`Reply`]. Nothing waits.
 
 use log::warn;
-use ros2_client::{Message, Name, Node, Server, ServiceMapping, ServiceTypeName};
+use ros2_client::{Message, Node, Server, ServiceMapping, ServiceTypeName};
 use serde::{Deserialize, Serialize};
 
-use super::qos;
+use super::{names, qos};
+use crate::ros::args::NameResolver;
 
 /// `std_srvs/srv/Trigger` request (empty).
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -71,10 +72,26 @@ pub enum ServiceSetupError {
 /// Requests taken from one service per poll, so a flood of requests cannot hold up the loop.
 const MAX_REQUESTS_PER_POLL: usize = 32;
 
-/// Creates the private service `~/<service>` (`<node namespace>/<node>/<service>`) with the
-/// services QoS and the Enhanced mapping Fast DDS uses.
+/// The name resolver of `node` itself, with no remap rules: what a service of a node built
+/// without a command line is named by.
+pub fn plain_resolver(node: &Node) -> Result<NameResolver, ServiceSetupError> {
+    let name = node.fully_qualified_name();
+    let base = name.rsplit('/').next().unwrap_or_default().to_string();
+    NameResolver::new(&base, node.namespace(), &Default::default()).map_err(|e| {
+        ServiceSetupError::Name {
+            node: name.clone(),
+            service: String::new(),
+            reason: e.to_string(),
+        }
+    })
+}
+
+/// Creates the service `service` (`~/reset`, a relative or an absolute name), resolved and
+/// remapped by `resolver` as rcl resolves a service name (`-r ~/reset:=/x`,
+/// `-r rosservice://...`), with the services QoS and the Enhanced mapping Fast DDS uses.
 pub fn create_service<Req, Resp>(
     node: &mut Node,
+    resolver: &NameResolver,
     service: &str,
     package: &str,
     type_name: &str,
@@ -83,13 +100,16 @@ where
     Req: Message + Clone + 'static,
     Resp: Message + 'static,
 {
-    // An absolute name: ros2-client would prefix a relative one with the namespace only.
-    let node_name = node.fully_qualified_name();
-    let name = Name::new(&node_name, service).map_err(|e| ServiceSetupError::Name {
-        node: node_name.clone(),
+    let name_error = |reason: String| ServiceSetupError::Name {
+        node: resolver.fully_qualified_node_name(),
         service: service.to_string(),
-        reason: e.to_string(),
-    })?;
+        reason,
+    };
+    // An absolute name: ros2-client would prefix a relative one with the namespace only.
+    let resolved = resolver
+        .resolve_service(service)
+        .map_err(|e| name_error(e.to_string()))?;
+    let name = names::absolute(&resolved).map_err(|e| name_error(e.to_string()))?;
     Ok(node.create_server(
         ServiceMapping::Enhanced,
         &name,
@@ -165,11 +185,18 @@ pub struct ControlServices {
 }
 
 impl ControlServices {
-    /// Creates both services on `node`.
+    /// Creates both services on `node`, named after the node (no remaps).
     pub fn new(node: &mut Node) -> Result<Self, ServiceSetupError> {
+        let resolver = plain_resolver(node)?;
+        Self::with_names(node, &resolver)
+    }
+
+    /// Creates both services on `node`, `~/reset` and `~/pause` resolved by `resolver` (the
+    /// node's name, namespace and `-r` rules).
+    pub fn with_names(node: &mut Node, resolver: &NameResolver) -> Result<Self, ServiceSetupError> {
         Ok(ControlServices {
-            reset: create_service(node, "reset", "std_srvs", "Trigger")?,
-            pause: create_service(node, "pause", "std_srvs", "SetBool")?,
+            reset: create_service(node, resolver, "~/reset", "std_srvs", "Trigger")?,
+            pause: create_service(node, resolver, "~/pause", "std_srvs", "SetBool")?,
         })
     }
 

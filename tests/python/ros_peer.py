@@ -1,0 +1,165 @@
+"""ros_peer.py: the built cloth_node as a process and a real rclpy peer, for the pytest files that need
+their own command lines (remaps, use_sim_time, parameter files, fuzzing).
+
+Every wait is bounded; DDS stays on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, ROS_LOCALHOST_ONLY=1)
+in the domain the caller gives (see `domain()`).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+NODE = Path(os.environ.get("CLOTH_NODE", REPO / "target" / "release" / "cloth_node"))
+READY_TIMEOUT = 20.0
+
+
+def domain(offset: int) -> int:
+    """A private ROS_DOMAIN_ID: the caller's ROS_DOMAIN_ID (default 120) plus offset, kept in 0..232."""
+    base = int(os.environ.get("ROS_DOMAIN_ID", "120"))
+    return (base + offset) % 233
+
+
+def wait_for(pred, timeout: float, what: str, poll: float = 0.02):
+    """pred()'s first truthy value within timeout seconds, else a failure naming what was awaited."""
+    deadline = time.monotonic() + timeout
+    while True:
+        v = pred()
+        if v:
+            return v
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout:.1f} s waiting for {what}")
+        time.sleep(poll)
+
+
+def loopback_env(dom: int) -> dict[str, str]:
+    return dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                ROS_LOCALHOST_ONLY="1")
+
+
+class NodeProc:
+    """cloth_node with `ros_args` after --ros-args, in domain `dom` on loopback; stderr kept."""
+
+    def __init__(self, dom: int, ros_args: list[str], preexec_fn=None):
+        if not NODE.is_file():
+            pytest.fail(f"{NODE} is not built: run `cargo build --release --bin cloth_node` (or set CLOTH_NODE)")
+        args = [str(NODE)] + (["--ros-args", *ros_args] if ros_args else [])
+        self.proc = subprocess.Popen(args, env=loopback_env(dom), stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.PIPE, text=True, preexec_fn=preexec_fn)
+        self.lines: list[str] = []
+        self.ready = threading.Event()
+        threading.Thread(target=self._read, daemon=True).start()
+        if not self.ready.wait(READY_TIMEOUT):
+            self.kill()
+            pytest.fail(f"cloth_node {ros_args} not ready after {READY_TIMEOUT} s; log:\n{self.log()}")
+
+    def _read(self):
+        for line in self.proc.stderr:
+            self.lines.append(line.rstrip())
+            if "cloth_node ready" in line:
+                self.ready.set()
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def log(self) -> str:
+        return "\n".join(self.lines[-40:])
+
+    def stop(self, timeout: float = 5.0) -> int | None:
+        """SIGINT, then the exit status (killed if it does not exit within timeout)."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                return self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.kill()
+                return None
+        return self.proc.returncode
+
+    def kill(self):
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(timeout=5)
+
+
+class Peer:
+    """One rclpy context in domain `dom`, its executor spinning in a thread."""
+
+    def __init__(self, dom: int, name: str = "pytest_peer"):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, domain_id=dom)
+        self.node = rclpy.create_node(name, context=self.ctx)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+        self.clients = {}
+
+    def close(self):
+        import rclpy
+
+        self.executor.shutdown(timeout_sec=2)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+    def call(self, srv_type, name: str, request, timeout: float = 10.0):
+        """The response of one service call, retried until timeout (discovery can lose early requests)."""
+        key = (srv_type, name)
+        if key not in self.clients:
+            self.clients[key] = self.node.create_client(srv_type, name)
+        client = self.clients[key]
+        deadline = time.monotonic() + timeout
+        if not client.wait_for_service(timeout_sec=timeout):
+            pytest.fail(f"service {name} ({srv_type.__name__}) not available after {timeout} s")
+        while time.monotonic() < deadline:
+            done = threading.Event()
+            fut = client.call_async(request)
+            fut.add_done_callback(lambda _f: done.set())
+            if done.wait(min(2.0, max(0.1, deadline - time.monotonic()))) and fut.result() is not None:
+                return fut.result()
+            client.remove_pending_request(fut)
+        pytest.fail(f"service {name} did not answer within {timeout} s")
+
+    def all_parameters(self, node_fqn: str) -> dict:
+        """Every parameter of node_fqn as name -> Python value (list_parameters, then get_parameters)."""
+        from rcl_interfaces.srv import GetParameters, ListParameters
+        from rclpy.parameter import parameter_value_to_python
+
+        names = list(self.call(ListParameters, f"{node_fqn}/list_parameters", ListParameters.Request()).result.names)
+        req = GetParameters.Request()
+        req.names = names
+        values = self.call(GetParameters, f"{node_fqn}/get_parameters", req).values
+        assert len(values) == len(names)
+        out = {}
+        for n, v in zip(names, values):
+            py = parameter_value_to_python(v)
+            out[n] = (v.type, list(py) if not isinstance(py, (str, bool, int, float)) else py)
+        return out
+
+
+class Counter:
+    """Counts the samples of one topic (raw), with the receive time of the latest."""
+
+    def __init__(self, peer: Peer, msg_type, topic: str, qos=10):
+        self.count = 0
+        self.last = 0.0
+        self.sub = peer.node.create_subscription(msg_type, topic, self._cb, qos, raw=True)
+
+    def _cb(self, _raw: bytes):
+        self.count += 1
+        self.last = time.time()
