@@ -35,7 +35,7 @@ def wait_for(pred, timeout: float, what: str, poll: float = 0.02):
         if v:
             return v
         if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {timeout:.1f} s waiting for {what}")
+            pytest.fail(f"timed out after {timeout:.1f} s waiting for {what() if callable(what) else what}")
         time.sleep(poll)
 
 
@@ -73,8 +73,8 @@ class NodeProc:
     def alive(self) -> bool:
         return self.proc.poll() is None
 
-    def log(self) -> str:
-        return "\n".join(self.lines[-40:])
+    def log(self, lines: int = 40) -> str:
+        return "\n".join(self.lines[-lines:])
 
     def stop(self, timeout: float = 5.0) -> int | None:
         """SIGINT, then the exit status (killed if it does not exit within timeout)."""

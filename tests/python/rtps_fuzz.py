@@ -174,6 +174,9 @@ class Mutator:
         self.ops = [self.truncate, self.flip, self.sub_length, self.datafrag_fields, self.data_to_frag,
                     self.sequence_numbers, self.bitmaps, self.payload_u16, self.splice, self.repeat,
                     self.spoof_prefix]
+        only = [o for o in os.environ.get("CLOTH_SIM_FUZZ_OPS", "").split(",") if o]
+        if only:  # to find which mutation a failure needs
+            self.ops = [op for op in self.ops if op.__name__ in only]
 
     def next(self) -> tuple[str, bytes]:
         d = bytearray(self.rng.choice(self.corpus))
