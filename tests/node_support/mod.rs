@@ -51,9 +51,27 @@ pub struct NodeProcess {
 }
 
 impl NodeProcess {
-    /// Starts `cloth_node` in `domain` with `ros_args` after `--ros-args`. Without a
-    /// `__ns:=` among them the node gets a namespace unique to this run (see [`unique_ns`]).
+    /// Starts `cloth_node` in `domain` with `ros_args` after `--ros-args`, DDS on loopback.
+    /// Without a `__ns:=` among them the node gets a namespace unique to this run (see
+    /// [`unique_ns`]).
     pub fn start(domain: &Domain, ros_args: &[&str]) -> NodeProcess {
+        Self::start_with_env(
+            domain,
+            ros_args,
+            &[
+                ("ROS_AUTOMATIC_DISCOVERY_RANGE", Some("LOCALHOST")),
+                ("ROS_LOCALHOST_ONLY", Some("1")),
+            ],
+        )
+    }
+
+    /// As [`start`](Self::start), with the discovery variables given by `env` (`None`: unset).
+    /// Callers keep DDS on loopback.
+    pub fn start_with_env(
+        domain: &Domain,
+        ros_args: &[&str],
+        env: &[(&str, Option<&str>)],
+    ) -> NodeProcess {
         static N: AtomicUsize = AtomicUsize::new(0);
         let value = |key: &str| {
             ros_args
@@ -69,10 +87,16 @@ impl NodeProcess {
         if value("__ns:=").is_none() {
             cmd.args(["-r", &format!("__ns:={ns}")]);
         }
+        cmd.env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+            .env_remove("ROS_LOCALHOST_ONLY");
+        for (name, value) in env {
+            match value {
+                Some(v) => cmd.env(name, v),
+                None => cmd.env_remove(name),
+            };
+        }
         let mut child = cmd
             .env("ROS_DOMAIN_ID", domain.id.to_string())
-            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-            .env("ROS_LOCALHOST_ONLY", "1")
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
