@@ -7,7 +7,8 @@
 //! counted, a loop or a teleport puts the cloth back on the body. When input stops, [`Driver::hold`]
 //! keeps stepping on the last pose so the cloth settles.
 
-use crate::sim::{BodyModel, FrameReport, GarmentSpec, SimError, SimParams, Simulation};
+use crate::sim::body::Performer;
+use crate::sim::{BodyModel, FrameReport, GarmentSpec, Real, SimError, SimParams, Simulation};
 use crate::skeleton::filter::{
     FilterOutcome, FilterParamError, FilterParams, RawSample, RejectReason, SampleFilter,
 };
@@ -30,6 +31,9 @@ pub struct DriverConfig {
     pub rate_hz: f64,
     /// Input filter thresholds.
     pub filter: FilterParams,
+    /// `body.fit = auto`: scale the body's radii and the garment's waist to the performer
+    /// measured on the first pose (and again on a reset that finds another size).
+    pub fit: bool,
 }
 
 impl Default for DriverConfig {
@@ -40,6 +44,7 @@ impl Default for DriverConfig {
             body: BodyModel::default_adult(),
             rate_hz: 60.0,
             filter: FilterParams::default(),
+            fit: true,
         }
     }
 }
@@ -104,6 +109,56 @@ pub struct Driver {
     topology_changed: bool,
     stats: DriverStats,
     last_reject: Option<RejectReason>,
+    fit_scale: Real,
+}
+
+/// A fitted scale this close to the current one (or to 1) keeps the body as it is: joint
+/// centres of different rigs differ by a few per cent anyway.
+const FIT_DEAD_BAND: Real = 0.03;
+
+/// The scale `body.fit` applies for `pose` (1 when off or unmeasurable).
+fn fit_scale(fit: bool, pose: &Pose) -> Real {
+    if !fit {
+        return 1.0;
+    }
+    match Performer::measure(pose) {
+        Some(p) if (p.scale() - 1.0).abs() > FIT_DEAD_BAND => p.scale(),
+        _ => 1.0,
+    }
+}
+
+
+/// The garment fitted to a performer of `scale` on `pose` (`body` already fitted): the waist
+/// ring's height above the pelvis joint scales with the performer, and its radius fits the
+/// trunk there (girth + twice the contact skin: the band's own skin plus as much ease, so a
+/// bend of the back does not push the trunk through it) unless the configured one already
+/// does (from a skin inside that to 1 cm outside). The skirt's
+/// length and hem are the garment's own.
+fn fitted_garment(
+    config: &DriverConfig,
+    body: &BodyModel,
+    pose: &Pose,
+    scale: Real,
+) -> GarmentSpec {
+    match &config.garment {
+        GarmentSpec::Skirt(s) if config.fit => {
+            let mut s = s.clone();
+            s.waist_height *= scale;
+            let skin = config.sim.collision.thickness;
+            let girth = body.girth_radius(pose, config.sim.collision.radius_scale, s.waist_height);
+            let fit = girth + 2.0 * skin;
+            if girth > 0.0 && (s.waist_radius < fit - skin || s.waist_radius > fit + 0.01) {
+                s.waist_radius = fit;
+            }
+            // Keep the flare buildable: a narrower waist must not make the skirt shorter than
+            // its flare.
+            if (s.hem_radius - s.waist_radius).abs() >= s.length {
+                s.hem_radius = s.waist_radius + 0.95 * s.length;
+            }
+            GarmentSpec::Skirt(s)
+        }
+        g => g.clone(),
+    }
 }
 
 fn check_rate(r: f64) -> Result<(), DriverError> {
@@ -134,6 +189,7 @@ impl Driver {
             topology_changed: true,
             stats: DriverStats::default(),
             last_reject: None,
+            fit_scale: 1.0,
         })
     }
 
@@ -209,16 +265,25 @@ impl Driver {
         config.sim.validate().map_err(SimError::from)?;
         check_rate(config.rate_hz)?;
         config.filter.validate()?;
-        let rebuild = config.garment != self.config.garment || config.body != self.config.body;
+        let rebuild = config.garment != self.config.garment
+            || config.body != self.config.body
+            || config.fit != self.config.fit;
         if rebuild {
             crate::sim::Cloth::build(&config.garment).map_err(SimError::from)?;
         }
         if let Some(sim) = &mut self.sim {
             if rebuild {
                 let pose = sim.pose().clone();
-                let mut fresh =
-                    Simulation::new(&config.garment, config.body.clone(), config.sim, &pose)?;
+                let scale = fit_scale(config.fit, &pose);
+                let body = config.body.fitted(scale);
+                let mut fresh = Simulation::new(
+                    &fitted_garment(&config, &body, &pose, scale),
+                    body,
+                    config.sim,
+                    &pose,
+                )?;
                 std::mem::swap(sim, &mut fresh);
+                self.fit_scale = scale;
                 self.topology_changed = true;
             } else {
                 sim.set_params(config.sim)?;
@@ -300,21 +365,30 @@ impl Driver {
         }
     }
 
+    /// The body fit in use (1 = the body and garment as configured).
+    pub fn fit_scale(&self) -> Real {
+        self.fit_scale
+    }
+
     fn place_on(&mut self, pose: &Pose, emit: &mut dyn FnMut(&FrameEvent, &Simulation)) {
+        let scale = fit_scale(self.config.fit, pose);
+        let refit = (scale - self.fit_scale).abs() > FIT_DEAD_BAND * self.fit_scale;
         match &mut self.sim {
-            Some(sim) => sim.reset_on_body(pose),
-            None => match Simulation::new(
-                &self.config.garment,
-                self.config.body.clone(),
+            Some(sim) if !refit => sim.reset_on_body(pose),
+            _ => match Simulation::new(
+                &fitted_garment(&self.config, &self.config.body.fitted(scale), pose, scale),
+                self.config.body.fitted(scale),
                 self.config.sim,
                 pose,
             ) {
                 Ok(sim) => {
                     self.sim = Some(sim);
+                    self.fit_scale = scale;
                     self.topology_changed = true;
                 }
                 // The configuration was validated; a pose the engine refuses is dropped.
-                Err(_) => return,
+                Err(_) if self.sim.is_none() => return,
+                Err(_) => self.sim.as_mut().expect("some").reset_on_body(pose),
             },
         }
         self.next_frame = pose.time + self.period();

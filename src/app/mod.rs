@@ -2,6 +2,7 @@
 //! skeleton samples in simulated time ([`driver`]) and the ROS messages it publishes
 //! ([`output`]). Both executables run exactly this code, so a bag replays as the node ran it.
 
+pub mod clip;
 pub mod driver;
 pub mod input;
 pub mod output;

@@ -286,6 +286,12 @@ pub fn specs() -> Vec<ParameterSpec> {
             "Particle radius: half the cloth's thickness plus a skin [m]",
         )
         .float_range(0.0, 0.1, 0.0),
+        s(
+            "collision.projection",
+            col.projection,
+            "After each substep move cloth deeper than half of collision.thickness back out of \
+             the body (trunk and legs win when an arm pinches it)",
+        ),
         // Body.
         s(
             "body.radius_scale",
@@ -293,6 +299,14 @@ pub fn specs() -> Vec<ParameterSpec> {
             "Scale of every body capsule radius",
         )
         .float_range(0.1, 3.0, 0.0),
+        s(
+            "body.fit",
+            if driver.fit { "auto" } else { "off" },
+            "auto: the capsule radii and the garment's waist follow the performer's size \
+             (height from the leg length on the first pose, reference 1.65 m); off: as in \
+             body.file",
+        )
+        .choices(&["auto", "off"]),
         s(
             "body.file",
             "",
@@ -670,6 +684,7 @@ pub fn driver_config(v: &ParameterValues) -> Result<DriverConfig, String> {
             friction: f32_of(v, "collision.friction")?,
             thickness: f32_of(v, "collision.thickness")?,
             radius_scale: f32_of(v, "body.radius_scale")?,
+            projection: bool_of(v, "collision.projection")?,
         },
         wind: WindParams {
             strength: f32_of(v, "wind.strength")?,
@@ -711,6 +726,16 @@ pub fn driver_config(v: &ParameterValues) -> Result<DriverConfig, String> {
         body: body_of(v)?,
         rate_hz: f64_of(v, "sim.rate_hz")?,
         filter,
+        fit: match str_of(v, "body.fit")? {
+            "auto" => true,
+            "off" => false,
+            other => {
+                return Err(format!(
+                    "body.fit = {other:?} is not allowed: auto (radii and waist follow the \
+                     performer's legs) or off"
+                ))
+            }
+        },
     };
     // Whatever is left (the rate, anything the driver adds later) in the driver's words.
     Driver::new(config.clone()).map_err(|e| e.to_string())?;

@@ -21,6 +21,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use super::clip::{ClipError, ClipSource};
 use super::driver::{Driver, DriverConfig, DriverError, FrameEvent};
 use super::input::{skeleton_sample, TfSampler};
 use super::output::{stamp, OutputBuilder};
@@ -35,7 +36,9 @@ use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::tf2_msgs::TFMessage;
 use crate::ros::msgs::visualization_msgs::MarkerArray;
 use crate::ros::msgs::{from_cdr_bytes, write_cdr_bytes, CdrError, RosMessage};
+use crate::sim::penetration::{PenetrationStats, PenetrationSummary};
 use crate::sim::Simulation;
+use crate::skeleton::bvh::BvhOptions;
 use crate::skeleton::filter::RawSample;
 use crate::skeleton::Joint;
 
@@ -103,6 +106,8 @@ pub struct ReplayConfig {
     pub settle_s: f64,
     /// Output options.
     pub writer: WriterOptions,
+    /// How a `.bvh` input is read (units, up axis, scale, mirror).
+    pub bvh: BvhOptions,
 }
 
 impl ReplayConfig {
@@ -117,6 +122,7 @@ impl ReplayConfig {
             node_fqn: format!("/{NODE_NAME}"),
             settle_s: 0.0,
             writer: WriterOptions::default(),
+            bvh: BvhOptions::default(),
         }
     }
 }
@@ -167,6 +173,9 @@ pub enum ReplayError {
     /// An output message could not be encoded.
     #[error("encoding output: {0}")]
     Encode(#[from] CdrError),
+    /// A BVH input that cannot be read.
+    #[error(transparent)]
+    Clip(#[from] ClipError),
     /// Stopped by the caller (a signal).
     #[error("interrupted")]
     Cancelled,
@@ -200,7 +209,7 @@ pub struct ReplayHooks<'a> {
 pub struct ReplaySummary {
     /// The input bag.
     pub input: String,
-    /// Its storage (`mcap` or `sqlite3`).
+    /// Its storage (`mcap`, `sqlite3`, or `bvh` for a BVH file).
     pub storage: &'static str,
     /// The output bag.
     pub output: String,
@@ -258,6 +267,11 @@ pub struct ReplaySummary {
     pub capsules: usize,
     /// Deepest penetration of a particle into the body over all frames, m.
     pub max_penetration_m: f64,
+    /// Per-frame maximum penetration: p50, p99, max; frames and particle-frames over 5 mm
+    /// (stepped frames only).
+    pub penetration: PenetrationSummary,
+    /// The naming preset that read the joints (a BVH input's may be chosen from its names).
+    pub preset: &'static str,
     /// Farthest any particle got from the pelvis over all frames, m (the cloth stays on).
     pub max_distance_from_pelvis_m: f64,
     /// Non-finite states caught and rolled back by the engine.
@@ -315,9 +329,29 @@ struct Sink {
     last: f64,
     written: u64,
     last_dt: f64,
+    pen: PenetrationStats,
 }
 
 impl Sink {
+    fn new(config: &ReplayConfig) -> Sink {
+        Sink {
+            out: OutputBuilder::new(config.skeleton.fixed_frame.clone()),
+            frames: Vec::new(),
+            used: 0,
+            diag: Vec::new(),
+            error: None,
+            max_penetration: 0.0,
+            max_distance: 0.0,
+            capped: 0,
+            substeps: 0,
+            first: None,
+            last: 0.0,
+            written: 0,
+            last_dt: 0.0,
+            pen: PenetrationStats::default(),
+        }
+    }
+
     fn emit(&mut self, e: &FrameEvent, sim: &Simulation) {
         if self.used == self.frames.len() {
             self.frames.push(FrameOut::default());
@@ -337,6 +371,7 @@ impl Sink {
         self.substeps += e.report.substeps as u64;
         if e.report.substeps > 0 {
             self.last_dt = e.report.dt as f64;
+            self.pen.record(sim.penetration());
         }
         let p = sim.pose().positions[Joint::Pelvis.index()];
         let s = sim.state();
@@ -382,6 +417,9 @@ pub fn replay(
     config: &ReplayConfig,
     hooks: ReplayHooks<'_>,
 ) -> Result<ReplaySummary, ReplayError> {
+    if is_bvh(input) {
+        return replay_bvh(input, output, config, hooks);
+    }
     let start = Instant::now();
     let ReplayHooks {
         cancel,
@@ -424,45 +462,10 @@ pub fn replay(
     let mut driver = Driver::new(config.driver.clone())?;
 
     // The output exists (as a temporary) only from here; any error below removes it.
-    let mut writer = BagWriter::create(output, config.writer.clone())?;
-    let qos = QosProfile::reliable(10);
-    let ids = [
-        writer.add_topic(&TopicSpec::new(
-            &topics.points,
-            PointCloud2::TYPE_NAME,
-            PointCloud2::definition(),
-            qos,
-        ))?,
-        writer.add_topic(&TopicSpec::new(
-            &topics.markers,
-            MarkerArray::TYPE_NAME,
-            MarkerArray::definition(),
-            qos,
-        ))?,
-        writer.add_topic(&TopicSpec::new(
-            &topics.diagnostics,
-            DiagnosticArray::TYPE_NAME,
-            DiagnosticArray::definition(),
-            qos,
-        ))?,
-    ];
+    let (mut writer, ids) = open_output(output, config)?;
 
     let mut tf = TfSampler::new(config.skeleton.naming.clone(), &config.skeleton.fixed_frame);
-    let mut sink = Sink {
-        out: OutputBuilder::new(config.skeleton.fixed_frame.clone()),
-        frames: Vec::new(),
-        used: 0,
-        diag: Vec::new(),
-        error: None,
-        max_penetration: 0.0,
-        max_distance: 0.0,
-        capped: 0,
-        substeps: 0,
-        first: None,
-        last: 0.0,
-        written: 0,
-        last_dt: 0.0,
-    };
+    let mut sink = Sink::new(config);
     let diag_name = format!("{}: cloth", config.node_fqn);
     let mut input_messages: BTreeMap<String, u64> = BTreeMap::new();
     let mut decode_errors = 0u64;
@@ -571,21 +574,15 @@ pub fn replay(
             sink.flush(&driver, &mut writer, &ids, &diag_name)?;
         }
     }
-    // Settle on the last pose: hold() steps at most a second per call.
-    if config.settle_s > 0.0 && driver.sim().is_some() {
-        let until = sink.last + config.settle_s;
-        for _ in 0..(config.settle_s.ceil() as usize + 2) {
-            if cancelled() {
-                return Err(ReplayError::Cancelled);
-            }
-            let before = driver.stats().frames;
-            driver.hold(until, &mut |e, s| sink.emit(e, s));
-            sink.flush(&driver, &mut writer, &ids, &diag_name)?;
-            if driver.stats().frames == before {
-                break;
-            }
-        }
-    }
+    settle(
+        &mut driver,
+        &mut sink,
+        &mut writer,
+        &ids,
+        &diag_name,
+        config,
+        &cancelled,
+    )?;
 
     let ds = driver.stats();
     let fs = *driver.filter().stats();
@@ -618,6 +615,51 @@ pub fn replay(
             why: why.join("; "),
         });
     };
+    let _ = sim;
+    drop(bag);
+    let counts = InputCounts {
+        storage: match storage {
+            StorageKind::Sqlite3 => "sqlite3",
+            StorageKind::Mcap => "mcap",
+        },
+        source: source.name(),
+        preset: config.skeleton.naming.preset().name(),
+        input_messages,
+        decode_errors,
+        skeleton_errors,
+        tf: tf.stats(),
+        input_duration_s: first_sample.map_or(0.0, |f| last_sample - f),
+    };
+    finish(input, output, config, &driver, sink, writer, start, counts)
+}
+
+/// What the input side of a replay counted.
+struct InputCounts {
+    storage: &'static str,
+    source: &'static str,
+    preset: &'static str,
+    input_messages: BTreeMap<String, u64>,
+    decode_errors: u64,
+    skeleton_errors: u64,
+    tf: super::input::TfStats,
+    input_duration_s: f64,
+}
+
+/// Closes the output and makes the summary (the driver has a simulation).
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    input: &Path,
+    output: &Path,
+    config: &ReplayConfig,
+    driver: &Driver,
+    sink: Sink,
+    writer: BagWriter,
+    start: Instant,
+    counts: InputCounts,
+) -> Result<ReplaySummary, ReplayError> {
+    let sim = driver.sim().expect("checked by the caller");
+    let ds = driver.stats();
+    let fs = *driver.filter().stats();
     let (particles, springs, capsules) = (
         sim.particle_count(),
         sim.cloth().springs.count(),
@@ -626,7 +668,6 @@ pub fn replay(
     let non_finite_events = sim.stats().non_finite_events;
     let final_energy_j = sim.energy().total();
     let output_messages = sink.written;
-    drop(bag);
     writer.finish()?;
     let wall_s = start.elapsed().as_secs_f64();
     let first = sink.first.unwrap_or(0.0);
@@ -640,18 +681,15 @@ pub fn replay(
         .iter()
         .filter_map(|(k, v)| k.strip_prefix("rejected_").map(|r| (r.to_string(), *v)))
         .collect();
-    let ts = tf.stats();
+    let ts = counts.tf;
     Ok(ReplaySummary {
         input: input.display().to_string(),
-        storage: match storage {
-            StorageKind::Sqlite3 => "sqlite3",
-            StorageKind::Mcap => "mcap",
-        },
+        storage: counts.storage,
         output: output.display().to_string(),
-        source: source.name(),
-        input_messages,
-        decode_errors,
-        skeleton_errors,
+        source: counts.source,
+        input_messages: counts.input_messages,
+        decode_errors: counts.decode_errors,
+        skeleton_errors: counts.skeleton_errors,
         tf_refused_transforms: ts.refused_transforms,
         tf_unrelated_messages: ts.unrelated_messages,
         tf_late_samples: ts.late_samples,
@@ -666,7 +704,7 @@ pub fn replay(
         first_frame_s: first,
         last_frame_s: sink.last,
         sim_duration_s,
-        input_duration_s: first_sample.map_or(0.0, |f| last_sample - f),
+        input_duration_s: counts.input_duration_s,
         rate_hz: config.driver.rate_hz,
         integrator: config.driver.sim.integrator.name(),
         dt_s: sink.last_dt,
@@ -675,6 +713,8 @@ pub fn replay(
         springs,
         capsules,
         max_penetration_m: sink.max_penetration,
+        penetration: sink.pen.summary(),
+        preset: counts.preset,
         max_distance_from_pelvis_m: sink.max_distance,
         non_finite_events,
         capped_frames: sink.capped,
@@ -687,4 +727,136 @@ pub fn replay(
             0.0
         },
     })
+}
+
+/// The three output topics of a replay, on a new writer (a temporary until finished).
+fn open_output(
+    output: &Path,
+    config: &ReplayConfig,
+) -> Result<(BagWriter, [TopicId; 3]), ReplayError> {
+    let topics = &config.topics;
+    let mut writer = BagWriter::create(output, config.writer.clone())?;
+    let qos = QosProfile::reliable(10);
+    let ids = [
+        writer.add_topic(&TopicSpec::new(
+            &topics.points,
+            PointCloud2::TYPE_NAME,
+            PointCloud2::definition(),
+            qos,
+        ))?,
+        writer.add_topic(&TopicSpec::new(
+            &topics.markers,
+            MarkerArray::TYPE_NAME,
+            MarkerArray::definition(),
+            qos,
+        ))?,
+        writer.add_topic(&TopicSpec::new(
+            &topics.diagnostics,
+            DiagnosticArray::TYPE_NAME,
+            DiagnosticArray::definition(),
+            qos,
+        ))?,
+    ];
+    Ok((writer, ids))
+}
+
+/// Keeps simulating on the last pose for `config.settle_s` (hold() steps at most a second per
+/// call).
+fn settle(
+    driver: &mut Driver,
+    sink: &mut Sink,
+    writer: &mut BagWriter,
+    ids: &[TopicId; 3],
+    diag_name: &str,
+    config: &ReplayConfig,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<(), ReplayError> {
+    if config.settle_s > 0.0 && driver.sim().is_some() {
+        let until = sink.last + config.settle_s;
+        for _ in 0..(config.settle_s.ceil() as usize + 2) {
+            if cancelled() {
+                return Err(ReplayError::Cancelled);
+            }
+            let before = driver.stats().frames;
+            driver.hold(until, &mut |e, s| sink.emit(e, s));
+            sink.flush(driver, writer, ids, diag_name)?;
+            if driver.stats().frames == before {
+                break;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Whether `path` names a BVH file (by its extension).
+pub fn is_bvh(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
+}
+
+/// Replays a BVH file: one sample per frame of the file, stamped from 0 s.
+fn replay_bvh(
+    input: &Path,
+    output: &Path,
+    config: &ReplayConfig,
+    hooks: ReplayHooks<'_>,
+) -> Result<ReplaySummary, ReplayError> {
+    let start = Instant::now();
+    let ReplayHooks {
+        cancel,
+        mut progress,
+    } = hooks;
+    let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    let clip = ClipSource::open(input, config.bvh, &config.skeleton.naming)?;
+    let mut driver = Driver::new(config.driver.clone())?;
+    let (mut writer, ids) = open_output(output, config)?;
+    let mut sink = Sink::new(config);
+    let diag_name = format!("{}: cloth", config.node_fqn);
+    let dt = clip.clip().frame_time();
+    let n = clip.frames();
+    for k in 0..n {
+        if cancelled() {
+            return Err(ReplayError::Cancelled);
+        }
+        let t = k as f64 * dt;
+        driver.push(&clip.sample(t, t), &mut |e, s| sink.emit(e, s));
+        sink.flush(&driver, &mut writer, &ids, &diag_name)?;
+        if let Some(p) = progress.as_deref_mut() {
+            if k % 64 == 0 {
+                p(&Progress {
+                    done_s: t,
+                    total_s: clip.clip().duration(),
+                    frames: driver.stats().frames,
+                    wall_s: start.elapsed().as_secs_f64(),
+                });
+            }
+        }
+    }
+    settle(
+        &mut driver,
+        &mut sink,
+        &mut writer,
+        &ids,
+        &diag_name,
+        config,
+        &cancelled,
+    )?;
+    if driver.sim().is_none() {
+        return Err(ReplayError::NoFrames {
+            path: input.to_path_buf(),
+            samples: driver.stats().samples,
+            why: driver.filter().stats().describe(),
+        });
+    }
+    let counts = InputCounts {
+        storage: "bvh",
+        source: "bvh",
+        preset: clip.preset().name(),
+        input_messages: BTreeMap::from([("bvh_frames".to_string(), n as u64)]),
+        decode_errors: 0,
+        skeleton_errors: 0,
+        tf: Default::default(),
+        input_duration_s: clip.clip().duration(),
+    };
+    finish(input, output, config, &driver, sink, writer, start, counts)
 }

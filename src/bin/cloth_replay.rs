@@ -20,6 +20,7 @@ use cloth_sim::ros::msgs::cloth_sim::Skeleton;
 use cloth_sim::ros::msgs::tf2_msgs::TFMessage;
 use cloth_sim::ros::msgs::{from_cdr_bytes, to_cdr_bytes, RosMessage};
 use cloth_sim::ros::param_file::collect_overrides;
+use cloth_sim::skeleton::bvh::{BvhOptions, Units, UpAxis};
 
 const HELP: &str = "\
 cloth_replay: the cloth_sim simulation driven from a recorded rosbag2 bag
@@ -53,6 +54,15 @@ REPLAY (offline, deterministic: the same input and parameters give byte-identica
                         input is /tf, /tf_static, /NS/skeleton and the output /NS/cloth/points,
                         /NS/cloth/markers, /diagnostics. With skeleton.source demo (the default)
                         a bag is read from /tf if it has any, else from skeleton.
+                        INPUT may also be a BVH file (CLIP.bvh): one sample per frame of the
+                        file, joints named by skeleton.preset (auto: the preset whose names the
+                        file has; canonical, the default, falls back to auto when the file
+                        lacks its names).
+  --bvh-units U         BVH length unit: auto, m, cm, inch, cmu (1/0.45 inch) [auto: the unit
+                        that makes the rest skeleton closest to 1.7 m tall]
+  --bvh-up A            BVH up axis: y (Y up, Z forward) or z (Z up, Y forward) [y]
+  --bvh-scale F         scale the performer by F about the ground under the root [1]
+  --bvh-mirror          mirror the motion left to right
 
 RECORD (live DDS -> MCAP bag; ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE from the environment)
   --out BAG             output bag (.mcap file or rosbag2 folder, as above)
@@ -257,9 +267,28 @@ fn replay_cmd(ros: &RosArgs, args: &[String], stop: &'static AtomicBool) -> Resu
     let mut settle = 0.0;
     let mut progress = None;
     let mut compression = Compression::None;
+    let mut bvh = BvhOptions::default();
     while let Some((a, inline)) = o.next() {
         match a.as_str() {
             "-o" | "--out" => output = Some(o.value(&a, inline)?.into()),
+            "--bvh-units" => {
+                let v = o.value(&a, inline)?;
+                bvh.units = Units::from_name(&v).ok_or_else(|| {
+                    usage(format!("--bvh-units {v:?}: one of auto, m, cm, inch, cmu"))
+                })?;
+            }
+            "--bvh-up" => {
+                let v = o.value(&a, inline)?;
+                bvh.up = UpAxis::from_name(&v)
+                    .ok_or_else(|| usage(format!("--bvh-up {v:?}: one of y, z")))?;
+            }
+            "--bvh-scale" => {
+                bvh.scale = o.number(&a, inline, 0.01)?;
+                if bvh.scale > 100.0 {
+                    return Err(usage("--bvh-scale: at most 100"));
+                }
+            }
+            "--bvh-mirror" => bvh.mirror = true,
             "--summary-json" => summary = Some(o.value(&a, inline)?.into()),
             "--settle" => settle = o.number(&a, inline, 0.0)?,
             "--progress" => progress = Some(true),
@@ -288,6 +317,7 @@ fn replay_cmd(ros: &RosArgs, args: &[String], stop: &'static AtomicBool) -> Resu
             compression,
             ..Default::default()
         },
+        bvh,
     };
     // Refuse to overwrite the input with the output.
     if same_path(&input, &output) {

@@ -80,6 +80,47 @@ struct BoneFile {
     segments: usize,
 }
 
+/// Standing height the radii of a body model are for (the shipped adult dancer's; body files
+/// are taken to be of this height too), m.
+pub const REFERENCE_HEIGHT_M: Real = 1.65;
+
+/// Leg length (hip to knee to ankle) as a fraction of standing height: 0.245 + 0.246 (Winter's
+/// segment lengths, as `skeleton::demo::Proportions`).
+pub const LEG_FRACTION: Real = 0.491;
+
+/// A performer's size, measured from a pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Performer {
+    /// Standing height estimated from the legs, m.
+    pub height_m: Real,
+}
+
+impl Performer {
+    /// The performer of `pose`: height from the mean leg length (hip–knee + knee–ankle),
+    /// which a bent knee or a raised arm does not change. `None` for legs shorter than 0.2 m
+    /// or non-finite joints.
+    pub fn measure(pose: &Pose) -> Option<Performer> {
+        let d = |a: Joint, b: Joint| {
+            let (p, q) = (pose.get(a), pose.get(b));
+            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+        };
+        let legs = d(Joint::LeftHip, Joint::LeftKnee)
+            + d(Joint::LeftKnee, Joint::LeftAnkle)
+            + d(Joint::RightHip, Joint::RightKnee)
+            + d(Joint::RightKnee, Joint::RightAnkle);
+        let leg = 0.5 * legs;
+        (leg.is_finite() && leg > 0.2).then(|| Performer {
+            height_m: leg / LEG_FRACTION,
+        })
+    }
+
+    /// Scale from the reference body to this performer, kept within [0.5, 1.6] (a child to a
+    /// very tall adult; beyond that the legs are mis-measured).
+    pub fn scale(&self) -> Real {
+        (self.height_m / REFERENCE_HEIGHT_M).clamp(0.5, 1.6)
+    }
+}
+
 /// The shipped adult dancer body.
 pub const DEFAULT_BODY_JSON: &str = include_str!("../../config/body_adult.json");
 
@@ -136,6 +177,18 @@ impl BodyModel {
         m
     }
 
+    /// This body with every radius scaled by `scale` (a performer's [`Performer::scale`]):
+    /// capsule lengths already follow the skeleton, so the whole body keeps the reference
+    /// dancer's proportions at the performer's size.
+    pub fn fitted(&self, scale: Real) -> Self {
+        let mut m = self.clone();
+        for b in &mut m.bones {
+            b.radius_from *= scale;
+            b.radius_to *= scale;
+        }
+        m
+    }
+
     /// Total number of capsules.
     pub fn capsule_count(&self) -> usize {
         self.bones.iter().map(|b| b.segments).sum()
@@ -148,6 +201,56 @@ impl BodyModel {
             .enumerate()
             .flat_map(|(i, b)| std::iter::repeat_n(i, b.segments))
             .collect()
+    }
+
+    /// For each capsule, whether the garment is *not* worn on it: the arms (bones with a
+    /// shoulder, elbow or wrist at an end). In a pinch the projection gives way to these.
+    pub fn capsule_outer(&self) -> Vec<bool> {
+        use Joint::*;
+        let arm = |j: Joint| {
+            matches!(
+                j,
+                LeftShoulder | LeftElbow | LeftWrist | RightShoulder | RightElbow | RightWrist
+            )
+        };
+        self.bones
+            .iter()
+            .flat_map(|b| std::iter::repeat_n(arm(b.from) || arm(b.to), b.segments))
+            .collect()
+    }
+
+    /// Radial extent of the inner capsules (trunk and legs; not the arms) in the pelvis frame's
+    /// horizontal plane `height` above the pelvis joint: the girth a waistband there must clear,
+    /// m (0 when nothing reaches that plane).
+    pub fn girth_radius(&self, pose: &Pose, radius_scale: Real, height: Real) -> Real {
+        let mut caps = vec![Capsule::uniform([0.0; 3], [0.0; 3], 0.0); self.capsule_count()];
+        self.capsules_into(pose, radius_scale, &mut caps);
+        let outer = self.capsule_outer();
+        let frames: Vec<_> = caps
+            .iter()
+            .zip(&outer)
+            .filter(|(_, o)| !**o)
+            .map(|(c, _)| c.frame())
+            .collect();
+        let f = Frame::pelvis(pose);
+        let mut extent: Real = 0.0;
+        for k in 0..64 {
+            let a = std::f32::consts::TAU * k as Real / 64.0;
+            // Walk in from 0.5 m until the first point inside the union.
+            let mut r: Real = 0.5;
+            while r > 0.0 {
+                let p = f.apply([r * a.cos(), r * a.sin(), height]);
+                if frames
+                    .iter()
+                    .any(|c| crate::sim::contact::point_capsule(c, p).distance < 0.0)
+                {
+                    break;
+                }
+                r -= 0.001;
+            }
+            extent = extent.max(r.max(0.0));
+        }
+        extent
     }
 
     /// Write the capsules of `pose` into `out` (length [`Self::capsule_count`]); radii scaled by
@@ -165,6 +268,120 @@ impl BodyModel {
                 &mut out[i..i + bone.segments],
             );
             i += bone.segments;
+        }
+    }
+}
+
+/// Closest points of segments `p0–p1` and `q0–q1`: parameters (s, t) in [0, 1].
+fn closest_params(p0: [Real; 3], p1: [Real; 3], q0: [Real; 3], q1: [Real; 3]) -> (Real, Real) {
+    let sub = |a: [Real; 3], b: [Real; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let dot = |a: [Real; 3], b: [Real; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let (d1, d2, r) = (sub(p1, p0), sub(q1, q0), sub(p0, q0));
+    let (a, e, f) = (dot(d1, d1), dot(d2, d2), dot(d2, r));
+    let eps = 1e-12;
+    if a <= eps && e <= eps {
+        return (0.0, 0.0);
+    }
+    if a <= eps {
+        return (0.0, (f / e).clamp(0.0, 1.0));
+    }
+    let c = dot(d1, r);
+    if e <= eps {
+        return ((-c / a).clamp(0.0, 1.0), 0.0);
+    }
+    let b = dot(d1, d2);
+    let denom = a * e - b * b;
+    let mut s = if denom > eps {
+        ((b * f - c * e) / denom).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let mut t = (b * s + f) / e;
+    if t < 0.0 {
+        t = 0.0;
+        s = (-c / a).clamp(0.0, 1.0);
+    } else if t > 1.0 {
+        t = 1.0;
+        s = ((b - c) / a).clamp(0.0, 1.0);
+    }
+    (s, t)
+}
+
+/// Moves every outer capsule (an arm: `outer`) out of the inner ones (trunk and legs) until
+/// their surfaces are at least `gap` apart, by translating the whole capsule along the line
+/// between their closest axis points (a few passes, as an arm can touch several).
+///
+/// Why: mocap joint centres put an arm resting on the body (hanging at the side, a hand on
+/// the hip) centimetres inside the trunk or thigh capsule: flesh compresses, capsules do not.
+/// Cloth between such overlapping capsules has no place outside both. Moving the arm out by
+/// the overlap plus the cloth's thickness leaves room for it (the arm lies on the cloth, as
+/// a real hand does). Allocates nothing.
+pub fn separate_outer(caps: &mut [Capsule], outer: &[bool], gap: Real) {
+    for _ in 0..3 {
+        let mut moved = false;
+        for o in 0..caps.len() {
+            if !outer.get(o).copied().unwrap_or(false) {
+                continue;
+            }
+            for i in 0..caps.len() {
+                if outer.get(i).copied().unwrap_or(true) {
+                    continue;
+                }
+                let (arm, body) = (caps[o], caps[i]);
+                let (s, t) = closest_params(arm.a, arm.b, body.a, body.b);
+                let at = |c: &Capsule, u: Real| {
+                    [
+                        c.a[0] + u * (c.b[0] - c.a[0]),
+                        c.a[1] + u * (c.b[1] - c.a[1]),
+                        c.a[2] + u * (c.b[2] - c.a[2]),
+                    ]
+                };
+                let (pa, pb) = (at(&arm, s), at(&body, t));
+                let d = [pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]];
+                let dist = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let need = arm.ra + s * (arm.rb - arm.ra) + body.ra + t * (body.rb - body.ra) + gap;
+                // An axis through the other's axis has no direction to move in: left alone.
+                if dist >= need || dist < 1e-6 {
+                    continue;
+                }
+                let k = (need - dist) / dist;
+                let push = [d[0] * k, d[1] * k, d[2] * k];
+                for q in 0..3 {
+                    caps[o].a[q] += push[q];
+                    caps[o].b[q] += push[q];
+                }
+                moved = true;
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+}
+
+/// Moves every outer capsule (an arm) off the given points (the pinned waistband, attached to
+/// the body) until each point is at least `clearance` outside it, by translating the capsule
+/// along the point's outward normal. The waistband is part of the body the arm rests on.
+pub fn separate_outer_from_points(
+    caps: &mut [Capsule],
+    outer: &[bool],
+    points: &[[Real; 3]],
+    clearance: Real,
+) {
+    for (c, cap) in caps.iter_mut().enumerate() {
+        if !outer.get(c).copied().unwrap_or(false) {
+            continue;
+        }
+        for p in points {
+            let k = cap.contact_point(*p);
+            let deficit = clearance - k.distance;
+            if deficit > 0.0 {
+                // The point leaves along +normal, so the capsule moves along −normal.
+                for q in 0..3 {
+                    cap.a[q] -= deficit * k.normal[q];
+                    cap.b[q] -= deficit * k.normal[q];
+                }
+            }
         }
     }
 }
@@ -314,6 +531,65 @@ mod tests {
                 assert!(d_union < 0.0);
             }
         }
+    }
+
+    #[test]
+    fn a_performer_is_measured_by_the_legs_and_the_body_scales_with_them() {
+        use crate::skeleton::demo::{HulaDancer, HulaDancerParams};
+        for h in [1.5, 1.65, 1.9] {
+            let d = HulaDancer::new(HulaDancerParams {
+                height_m: h,
+                ..Default::default()
+            })
+            .unwrap();
+            // Mid-dance, knees bent: the estimate is still the dancer's height.
+            let p = Performer::measure(&d.pose_at(7.3)).unwrap();
+            assert!((p.height_m - h as Real).abs() < 0.01 * h as Real, "{h}: {p:?}");
+            let body = BodyModel::default_adult().fitted(p.scale());
+            let thigh = body.bones.iter().find(|b| b.name == "left_thigh").unwrap();
+            let expect = 0.089 * h as Real / REFERENCE_HEIGHT_M;
+            assert!((thigh.radius_from - expect).abs() < 0.01 * expect, "{h}");
+        }
+        let zero = Pose {
+            time: 0.0,
+            positions: [[0.0; 3]; crate::skeleton::JOINT_COUNT],
+        };
+        assert_eq!(Performer::measure(&zero), None);
+    }
+
+    #[test]
+    fn an_arm_sunk_into_the_trunk_is_moved_out_by_the_overlap_and_the_gap() {
+        let trunk = Capsule::uniform([0.0, 0.0, 0.8], [0.0, 0.0, 1.2], 0.11);
+        // A hanging forearm 2 cm inside the trunk's surface.
+        let arm = Capsule::uniform([0.0, 0.12, 0.9], [0.0, 0.12, 1.1], 0.03);
+        let far = Capsule::uniform([0.0, 1.0, 0.9], [0.0, 1.0, 1.1], 0.03);
+        let mut caps = [trunk, arm, far];
+        separate_outer(&mut caps, &[false, true, true], 0.01);
+        assert_eq!(caps[0], trunk, "the trunk stays");
+        assert_eq!(caps[2], far, "an arm clear of the body stays");
+        assert!((caps[1].a[1] - 0.15).abs() < 1e-6 && (caps[1].b[1] - 0.15).abs() < 1e-6);
+        assert_eq!((caps[1].a[0], caps[1].a[2]), (0.0, 0.9));
+        // The surfaces are now the gap apart.
+        let d = trunk.contact_point([0.0, caps[1].a[1] - 0.03, 1.0]).distance;
+        assert!((d - 0.01).abs() < 1e-6, "{d}");
+    }
+
+    #[test]
+    fn girth_is_the_trunk_width_at_the_waistband() {
+        let mut pose = Pose {
+            time: 0.0,
+            positions: [[0.0; 3]; crate::skeleton::JOINT_COUNT],
+        };
+        pose.positions[Joint::Pelvis.index()] = [0.0, 0.0, 1.0];
+        pose.positions[Joint::Spine.index()] = [0.0, 0.0, 1.2];
+        pose.positions[Joint::LeftHip.index()] = [0.0, 0.09, 0.9];
+        pose.positions[Joint::RightHip.index()] = [0.0, -0.09, 0.9];
+        let body = BodyModel::from_json(
+            r#"{"name":"x","bones":[{"name":"back","from":"pelvis","to":"spine","radius_from":0.11,"radius_to":0.11,"segments":1}]}"#,
+        )
+        .unwrap();
+        let g = body.girth_radius(&pose, 1.0, 0.08);
+        assert!((g - 0.11).abs() <= 0.0011, "{g}");
     }
 
     #[test]

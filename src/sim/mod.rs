@@ -5,6 +5,8 @@
 //! - [`springs`]: the spring force kernels (vectorised stencil families);
 //! - [`body`]: bones into split, tapered capsules; the pelvis frame;
 //! - [`contact`]: particle–capsule distance, normal and the penalty force law;
+//! - [`penetration`]: per-frame penetration statistics (percentiles, deep particle-frames);
+//! - [`projection`]: position-level contact (cloth moved back out of the body after a substep);
 //! - [`params`]: all parameters, with units, defaults and validation;
 //! - [`stability`]: stability bounds and the automatic substep;
 //! - [`world`]: the [`Simulation`] and its integrators; [`implicit`]: backward Euler.
@@ -17,6 +19,8 @@ pub mod garment;
 pub mod implicit;
 pub mod material;
 pub mod params;
+pub mod penetration;
+pub mod projection;
 pub mod scene;
 mod simd;
 pub mod springs;

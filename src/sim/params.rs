@@ -105,6 +105,9 @@ pub struct CollisionParams {
     pub thickness: Real,
     /// Scale of every body radius (dimensionless).
     pub radius_scale: Real,
+    /// After each substep, move cloth deeper than half the thickness back out of the body
+    /// (`sim::projection`).
+    pub projection: bool,
 }
 
 impl Default for CollisionParams {
@@ -115,6 +118,7 @@ impl Default for CollisionParams {
             friction: 0.3,
             thickness: 0.005,
             radius_scale: 1.0,
+            projection: true,
         }
     }
 }

@@ -20,7 +20,7 @@ use crate::sim::params::{Integrator, ParamError, SimParams};
 use crate::sim::springs::{
     accumulate_list_forces, add_assign, family_forces_range, sub_assign, ForceView, StateView,
 };
-use crate::sim::{implicit, stability, Real};
+use crate::sim::{implicit, projection, stability, Real};
 use crate::skeleton::Pose;
 
 /// Particles per broad-phase tile (consecutive indices: neighbouring particles of a row).
@@ -166,6 +166,10 @@ pub struct FrameReport {
     pub rolled_back: bool,
     /// True when the frame hit `max_substeps` (the frame gap was too long to cover).
     pub substeps_capped: bool,
+    /// Particle projections out of the body (summed over substeps; `sim::projection`).
+    pub projected: u32,
+    /// Projected particles left inside an arm, pinched against the body (summed over substeps).
+    pub pinched: u32,
 }
 
 /// Running totals.
@@ -205,6 +209,7 @@ pub struct Simulation {
     caps_prev: Vec<Capsule>,
     caps_next: Vec<Capsule>,
     cap_active: Vec<bool>,
+    cap_outer: Vec<bool>,
     pub(crate) cap_frames: Vec<CapsuleFrame>,
     pub(crate) cap_vel: Vec<([Real; 3], [Real; 3])>,
     cap_aabb: Vec<([Real; 3], [Real; 3])>,
@@ -245,11 +250,20 @@ fn fill_capsules(
     body: &BodyModel,
     obstacles: &[Capsule],
     pose: &Pose,
-    radius_scale: Real,
+    params: &SimParams,
+    outer: &[bool],
     out: &mut [Capsule],
 ) {
     let nb = body.capsule_count();
-    body.capsules_into(pose, radius_scale, &mut out[..nb]);
+    body.capsules_into(pose, params.collision.radius_scale, &mut out[..nb]);
+    if params.collision.projection {
+        // Arms resting on the body leave room for the cloth (see `separate_outer`).
+        crate::sim::body::separate_outer(
+            &mut out[..nb],
+            &outer[..nb],
+            2.0 * params.collision.thickness,
+        );
+    }
     out[nb..].copy_from_slice(obstacles);
 }
 
@@ -299,6 +313,7 @@ impl Simulation {
             caps_prev: empty_caps.clone(),
             caps_next: empty_caps,
             cap_active: vec![true; nc],
+            cap_outer: body.capsule_outer(),
             cap_frames: vec![Capsule::uniform([0.0; 3], [0.0; 3], 0.0).frame(); nc],
             cap_vel: vec![([0.0; 3], [0.0; 3]); nc],
             cap_aabb: vec![([0.0; 3], [0.0; 3]); nc],
@@ -459,6 +474,8 @@ impl Simulation {
         self.caps_prev = vec![empty; nc];
         self.caps_next = vec![empty; nc];
         self.cap_active = vec![true; nc];
+        self.cap_outer = self.body.capsule_outer();
+        self.cap_outer.resize(nc, false);
         self.cap_frames = vec![empty.frame(); nc];
         self.cap_vel = vec![([0.0; 3], [0.0; 3]); nc];
         self.cap_aabb = vec![([0.0; 3], [0.0; 3]); nc];
@@ -466,7 +483,8 @@ impl Simulation {
             &self.body,
             &self.obstacles,
             &self.pose,
-            self.params.collision.radius_scale,
+            &self.params,
+            &self.cap_outer,
             &mut self.caps_next,
         );
         self.apply_params();
@@ -500,7 +518,8 @@ impl Simulation {
             &self.body,
             &self.obstacles,
             &self.pose,
-            self.params.collision.radius_scale,
+            &self.params,
+            &self.cap_outer,
             &mut self.caps_next,
         );
     }
@@ -527,7 +546,8 @@ impl Simulation {
             &self.body,
             &self.obstacles,
             pose,
-            self.params.collision.radius_scale,
+            &self.params,
+            &self.cap_outer,
             &mut self.caps_next,
         );
         self.caps_prev.copy_from_slice(&self.caps_next);
@@ -594,7 +614,8 @@ impl Simulation {
             &self.body,
             &self.obstacles,
             target,
-            self.params.collision.radius_scale,
+            &self.params,
+            &self.cap_outer,
             &mut self.caps_next,
         );
         // Pins: start and end of the frame in world.
@@ -603,6 +624,7 @@ impl Simulation {
             self.pin_from[k] = f0.apply(self.pin_local[k]);
             self.pin_to[k] = f1.apply(self.pin_local[k]);
         }
+        self.arms_off_waistband();
         self.cull_capsules(frame_dt as Real);
         self.penetration.iter_mut().for_each(|p| *p = 0.0);
 
@@ -1031,6 +1053,55 @@ impl Simulation {
                 self.place_pins(t1, h, dtau);
             }
         }
+        if self.params.collision.projection {
+            self.project_out_of_body(t1, h, dtau);
+        }
+    }
+
+    /// Arms resting on the waistband leave room for it (with projection on): the pinned
+    /// particles at the target pose push the arm capsules off by the contact skin plus a
+    /// millimetre, so a pinned particle never sits inside an arm.
+    fn arms_off_waistband(&mut self) {
+        if !self.params.collision.projection {
+            return;
+        }
+        let nb = self.body.capsule_count();
+        crate::sim::body::separate_outer_from_points(
+            &mut self.caps_next[..nb],
+            &self.cap_outer[..nb],
+            &self.pin_to,
+            self.params.collision.thickness + 0.001,
+        );
+    }
+
+    /// Position-level contact at the end of a substep (`sim::projection`).
+    fn project_out_of_body(&mut self, t1: Real, h: Real, dtau: Real) {
+        self.place_capsules(t1, h, dtau);
+        let body = projection::ProjectionBody {
+            frames: &self.cap_frames,
+            velocities: &self.cap_vel,
+            boxes: &self.cap_aabb,
+            active: &self.cap_active,
+            outer: &self.cap_outer,
+            thickness: self.params.collision.thickness,
+            friction: self.params.collision.friction,
+        };
+        let s = &mut self.state;
+        let r = projection::project_out(
+            &body,
+            &self.penetration,
+            &self.inv_mass,
+            &mut projection::ProjectedParticles {
+                x: &mut s.x,
+                y: &mut s.y,
+                z: &mut s.z,
+                vx: &mut s.vx,
+                vy: &mut s.vy,
+                vz: &mut s.vz,
+            },
+        );
+        self.report.projected += r.moved;
+        self.report.pinched += r.pinched;
     }
 
     /// Classical RK4 (the paper's eq. 5 with the forces and contacts of every stage).

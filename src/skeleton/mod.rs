@@ -5,8 +5,10 @@
 //!
 //! - [`demo`]: the built-in procedural hula dancer (the default input) and its proportions.
 //! - [`naming`]: which TF frame names carry each joint (canonical, ROS4HRI, BVH/CMU, Mixamo).
+//! - [`bvh`]: BVH motion files (parser, forward kinematics, units and axes).
 //! - [`filter`]: validation of samples from any source (NaN, low confidence, stamps, teleports).
 
+pub mod bvh;
 pub mod demo;
 pub mod filter;
 pub mod naming;

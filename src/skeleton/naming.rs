@@ -29,6 +29,15 @@
 //!   centre is the mid-point of `mixamorig:Head` and `mixamorig:HeadTop_End`. The spine and
 //!   chest are `Spine` and `Spine2` (the rig's waist and rib cage), an approximation.
 //!
+//! - `daz` (alias `poser`): Daz/Poser figures (`hip`, `abdomen`, `chest`, `neck`, `head`,
+//!   `lThigh`, `lShin`, `lFoot`, `lShldr`, `lForeArm`, `lHand`, ...), as in B. Hahne's
+//!   Daz-friendly CMU conversion. Start-of-bone joints again: `lThigh` is the hip (`lButtock`
+//!   above it is the buttock's root, not used), `lShin` the knee, `lFoot` the ankle, `lShldr` the
+//!   shoulder (`lCollar` is the clavicle). `head` is the base of the skull, so the head centre is
+//!   one neck segment above it (`neck` → `head`, t = 2). The foot's End Site (the toe) is no
+//!   frame, so the ball of the foot is the ROS4HRI offset from the ankle in the `hip` frame's
+//!   axes.
+//!
 //! Prefix and suffix decorate every name of every preset (`dancer1/` + `Hips`), so one TF tree
 //! can hold several bodies.
 
@@ -50,15 +59,21 @@ pub enum Preset {
     Bvh,
     /// Mixamo rig bone names (`mixamorig:` namespace).
     Mixamo,
+    /// Daz/Poser figure names (`hip`, `abdomen`, `lThigh`, ...).
+    Daz,
+    /// Whichever preset's frames the input has (resolved by [`FrameNaming::fit`]).
+    Auto,
 }
 
 impl Preset {
     /// Every preset.
-    pub const ALL: [Preset; 4] = [
+    pub const ALL: [Preset; 6] = [
         Preset::Canonical,
         Preset::Ros4hri,
         Preset::Bvh,
         Preset::Mixamo,
+        Preset::Daz,
+        Preset::Auto,
     ];
 
     /// The preset's parameter value (`skeleton.preset`).
@@ -68,6 +83,8 @@ impl Preset {
             Preset::Ros4hri => "ros4hri",
             Preset::Bvh => "bvh",
             Preset::Mixamo => "mixamo",
+            Preset::Daz => "daz",
+            Preset::Auto => "auto",
         }
     }
 
@@ -79,6 +96,8 @@ impl Preset {
             "ros4hri" | "rep155" | "rep-155" => Ok(Preset::Ros4hri),
             "bvh" | "cmu" => Ok(Preset::Bvh),
             "mixamo" => Ok(Preset::Mixamo),
+            "daz" | "poser" => Ok(Preset::Daz),
+            "auto" => Ok(Preset::Auto),
             _ => Err(NamingError::UnknownPreset {
                 name: name.to_string(),
             }),
@@ -91,7 +110,7 @@ impl Preset {
 pub enum NamingError {
     /// `skeleton.preset` names no preset.
     #[error(
-        "unknown skeleton preset `{name}`: expected one of canonical, ros4hri (rep155), bvh (cmu), mixamo"
+        "unknown skeleton preset `{name}`: expected one of canonical, ros4hri (rep155), bvh (cmu), mixamo, daz (poser), auto"
     )]
     UnknownPreset {
         /// The name given.
@@ -182,6 +201,9 @@ impl FrameTransform {
 pub struct FrameNaming {
     preset: Preset,
     sources: Vec<FrameSource>,
+    prefix: String,
+    suffix: String,
+    body_id: String,
 }
 
 fn check_part(part: &'static str, value: &str) -> Result<(), NamingError> {
@@ -229,7 +251,8 @@ impl FrameNaming {
             t,
         };
         let sources: Vec<FrameSource> = match preset {
-            Preset::Canonical => Joint::ALL.iter().map(|j| frame(j.name())).collect(),
+            // Until fitted, auto reads the canonical names.
+            Preset::Canonical | Preset::Auto => Joint::ALL.iter().map(|j| frame(j.name())).collect(),
             Preset::Ros4hri => Joint::ALL
                 .iter()
                 .map(|j| match j {
@@ -262,6 +285,7 @@ impl FrameNaming {
                     Joint::RightWrist => frame("r_wrist"),
                 })
                 .collect(),
+            Preset::Daz => daz_sources(&name),
             Preset::Bvh | Preset::Mixamo => {
                 let ns = if preset == Preset::Mixamo {
                     "mixamorig:"
@@ -300,7 +324,70 @@ impl FrameNaming {
             }
         };
         debug_assert_eq!(sources.len(), JOINT_COUNT);
-        Ok(FrameNaming { preset, sources })
+        Ok(FrameNaming {
+            preset,
+            sources,
+            prefix: prefix.to_string(),
+            suffix: suffix.to_string(),
+            body_id: body_id.to_string(),
+        })
+    }
+
+    /// The frames the essential joints ([`Joint::ESSENTIAL`]) read that `has` does not know,
+    /// as `joint (frame)`.
+    pub fn missing_essential(&self, has: &impl Fn(&str) -> bool) -> Vec<String> {
+        Joint::ESSENTIAL
+            .iter()
+            .flat_map(|j| {
+                self.source(*j)
+                    .frames()
+                    .into_iter()
+                    .filter(|f| !has(f))
+                    .map(move |f| format!("{} ({f})", j.name()))
+            })
+            .collect()
+    }
+
+    /// This naming if the input (`has`: is this frame there?) has every frame of its
+    /// essential joints and it is not [`Preset::Auto`]; else the preset (same prefix, suffix
+    /// and body id) that has them all and the most frames overall. The error lists what the
+    /// configured naming misses.
+    pub fn fit(&self, has: impl Fn(&str) -> bool) -> Result<FrameNaming, String> {
+        let missing = self.missing_essential(&has);
+        if self.preset != Preset::Auto && missing.is_empty() {
+            return Ok(self.clone());
+        }
+        let mut best: Option<(usize, FrameNaming)> = None;
+        for p in Preset::ALL {
+            let Ok(n) = FrameNaming::new(p, &self.prefix, &self.suffix, &self.body_id) else {
+                continue;
+            };
+            if p == Preset::Auto || !n.missing_essential(&has).is_empty() {
+                continue;
+            }
+            let found = n.frames().iter().filter(|f| has(f)).count();
+            if best.as_ref().is_none_or(|(b, _)| found > *b) {
+                best = Some((found, n));
+            }
+        }
+        match best {
+            Some((_, n)) => Ok(n),
+            None if self.preset == Preset::Auto => Err(format!(
+                "skeleton.preset = auto: no preset ({}) finds the essential joints; as canonical \
+                 it misses {}",
+                Preset::ALL[..Preset::ALL.len() - 1]
+                    .iter()
+                    .map(|p| p.name())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                missing.join(", ")
+            )),
+            None => Err(format!(
+                "skeleton.preset = {} misses essential joints: {}, and no other preset finds them",
+                self.preset.name(),
+                missing.join(", ")
+            )),
+        }
     }
 
     /// The naming from the node's parameters: `skeleton.preset` (a preset name),
@@ -390,6 +477,44 @@ impl FrameNaming {
         }
         out
     }
+}
+
+/// The Daz/Poser figure (see the module docs).
+fn daz_sources(name: &dyn Fn(&str) -> String) -> Vec<FrameSource> {
+    let f = |b: &str| FrameSource::Frame(name(b));
+    let foot = |ankle: &str| FrameSource::Offset {
+        frame: name(ankle),
+        axes: name("hip"),
+        offset: [0.124, 0.0, -0.045],
+    };
+    Joint::ALL
+        .iter()
+        .map(|j| match j {
+            Joint::Pelvis => f("hip"),
+            Joint::Spine => f("abdomen"),
+            Joint::Chest => f("chest"),
+            Joint::Neck => f("neck"),
+            Joint::Head => FrameSource::Lerp {
+                from: name("neck"),
+                to: name("head"),
+                t: 2.0,
+            },
+            Joint::LeftHip => f("lThigh"),
+            Joint::LeftKnee => f("lShin"),
+            Joint::LeftAnkle => f("lFoot"),
+            Joint::LeftFoot => foot("lFoot"),
+            Joint::RightHip => f("rThigh"),
+            Joint::RightKnee => f("rShin"),
+            Joint::RightAnkle => f("rFoot"),
+            Joint::RightFoot => foot("rFoot"),
+            Joint::LeftShoulder => f("lShldr"),
+            Joint::LeftElbow => f("lForeArm"),
+            Joint::LeftWrist => f("lHand"),
+            Joint::RightShoulder => f("rShldr"),
+            Joint::RightElbow => f("rForeArm"),
+            Joint::RightWrist => f("rHand"),
+        })
+        .collect()
 }
 
 /// One lookup per frame name per [`FrameNaming::resolve`] call.

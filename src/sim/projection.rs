@@ -1,0 +1,285 @@
+//! Position-level contact: after each substep, cloth that went deeper into the body than
+//! [`depth_allowance`] is moved back out to that depth, and its velocity into the body removed.
+//!
+//! Why: penalty contact alone settles where the contact force balances whatever pushes the
+//! cloth in. On real motion capture that is often a lot: cloth caught between an arm hanging
+//! at the side and the thigh, or between the thighs when the legs close, is pushed into one
+//! capsule by the other, and the penalty force (500 N/m per particle) balances the pinch
+//! about 2 cm inside (measured on CMU 01_01, see `benches/results/mocap.md`). A projection
+//! does not depend on a force balance: the particle is put back on the surface of the union
+//! of the capsules, whatever pushed it.
+//!
+//! A particle between two capsules is moved out of the deepest one, then out of whichever it is
+//! now inside, a few times over (alternating projections find the gap between two capsules if
+//! there is one). If it is still inside (the capsules overlap: no place outside both), the
+//! **worn-on capsules win**: the particle is moved out of the trunk and leg capsules (the ones
+//! the garment is worn on) and stays inside the arm, the hand pressing the cloth onto the body.
+//! That is what cloth between a hand and a hip does (ʻami puts the hands on the hips), and it
+//! keeps the skirt outside the body it is worn on.
+//!
+//! Velocity: the relative velocity into the capsule is removed (an inelastic contact, as
+//! Bridson et al. 2002 do for cloth), and Coulomb friction takes up to `μ` times that normal
+//! change from the sliding velocity, never reversing it. No velocity is added for the
+//! displacement itself, so a projection injects no energy.
+//!
+//! Candidates: only particles that touched the body earlier in the frame (`penetration > 0`)
+//! are tested. A particle outside the contact skin (`collision.thickness`) at the force
+//! evaluation would have to move more than the skin in one substep, relative to the body, to
+//! get inside it: at the automatic substep (~0.13 ms) that is over 35 m/s.
+
+use crate::sim::contact::{point_capsule, CapsuleFrame};
+use crate::sim::Real;
+
+/// The depth a particle may keep after projection: half the contact skin. The penalty force
+/// still acts in that band, so resting contact and friction are as without projection, and
+/// the synthetic dancers (0.3 mm deep at most) never reach it.
+pub fn depth_allowance(thickness: Real) -> Real {
+    0.5 * thickness
+}
+
+/// Alternating projections per particle before the worn-on capsules get the last word.
+const ITERATIONS: usize = 4;
+
+/// The body as the projection sees it for one substep.
+pub struct ProjectionBody<'a> {
+    /// Capsule constants at the end of the substep.
+    pub frames: &'a [CapsuleFrame],
+    /// Each capsule's end velocities (for the relative velocity).
+    pub velocities: &'a [([Real; 3], [Real; 3])],
+    /// Bounding box of each capsule, grown by the contact skin.
+    pub boxes: &'a [([Real; 3], [Real; 3])],
+    /// Capsules that take part this frame.
+    pub active: &'a [bool],
+    /// Capsules the garment is *not* worn on (the arms): they lose a pinch.
+    pub outer: &'a [bool],
+    /// Contact skin (particle radius), m.
+    pub thickness: Real,
+    /// Coulomb friction coefficient.
+    pub friction: Real,
+}
+
+/// Mutable particle state for the projection.
+pub struct ProjectedParticles<'a> {
+    /// Positions.
+    pub x: &'a mut [Real],
+    /// Positions.
+    pub y: &'a mut [Real],
+    /// Positions.
+    pub z: &'a mut [Real],
+    /// Velocities.
+    pub vx: &'a mut [Real],
+    /// Velocities.
+    pub vy: &'a mut [Real],
+    /// Velocities.
+    pub vz: &'a mut [Real],
+}
+
+/// What one projection pass did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ProjectionReport {
+    /// Particles moved.
+    pub moved: u32,
+    /// Particles left inside an outer capsule (pinched between an arm and the body).
+    pub pinched: u32,
+}
+
+fn inside(b: &([Real; 3], [Real; 3]), p: [Real; 3]) -> bool {
+    (0..3).all(|k| p[k] >= b.0[k] && p[k] <= b.1[k])
+}
+
+/// The capsule `p` is deepest in beyond the allowance (`only_inner`: worn-on capsules only):
+/// (capsule, depth beyond the allowance).
+fn deepest(body: &ProjectionBody<'_>, p: [Real; 3], only_inner: bool) -> Option<(usize, Real)> {
+    let limit = body.thickness - depth_allowance(body.thickness);
+    let mut best: Option<(usize, Real)> = None;
+    for c in 0..body.frames.len() {
+        if !body.active[c] || (only_inner && body.outer[c]) || !inside(&body.boxes[c], p) {
+            continue;
+        }
+        let excess = limit - point_capsule(&body.frames[c], p).distance;
+        if excess > 0.0 && best.is_none_or(|(_, e)| excess > e) {
+            best = Some((c, excess));
+        }
+    }
+    best
+}
+
+/// Moves every candidate particle (`penetration > 0`, free: `inv_mass > 0`) that is deeper
+/// than the allowance back out (see the module docs).
+pub fn project_out(
+    body: &ProjectionBody<'_>,
+    penetration: &[Real],
+    inv_mass: &[Real],
+    p: &mut ProjectedParticles<'_>,
+) -> ProjectionReport {
+    let mut report = ProjectionReport::default();
+    for i in 0..penetration.len() {
+        if penetration[i] <= 0.0 || inv_mass[i] <= 0.0 {
+            continue;
+        }
+        let mut moved = false;
+        for k in 0..ITERATIONS + 2 {
+            // The last two passes only look at the worn-on capsules.
+            let only_inner = k >= ITERATIONS;
+            let x = [p.x[i], p.y[i], p.z[i]];
+            let Some((c, excess)) = deepest(body, x, only_inner) else {
+                break;
+            };
+            let f = &body.frames[c];
+            let contact = point_capsule(f, x);
+            let n = contact.normal;
+            p.x[i] += excess * n[0];
+            p.y[i] += excess * n[1];
+            p.z[i] += excess * n[2];
+            moved = true;
+            let (va, vb) = body.velocities[c];
+            let s = contact.s;
+            let vs = [
+                va[0] + s * (vb[0] - va[0]),
+                va[1] + s * (vb[1] - va[1]),
+                va[2] + s * (vb[2] - va[2]),
+            ];
+            let vrel = [p.vx[i] - vs[0], p.vy[i] - vs[1], p.vz[i] - vs[2]];
+            let vn = vrel[0] * n[0] + vrel[1] * n[1] + vrel[2] * n[2];
+            if vn < 0.0 {
+                let vt = [vrel[0] - vn * n[0], vrel[1] - vn * n[1], vrel[2] - vn * n[2]];
+                let vtn = (vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]).sqrt();
+                // Coulomb: the tangential change is at most μ times the normal one.
+                let cut = if vtn > 0.0 {
+                    (body.friction * -vn).min(vtn) / vtn
+                } else {
+                    0.0
+                };
+                p.vx[i] -= vn * n[0] + cut * vt[0];
+                p.vy[i] -= vn * n[1] + cut * vt[1];
+                p.vz[i] -= vn * n[2] + cut * vt[2];
+            }
+        }
+        if moved {
+            report.moved += 1;
+            if deepest(body, [p.x[i], p.y[i], p.z[i]], false).is_some() {
+                report.pinched += 1;
+            }
+        }
+    }
+    report
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::contact::Capsule;
+
+    fn body_of<'a>(
+        frames: &'a [CapsuleFrame],
+        vel: &'a [([Real; 3], [Real; 3])],
+        boxes: &'a [([Real; 3], [Real; 3])],
+        active: &'a [bool],
+        outer: &'a [bool],
+    ) -> ProjectionBody<'a> {
+        ProjectionBody {
+            frames,
+            velocities: vel,
+            boxes,
+            active,
+            outer,
+            thickness: 0.004,
+            friction: 0.0,
+        }
+    }
+
+    fn run(caps: &[Capsule], outer: &[bool], pos: [Real; 3], vel: [Real; 3]) -> ([Real; 6], ProjectionReport) {
+        let frames: Vec<_> = caps.iter().map(|c| c.frame()).collect();
+        let boxes: Vec<_> = caps.iter().map(|c| c.aabb(0.004)).collect();
+        let v = vec![([0.0; 3], [0.0; 3]); caps.len()];
+        let active = vec![true; caps.len()];
+        let body = body_of(&frames, &v, &boxes, &active, outer);
+        let (mut x, mut y, mut z) = ([pos[0]], [pos[1]], [pos[2]]);
+        let (mut vx, mut vy, mut vz) = ([vel[0]], [vel[1]], [vel[2]]);
+        let r = project_out(
+            &body,
+            &[0.01],
+            &[1.0],
+            &mut ProjectedParticles {
+                x: &mut x,
+                y: &mut y,
+                z: &mut z,
+                vx: &mut vx,
+                vy: &mut vy,
+                vz: &mut vz,
+            },
+        );
+        ([x[0], y[0], z[0], vx[0], vy[0], vz[0]], r)
+    }
+
+    #[test]
+    fn a_deep_particle_ends_at_the_allowed_depth_with_no_inward_velocity() {
+        let leg = Capsule::uniform([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.1);
+        // 3 cm deep, moving inwards and along the axis.
+        let (s, r) = run(&[leg], &[false], [0.075, 0.0, 0.5], [-1.0, 0.0, 0.3]);
+        assert_eq!(r, ProjectionReport { moved: 1, pinched: 0 });
+        // Centre at r + thickness − allowance = 0.1 + 0.002.
+        assert!((s[0] - 0.102).abs() < 1e-6 && s[1].abs() < 1e-7, "{s:?}");
+        assert!(s[3].abs() < 1e-6 && (s[5] - 0.3).abs() < 1e-6, "normal removed, slide kept");
+    }
+
+    #[test]
+    fn a_shallow_particle_is_left_to_the_penalty_force() {
+        let leg = Capsule::uniform([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.1);
+        // 1 mm into the 4 mm skin: within the 2 mm allowance.
+        let (s, r) = run(&[leg], &[false], [0.103, 0.0, 0.5], [-1.0, 0.0, 0.0]);
+        assert_eq!(r.moved, 0);
+        assert_eq!(s, [0.103, 0.0, 0.5, -1.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn a_particle_between_two_capsules_finds_the_gap() {
+        // Two parallel legs 0.21 m apart (radii 0.1): a 1 cm gap, wider than 2 × 2 mm.
+        let a = Capsule::uniform([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.1);
+        let b = Capsule::uniform([0.21, 0.0, 0.0], [0.21, 0.0, 1.0], 0.1);
+        let (s, r) = run(&[a, b], &[false, false], [0.095, 0.01, 0.5], [0.0; 3]);
+        assert_eq!(r.pinched, 0, "{s:?}");
+        let limit = 0.004 - depth_allowance(0.004) - 1e-5;
+        for c in [a, b] {
+            assert!(c.contact_point([s[0], s[1], s[2]]).distance >= limit, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn in_a_pinch_the_worn_on_capsule_wins() {
+        // An arm overlapping the thigh: no place outside both.
+        let thigh = Capsule::uniform([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.1);
+        let arm = Capsule::uniform([0.12, 0.0, 0.0], [0.12, 0.0, 1.0], 0.03);
+        let (s, r) = run(&[thigh, arm], &[false, true], [0.095, 0.0, 0.5], [0.0; 3]);
+        assert_eq!(r, ProjectionReport { moved: 1, pinched: 1 });
+        let p = [s[0], s[1], s[2]];
+        assert!(thigh.contact_point(p).distance >= 0.002 - 1e-5, "{s:?}");
+        assert!(arm.contact_point(p).distance < 0.0, "left inside the arm");
+    }
+
+    #[test]
+    fn friction_slows_sliding_by_at_most_mu_times_the_normal_change() {
+        let leg = Capsule::uniform([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.1);
+        let frames = [leg.frame()];
+        let boxes = [leg.aabb(0.004)];
+        let v = [([0.0; 3], [0.0; 3])];
+        let mut body = body_of(&frames, &v, &boxes, &[true], &[false]);
+        body.friction = 0.5;
+        let (mut x, mut y, mut z) = ([0.09], [0.0], [0.5]);
+        let (mut vx, mut vy, mut vz) = ([-0.2], [0.0], [1.0]);
+        project_out(
+            &body,
+            &[0.01],
+            &[1.0],
+            &mut ProjectedParticles {
+                x: &mut x,
+                y: &mut y,
+                z: &mut z,
+                vx: &mut vx,
+                vy: &mut vy,
+                vz: &mut vz,
+            },
+        );
+        assert!(vx[0].abs() < 1e-6 && (vz[0] - 0.9).abs() < 1e-6, "{vx:?} {vz:?}");
+    }
+}
