@@ -8,6 +8,7 @@
 //! keeps stepping on the last pose so the cloth settles.
 
 use crate::sim::body::Performer;
+use crate::sim::penetration::PenetrationStats;
 use crate::sim::{BodyModel, FrameReport, GarmentSpec, Real, SimError, SimParams, Simulation};
 use crate::skeleton::filter::{
     FilterOutcome, FilterParamError, FilterParams, RawSample, RejectReason, SampleFilter,
@@ -110,6 +111,7 @@ pub struct Driver {
     stats: DriverStats,
     last_reject: Option<RejectReason>,
     fit_scale: Real,
+    penetration: PenetrationStats,
 }
 
 /// A fitted scale this close to the current one (or to 1) keeps the body as it is: joint
@@ -190,6 +192,7 @@ impl Driver {
             stats: DriverStats::default(),
             last_reject: None,
             fit_scale: 1.0,
+            penetration: PenetrationStats::default(),
         })
     }
 
@@ -365,6 +368,11 @@ impl Driver {
         }
     }
 
+    /// Per-frame penetration statistics of every stepped frame so far.
+    pub fn penetration(&self) -> &PenetrationStats {
+        &self.penetration
+    }
+
     /// The body fit in use (1 = the body and garment as configured).
     pub fn fit_scale(&self) -> Real {
         self.fit_scale
@@ -442,6 +450,9 @@ impl Driver {
         let Some(sim) = &mut self.sim else { return };
         // Filtered poses are finite; a refused one steps nothing.
         let report = sim.step_frame(target, period).unwrap_or_default();
+        if report.substeps > 0 {
+            self.penetration.record(sim.penetration());
+        }
         let event = FrameEvent {
             time: self.next_frame,
             index: self.index,

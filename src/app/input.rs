@@ -22,7 +22,7 @@ use crate::ros::msgs::cloth_sim::Skeleton;
 use crate::ros::msgs::tf2_msgs::TFMessage;
 use crate::ros::tf_buffer::{LookupTime, TfBuffer, TfError};
 use crate::skeleton::filter::{RawSample, SampleError};
-use crate::skeleton::naming::{FrameNaming, FrameTransform};
+use crate::skeleton::naming::{FrameNaming, FrameTransform, Preset};
 
 /// How long a TF sample waits for lagging joint frames, s (the node's `TF_GRACE`).
 pub const TF_GRACE_S: f64 = 0.020;
@@ -74,7 +74,12 @@ pub struct TfSampler {
     newest_since: Option<f64>,
     last_sampled: Option<Time>,
     stats: TfStats,
+    /// Child frames seen while the naming is [`Preset::Auto`] (bounded).
+    seen: HashSet<String>,
 }
+
+/// Most frame names remembered while looking for the preset of `auto`.
+const MAX_SEEN_FRAMES: usize = 4096;
 
 /// The stamp, or the receive time when it is unset (zero).
 fn stamp_or(stamp: Time, receive_ns: i64) -> Time {
@@ -106,6 +111,27 @@ impl TfSampler {
             newest_since: None,
             last_sampled: None,
             stats: TfStats::default(),
+            seen: HashSet::new(),
+        }
+    }
+
+    /// The naming in use (for `auto`: the preset found on `/tf`, once one is).
+    pub fn naming(&self) -> &FrameNaming {
+        &self.naming
+    }
+
+    /// With `skeleton.preset = auto`: remembers `child` and switches to the preset whose
+    /// essential frames have all been seen, once there is one.
+    fn detect(&mut self, child: &str) {
+        if self.naming.preset() != Preset::Auto {
+            return;
+        }
+        if self.seen.len() < MAX_SEEN_FRAMES && self.seen.insert(child.to_string()) {
+            if let Ok(n) = self.naming.fit(|f| self.seen.contains(f)) {
+                self.frames = n.frames().into_iter().map(str::to_string).collect();
+                self.naming = n;
+                self.seen.clear();
+            }
         }
     }
 
@@ -155,6 +181,7 @@ impl TfSampler {
                 continue;
             }
             let child = t.child_frame_id.trim_start_matches('/');
+            self.detect(child);
             if self.frames.contains(child) {
                 related = true;
                 if self.newest.is_none_or(|n| t.header.stamp > n) {
@@ -171,6 +198,9 @@ impl TfSampler {
     /// The sample at the newest joint stamp, if it is due at clock time `now_s` (see the
     /// module docs).
     pub fn sample(&mut self, now_s: f64) -> Option<RawSample> {
+        if self.naming.preset() == Preset::Auto {
+            return None;
+        }
         let t = self.newest?;
         if self.last_sampled.is_some_and(|l| t <= l) {
             return None;
@@ -253,7 +283,6 @@ mod tests {
     use crate::ros::msgs::geometry_msgs::{Point, Transform, TransformStamped, Vector3};
     use crate::ros::msgs::std_msgs::Header;
     use crate::skeleton::demo::HulaDancer;
-    use crate::skeleton::naming::Preset;
     use crate::skeleton::Joint;
 
     fn tf(parent: &str, child: &str, ns: i64, xyz: [f64; 3]) -> TransformStamped {
@@ -321,6 +350,34 @@ mod tests {
         s.insert(&dancer_tf(0.25, ns), false, 0, 1.0);
         s.insert(&dancer_tf(0.24, ns - 10_000_000), false, 0, 1.0);
         assert!(s.sample(2.0).is_none());
+    }
+
+    #[test]
+    fn auto_finds_the_preset_of_the_frames_on_tf() {
+        let mut s = TfSampler::new(
+            FrameNaming::new(Preset::Auto, "", "", "").unwrap(),
+            "world",
+        );
+        let bvh = FrameNaming::new(Preset::Bvh, "", "", "").unwrap();
+        let pose = HulaDancer::default().pose_at(0.5);
+        let ns = 1_000_000_000;
+        let msg = TFMessage {
+            transforms: Joint::ALL
+                .iter()
+                .filter_map(|j| {
+                    let p = pose.positions[j.index()];
+                    bvh.direct_frame(*j)
+                        .map(|f| tf("world", f, ns, [p[0] as f64, p[1] as f64, p[2] as f64]))
+                })
+                .chain([tf("world", "Neck1", ns, [0.0, 0.0, 1.5])])
+                .collect(),
+        };
+        assert!(s.sample(0.0).is_none(), "nothing before the preset is known");
+        s.insert(&msg, false, ns, 0.0);
+        assert_eq!(s.naming().preset(), Preset::Bvh);
+        let got = s.sample(0.0).unwrap();
+        let knee = pose.positions[Joint::LeftKnee.index()];
+        assert_eq!(got.joints[Joint::LeftKnee.index()], Some(knee));
     }
 
     #[test]

@@ -212,6 +212,29 @@ impl OutputBuilder {
                 "max_penetration_m",
                 format!("{:.5}", r.max_penetration),
             ));
+            let pen = driver.penetration().summary();
+            values.push(KeyValue::new(
+                "penetration_p50_m",
+                format!("{:.5}", pen.p50_m),
+            ));
+            values.push(KeyValue::new(
+                "penetration_p99_m",
+                format!("{:.5}", pen.p99_m),
+            ));
+            values.push(KeyValue::new(
+                "penetration_max_m",
+                format!("{:.5}", pen.max_m),
+            ));
+            values.push(KeyValue::new(
+                "particle_frames_over_5mm",
+                pen.particle_frames_over_5mm,
+            ));
+            values.push(KeyValue::new("projected", r.projected));
+            values.push(KeyValue::new("pinched", r.pinched));
+            values.push(KeyValue::new(
+                "body_fit_scale",
+                format!("{:.3}", driver.fit_scale()),
+            ));
             values.push(KeyValue::new("energy_j", format!("{:.6}", e.total())));
             values.push(KeyValue::new(
                 "kinetic_energy_j",

@@ -25,6 +25,7 @@ use crate::sim::params::{ClothParams, CollisionParams, Integrator, SimParams, Wi
 use crate::sim::{BodyModel, Cloth, GarmentSpec, Real};
 use crate::skeleton::demo::{HulaDancer, HulaDancerParams};
 use crate::skeleton::filter::FilterParams;
+use crate::skeleton::bvh::{BvhOptions, Units, UpAxis};
 use crate::skeleton::naming::{FrameNaming, NamingError, Preset};
 
 /// Value of `cloth.material` that applies no preset.
@@ -39,14 +40,17 @@ pub enum SkeletonSource {
     Tf,
     /// `cloth_sim/msg/Skeleton` on `skeleton.topic`.
     Topic,
+    /// A BVH file (`skeleton.bvh_file`) played in a loop at its frame rate (and on `/tf`).
+    Bvh,
 }
 
 impl SkeletonSource {
     /// Every source.
-    pub const ALL: [SkeletonSource; 3] = [
+    pub const ALL: [SkeletonSource; 4] = [
         SkeletonSource::Demo,
         SkeletonSource::Tf,
         SkeletonSource::Topic,
+        SkeletonSource::Bvh,
     ];
 
     /// The parameter value.
@@ -55,6 +59,7 @@ impl SkeletonSource {
             SkeletonSource::Demo => "demo",
             SkeletonSource::Tf => "tf",
             SkeletonSource::Topic => "topic",
+            SkeletonSource::Bvh => "bvh",
         }
     }
 
@@ -79,6 +84,10 @@ pub struct SkeletonConfig {
     pub frame_suffix: String,
     /// Topic of `cloth_sim/msg/Skeleton` (`skeleton.topic`, relative to the node's namespace).
     pub topic: String,
+    /// `skeleton.bvh_file` (empty: none).
+    pub bvh_file: String,
+    /// How a BVH file is read (`skeleton.bvh_units`, `skeleton.bvh_up`).
+    pub bvh: BvhOptions,
 }
 
 /// The demo dancer.
@@ -373,9 +382,29 @@ pub fn specs() -> Vec<ParameterSpec> {
             "skeleton.source",
             SkeletonSource::Demo.name(),
             "Skeleton input: demo (built-in hula dancer, also on /tf), tf (/tf and /tf_static), \
-             topic (cloth_sim/msg/Skeleton on skeleton.topic)",
+             topic (cloth_sim/msg/Skeleton on skeleton.topic), bvh (skeleton.bvh_file in a \
+             loop at its frame rate, also on /tf)",
         )
         .choices(&sources),
+        s(
+            "skeleton.bvh_file",
+            "",
+            "BVH file for skeleton.source = bvh (joints named by skeleton.preset; auto or a \
+             preset the file lacks: the preset whose names it has)",
+        ),
+        s(
+            "skeleton.bvh_units",
+            "auto",
+            "Length unit of skeleton.bvh_file: auto (the rest skeleton closest to 1.7 m tall), \
+             m, cm, inch, cmu (1/0.45 inch)",
+        )
+        .choices(&["auto", "m", "cm", "inch", "cmu"]),
+        s(
+            "skeleton.bvh_up",
+            "y",
+            "Up axis of skeleton.bvh_file: y (Y up, Z forward) or z (Z up, Y forward)",
+        )
+        .choices(&["y", "z"]),
         s(
             "skeleton.fixed_frame",
             "world",
@@ -396,9 +425,18 @@ pub fn specs() -> Vec<ParameterSpec> {
             "skeleton.preset",
             Preset::Canonical.name(),
             "Joint frame naming: canonical (the joint names), ros4hri (REP-155 body_<id> \
-             tree, needs skeleton.body_id), bvh (CMU-style), mixamo",
+             tree, needs skeleton.body_id), bvh (CMU-style), mixamo, daz (Daz/Poser), xsens \
+             (Xsens MVN), optitrack (OptiTrack Motive), vrm (Unity/VRM humanoid), custom \
+             (skeleton.joint_map), auto (the preset whose frames are on /tf or in the file)",
         )
         .choices(&presets),
+        s(
+            "skeleton.joint_map",
+            Vec::<String>::new(),
+            "For skeleton.preset = custom: one `joint:frame` entry per joint (canonical joint \
+             names, e.g. pelvis:hip, left_knee:lShin); the essential joints (pelvis, hips, \
+             knees, ankles) are required",
+        ),
         s(
             "skeleton.body_id",
             "",
@@ -619,6 +657,7 @@ fn naming_error(e: NamingError) -> String {
     match &e {
         NamingError::UnknownPreset { .. } => format!("skeleton.preset: {e}"),
         NamingError::MissingBodyId => format!("skeleton.body_id: {e}"),
+        NamingError::BadJointMap { .. } | NamingError::MissingEssential { .. } => e.to_string(),
         NamingError::InvalidPart { part, .. } => {
             let name = match *part {
                 "prefix" => "skeleton.frame_prefix",
@@ -780,22 +819,44 @@ pub fn demo_config(v: &ParameterValues) -> Result<DemoConfig, String> {
 pub fn node_config(v: &ParameterValues) -> Result<NodeConfig, String> {
     let source_name = str_of(v, "skeleton.source")?;
     let source = SkeletonSource::from_name(source_name).ok_or_else(|| {
-        format!("skeleton.source = {source_name:?} is not allowed: one of demo, tf, topic")
+        format!("skeleton.source = {source_name:?} is not allowed: one of demo, tf, topic, bvh")
     })?;
     let fixed_frame = str_of(v, "skeleton.fixed_frame")?.to_string();
     check_frame("skeleton.fixed_frame", &fixed_frame)?;
     let prefix = str_of(v, "skeleton.frame_prefix")?;
     let suffix = str_of(v, "skeleton.frame_suffix")?;
-    let naming = FrameNaming::from_params(
-        str_of(v, "skeleton.preset")?,
-        prefix,
-        suffix,
-        str_of(v, "skeleton.body_id")?,
-    )
+    let preset = str_of(v, "skeleton.preset")?;
+    let joint_map = v
+        .str_array("skeleton.joint_map")
+        .ok_or("parameter 'skeleton.joint_map' is missing or not a string array")?;
+    let naming = if Preset::from_name(preset) == Ok(Preset::Custom) {
+        FrameNaming::custom(prefix, suffix, joint_map)
+    } else {
+        FrameNaming::from_params(preset, prefix, suffix, str_of(v, "skeleton.body_id")?)
+    }
     .map_err(naming_error)?;
     let topic = str_of(v, "skeleton.topic")?.to_string();
     if topic.is_empty() {
         return Err("skeleton.topic must not be empty".into());
+    }
+    let bvh_file = str_of(v, "skeleton.bvh_file")?.to_string();
+    let units = str_of(v, "skeleton.bvh_units")?;
+    let up = str_of(v, "skeleton.bvh_up")?;
+    let bvh = BvhOptions {
+        units: Units::from_name(units).ok_or_else(|| {
+            format!("skeleton.bvh_units = {units:?} is not allowed: one of auto, m, cm, inch, cmu")
+        })?,
+        up: UpAxis::from_name(up)
+            .ok_or_else(|| format!("skeleton.bvh_up = {up:?} is not allowed: y or z"))?,
+        ..Default::default()
+    };
+    if source == SkeletonSource::Bvh {
+        if bvh_file.is_empty() {
+            return Err("skeleton.source = bvh needs skeleton.bvh_file".into());
+        }
+        // The file is read here so that a damaged one is refused with its line, not run.
+        crate::app::clip::ClipSource::open(std::path::Path::new(&bvh_file), bvh, &naming)
+            .map_err(|e| format!("skeleton.bvh_file: {e}"))?;
     }
     Ok(NodeConfig {
         driver: driver_config(v)?,
@@ -806,6 +867,8 @@ pub fn node_config(v: &ParameterValues) -> Result<NodeConfig, String> {
             frame_prefix: prefix.to_string(),
             frame_suffix: suffix.to_string(),
             topic,
+            bvh_file,
+            bvh,
         },
         demo: demo_config(v)?,
         use_sim_time: bool_of(v, "use_sim_time")?,

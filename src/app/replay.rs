@@ -433,14 +433,16 @@ pub fn replay(
     let storage = bag.storage();
     let n_skel = check_type(&bag, &topics.skeleton, Skeleton::TYPE_NAME)?;
     let source = match config.skeleton.source {
-        SkeletonSource::Demo if n_tf > 0 => SkeletonSource::Tf,
-        SkeletonSource::Demo if n_skel > 0 => SkeletonSource::Topic,
+        SkeletonSource::Demo | SkeletonSource::Bvh if n_tf > 0 => SkeletonSource::Tf,
+        SkeletonSource::Demo | SkeletonSource::Bvh if n_skel > 0 => SkeletonSource::Topic,
         s => s,
     };
     let (usable, wanted) = match source {
         SkeletonSource::Tf => (n_tf > 0, topics.tf.clone()),
         SkeletonSource::Topic => (n_skel > 0, topics.skeleton.clone()),
-        SkeletonSource::Demo => (false, format!("{} or {}", topics.tf, topics.skeleton)),
+        SkeletonSource::Demo | SkeletonSource::Bvh => {
+            (false, format!("{} or {}", topics.tf, topics.skeleton))
+        }
     };
     if !usable {
         let found: Vec<String> = bag

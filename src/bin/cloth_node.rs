@@ -17,6 +17,7 @@ use anyhow::{anyhow, bail, Context as _, Result};
 use log::{debug, error, info, warn, LevelFilter};
 use ros2_client::{NodeName, QosProfile, Subscription};
 
+use cloth_sim::app::clip::ClipSource;
 use cloth_sim::app::input::{skeleton_sample, TfSampler};
 use cloth_sim::app::params::{self, NodeConfig, SkeletonSource};
 use cloth_sim::app::{Driver, FrameEvent, OutputBuilder};
@@ -69,7 +70,8 @@ Usage: cloth_node [--help] [--ros-args [-r from:=to] [-r __node:=NAME] [-r __ns:
                   [-p name:=value] [--params-file FILE] [--log-level LEVEL] [--]]
 
 Inputs (parameter skeleton.source): demo (default, the built-in hula dancer, also
-published on /tf), tf (/tf and /tf_static), topic (cloth_sim/msg/Skeleton on `skeleton`).
+published on /tf), tf (/tf and /tf_static), topic (cloth_sim/msg/Skeleton on `skeleton`),
+bvh (skeleton.bvh_file played in a loop at its frame rate, its joints also on /tf).
 Outputs: cloth/points (sensor_msgs/PointCloud2), cloth/markers
 (visualization_msgs/MarkerArray), /diagnostics (diagnostic_msgs/DiagnosticArray).
 Services: the rcl_interfaces parameter services, ~/reset (std_srvs/Trigger),
@@ -393,6 +395,97 @@ impl Demo {
     }
 }
 
+/// A BVH clip played in a loop at its own frame rate (`skeleton.source = bvh`).
+struct ClipPlayer {
+    clip: ClipSource,
+    /// "Now" at which the clip started.
+    t0: Option<f64>,
+    next_tick: Instant,
+    /// Published frame names: the file's joint names in the naming's prefix and suffix.
+    frames: Vec<String>,
+}
+
+impl ClipPlayer {
+    /// The player of the configured file, or `None` when the source is not bvh.
+    fn new(config: &NodeConfig) -> Result<Option<ClipPlayer>> {
+        let s = &config.skeleton;
+        if s.source != SkeletonSource::Bvh {
+            return Ok(None);
+        }
+        let clip = ClipSource::open(std::path::Path::new(&s.bvh_file), s.bvh, &s.naming)
+            .map_err(|e| anyhow!("skeleton.bvh_file: {e}"))?;
+        info!(
+            "playing {} ({} frames at {:.1} Hz, preset {}) in a loop",
+            s.bvh_file,
+            clip.frames(),
+            1.0 / clip.clip().frame_time(),
+            clip.preset().name()
+        );
+        let frames = clip
+            .clip()
+            .joint_names()
+            .map(|n| format!("{}{n}{}", s.frame_prefix, s.frame_suffix))
+            .collect();
+        Ok(Some(ClipPlayer {
+            clip,
+            t0: None,
+            next_tick: Instant::now(),
+            frames,
+        }))
+    }
+
+    /// The sample due now (and its joints on `/tf`), if a frame of the file is due.
+    fn tick(
+        &mut self,
+        now: f64,
+        tf_pub: &NonBlockingPublisher<TFMessage>,
+        fixed_frame: &str,
+    ) -> Option<RawSample> {
+        if Instant::now() < self.next_tick {
+            return None;
+        }
+        let t0 = *self.t0.get_or_insert(now);
+        // One frame past the end the clip starts again (the filter sees a teleport and puts
+        // the cloth back on the body).
+        let period = self.clip.clip().frame_time();
+        let length = self.clip.clip().duration() + period;
+        let t = (now - t0).rem_euclid(length).min(self.clip.clip().duration());
+        let header = Header {
+            stamp: Time::from_secs_f64(now),
+            frame_id: fixed_frame.to_string(),
+        };
+        let transforms = self
+            .clip
+            .transforms(t)
+            .into_iter()
+            .zip(&self.frames)
+            .map(|((_, f), name)| TransformStamped {
+                header: header.clone(),
+                child_frame_id: name.clone(),
+                transform: Transform {
+                    translation: MsgVector3 {
+                        x: f.translation[0],
+                        y: f.translation[1],
+                        z: f.translation[2],
+                    },
+                    rotation: Quaternion {
+                        x: f.rotation[0],
+                        y: f.rotation[1],
+                        z: f.rotation[2],
+                        w: f.rotation[3],
+                    },
+                },
+            })
+            .collect();
+        let _ = tf_pub.publish(TFMessage { transforms });
+        self.next_tick += Duration::from_secs_f64(period);
+        if self.next_tick < Instant::now() {
+            self.next_tick = Instant::now() + Duration::from_secs_f64(period);
+        }
+        Some(self.clip.sample(t, now))
+    }
+}
+
 /// The demo's published joint frames: the naming's own frames where a joint has one. With no
 /// prefix or suffix and a namespace, the frames are prefixed with it (`two/pelvis`), so two
 /// dancers in two namespaces do not fight over the same `/tf` frames.
@@ -566,6 +659,7 @@ fn run(args: Vec<String>) -> Result<()> {
 
     let mut driver = Driver::new(config.driver.clone()).map_err(|e| anyhow!("{e}"))?;
     let mut demo = Demo::new(&config, resolver.namespace())?;
+    let mut player = ClipPlayer::new(&config)?;
     let mut tf = TfSampler::new(
         config.skeleton.naming.clone(),
         config.skeleton.fixed_frame.clone(),
@@ -614,6 +708,7 @@ fn run(args: Vec<String>) -> Result<()> {
                     Err(e) => warn!("cloth.material {material} not applied: {e}"),
                 }
             }
+            let before = config.skeleton.clone();
             apply_parameters(
                 server.values(),
                 &changed,
@@ -624,6 +719,12 @@ fn run(args: Vec<String>) -> Result<()> {
                 &mut out,
                 resolver.namespace(),
             );
+            if config.skeleton != before {
+                player = ClipPlayer::new(&config).unwrap_or_else(|e| {
+                    warn!("{e}");
+                    None
+                });
+            }
         }
 
         // Services.
@@ -684,7 +785,10 @@ fn run(args: Vec<String>) -> Result<()> {
 
         // TF (also used to place a Skeleton given in another frame).
         let source = config.skeleton.source;
-        if source != SkeletonSource::Demo && subs.tf.is_none() {
+        // The demo and a BVH clip publish /tf themselves (a reader of it in the same
+        // participant would stall that writer under RustDDS, see Subscriptions).
+        let reads_tf = !matches!(source, SkeletonSource::Demo | SkeletonSource::Bvh);
+        if reads_tf && subs.tf.is_none() {
             subs.tf = Some(subscribe(&mut node, &resolver, "/tf", qos::tf())?);
             subs.tf_static = Some(subscribe(
                 &mut node,
@@ -698,7 +802,7 @@ fn run(args: Vec<String>) -> Result<()> {
             for _ in 0..MAX_TAKE {
                 match sub.take() {
                     Ok(Some((msg, _))) => {
-                        if source != SkeletonSource::Demo {
+                        if reads_tf {
                             let refused = tf.stats().refused_transforms;
                             let now_s = wall_now();
                             tf.insert(&msg, is_static, (now_s * 1e9) as i64, now_s);
@@ -747,6 +851,12 @@ fn run(args: Vec<String>) -> Result<()> {
                 }
             }
             SkeletonSource::Topic => {}
+            SkeletonSource::Bvh => {
+                if let Some(p) = player.as_mut() {
+                    let t = now(&clock, &config);
+                    samples.extend(p.tick(t, &tf_pub, &config.skeleton.fixed_frame));
+                }
+            }
         }
         for _ in 0..MAX_TAKE {
             match subs.skeleton.take() {
@@ -889,6 +999,9 @@ fn run(args: Vec<String>) -> Result<()> {
         let mut wake = turn + POLL;
         if config.skeleton.source == SkeletonSource::Demo && demo.next_tick < wake {
             wake = demo.next_tick;
+        }
+        if let Some(p) = player.as_ref().filter(|_| config.skeleton.source == SkeletonSource::Bvh) {
+            wake = wake.min(p.next_tick);
         }
         let now_i = Instant::now();
         if wake > now_i {

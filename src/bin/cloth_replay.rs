@@ -267,20 +267,23 @@ fn replay_cmd(ros: &RosArgs, args: &[String], stop: &'static AtomicBool) -> Resu
     let mut settle = 0.0;
     let mut progress = None;
     let mut compression = Compression::None;
+    let (mut units, mut up) = (None, None);
     let mut bvh = BvhOptions::default();
     while let Some((a, inline)) = o.next() {
         match a.as_str() {
             "-o" | "--out" => output = Some(o.value(&a, inline)?.into()),
             "--bvh-units" => {
                 let v = o.value(&a, inline)?;
-                bvh.units = Units::from_name(&v).ok_or_else(|| {
+                units = Some(Units::from_name(&v).ok_or_else(|| {
                     usage(format!("--bvh-units {v:?}: one of auto, m, cm, inch, cmu"))
-                })?;
+                })?);
             }
             "--bvh-up" => {
                 let v = o.value(&a, inline)?;
-                bvh.up = UpAxis::from_name(&v)
-                    .ok_or_else(|| usage(format!("--bvh-up {v:?}: one of y, z")))?;
+                up = Some(
+                    UpAxis::from_name(&v)
+                        .ok_or_else(|| usage(format!("--bvh-up {v:?}: one of y, z")))?,
+                );
             }
             "--bvh-scale" => {
                 bvh.scale = o.number(&a, inline, 0.01)?;
@@ -307,6 +310,9 @@ fn replay_cmd(ros: &RosArgs, args: &[String], stop: &'static AtomicBool) -> Resu
     let resolver = NameResolver::new(NODE_NAME, "/", ros).map_err(|e| anyhow!(e))?;
     let node = node_config(ros, &resolver)?;
     let topics = ReplayTopics::resolve(&resolver, &node.skeleton.topic).map_err(|e| anyhow!(e))?;
+    // The flags win over skeleton.bvh_units and skeleton.bvh_up.
+    bvh.units = units.unwrap_or(node.skeleton.bvh.units);
+    bvh.up = up.unwrap_or(node.skeleton.bvh.up);
     let config = ReplayConfig {
         driver: node.driver,
         skeleton: node.skeleton,

@@ -37,6 +37,10 @@ pub fn depth_allowance(thickness: Real) -> Real {
     0.5 * thickness
 }
 
+/// Depth beyond the allowance below which a particle counts as out (float rounding of the
+/// projection itself), m.
+const RESIDUAL: Real = 1e-5;
+
 /// Alternating projections per particle before the worn-on capsules get the last word.
 const ITERATIONS: usize = 4;
 
@@ -97,7 +101,7 @@ fn deepest(body: &ProjectionBody<'_>, p: [Real; 3], only_inner: bool) -> Option<
             continue;
         }
         let excess = limit - point_capsule(&body.frames[c], p).distance;
-        if excess > 0.0 && best.is_none_or(|(_, e)| excess > e) {
+        if excess > RESIDUAL && best.is_none_or(|(_, e)| excess > e) {
             best = Some((c, excess));
         }
     }

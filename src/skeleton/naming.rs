@@ -61,18 +61,30 @@ pub enum Preset {
     Mixamo,
     /// Daz/Poser figure names (`hip`, `abdomen`, `lThigh`, ...).
     Daz,
+    /// Xsens MVN segment names (`Pelvis`, `L3`, `T8`, `RightUpperLeg`, ...).
+    Xsens,
+    /// OptiTrack Motive skeleton bone names (`Hip`, `Ab`, `Chest`, `LThigh`, ...).
+    Optitrack,
+    /// Unity / VRM humanoid bone names (`hips`, `spine`, `leftUpperLeg`, ...).
+    Vrm,
+    /// `skeleton.joint_map`: a `joint:frame` entry per joint.
+    Custom,
     /// Whichever preset's frames the input has (resolved by [`FrameNaming::fit`]).
     Auto,
 }
 
 impl Preset {
     /// Every preset.
-    pub const ALL: [Preset; 6] = [
+    pub const ALL: [Preset; 10] = [
         Preset::Canonical,
         Preset::Ros4hri,
         Preset::Bvh,
         Preset::Mixamo,
         Preset::Daz,
+        Preset::Xsens,
+        Preset::Optitrack,
+        Preset::Vrm,
+        Preset::Custom,
         Preset::Auto,
     ];
 
@@ -84,6 +96,10 @@ impl Preset {
             Preset::Bvh => "bvh",
             Preset::Mixamo => "mixamo",
             Preset::Daz => "daz",
+            Preset::Xsens => "xsens",
+            Preset::Optitrack => "optitrack",
+            Preset::Vrm => "vrm",
+            Preset::Custom => "custom",
             Preset::Auto => "auto",
         }
     }
@@ -98,6 +114,10 @@ impl Preset {
             "mixamo" => Ok(Preset::Mixamo),
             "daz" | "poser" => Ok(Preset::Daz),
             "auto" => Ok(Preset::Auto),
+            "xsens" | "mvn" => Ok(Preset::Xsens),
+            "optitrack" | "motive" => Ok(Preset::Optitrack),
+            "vrm" | "unity" => Ok(Preset::Vrm),
+            "custom" => Ok(Preset::Custom),
             _ => Err(NamingError::UnknownPreset {
                 name: name.to_string(),
             }),
@@ -110,7 +130,7 @@ impl Preset {
 pub enum NamingError {
     /// `skeleton.preset` names no preset.
     #[error(
-        "unknown skeleton preset `{name}`: expected one of canonical, ros4hri (rep155), bvh (cmu), mixamo, daz (poser), auto"
+        "unknown skeleton preset `{name}`: expected one of canonical, ros4hri (rep155), bvh (cmu), mixamo, daz (poser), xsens (mvn), optitrack (motive), vrm (unity), custom, auto"
     )]
     UnknownPreset {
         /// The name given.
@@ -121,6 +141,20 @@ pub enum NamingError {
         "the ros4hri preset needs a body id (frames are named like `body_<id>`), got an empty one"
     )]
     MissingBodyId,
+    /// A `skeleton.joint_map` entry that cannot be used.
+    #[error("skeleton.joint_map entry {entry:?}: {reason}")]
+    BadJointMap {
+        /// The entry.
+        entry: String,
+        /// Why.
+        reason: String,
+    },
+    /// The custom map leaves essential joints out.
+    #[error("skeleton.joint_map has no frame for the essential joints {joints} (entries are `joint:frame`, e.g. `pelvis:hip`)")]
+    MissingEssential {
+        /// The joints, comma-separated.
+        joints: String,
+    },
     /// A prefix, suffix or body id that would make an invalid tf2 frame name.
     #[error("frame name part `{part}` = {value:?} is invalid: {reason}")]
     InvalidPart {
@@ -286,6 +320,9 @@ impl FrameNaming {
                 })
                 .collect(),
             Preset::Daz => daz_sources(&name),
+            Preset::Xsens | Preset::Optitrack | Preset::Vrm => vendor_sources(preset, &name),
+            // Filled in by `FrameNaming::custom`; nothing until then.
+            Preset::Custom => vec![FrameSource::Frame(String::new()); JOINT_COUNT],
             Preset::Bvh | Preset::Mixamo => {
                 let ns = if preset == Preset::Mixamo {
                     "mixamorig:"
@@ -333,6 +370,52 @@ impl FrameNaming {
         })
     }
 
+    /// The `custom` naming of `skeleton.joint_map`: one `joint:frame` entry per joint (the
+    /// canonical joint name, a colon, the frame name, which the prefix and suffix decorate).
+    /// Every essential joint needs an entry; a joint without one is missing (synthesised by
+    /// the filter).
+    pub fn custom(prefix: &str, suffix: &str, map: &[String]) -> Result<FrameNaming, NamingError> {
+        let mut n = FrameNaming::new(Preset::Custom, prefix, suffix, "")?;
+        let bad = |entry: &str, reason: String| NamingError::BadJointMap {
+            entry: entry.to_string(),
+            reason,
+        };
+        let mut seen = [false; JOINT_COUNT];
+        for entry in map {
+            let Some((joint, frame)) = entry.split_once(':') else {
+                return Err(bad(entry, "expected `joint:frame`".into()));
+            };
+            let (joint, frame) = (joint.trim(), frame.trim());
+            let j = Joint::from_name(joint).ok_or_else(|| {
+                bad(
+                    entry,
+                    format!(
+                        "unknown joint `{joint}` (one of {})",
+                        Joint::ALL.map(|j| j.name()).join(", ")
+                    ),
+                )
+            })?;
+            if frame.is_empty() || frame.chars().any(char::is_whitespace) {
+                return Err(bad(entry, "the frame name is empty or has whitespace".into()));
+            }
+            if std::mem::replace(&mut seen[j.index()], true) {
+                return Err(bad(entry, format!("`{joint}` is mapped twice")));
+            }
+            n.sources[j.index()] = FrameSource::Frame(format!("{prefix}{frame}{suffix}"));
+        }
+        let missing: Vec<&str> = Joint::ESSENTIAL
+            .iter()
+            .filter(|j| !seen[j.index()])
+            .map(|j| j.name())
+            .collect();
+        if !missing.is_empty() {
+            return Err(NamingError::MissingEssential {
+                joints: missing.join(", "),
+            });
+        }
+        Ok(n)
+    }
+
     /// The frames the essential joints ([`Joint::ESSENTIAL`]) read that `has` does not know,
     /// as `joint (frame)`.
     pub fn missing_essential(&self, has: &impl Fn(&str) -> bool) -> Vec<String> {
@@ -354,7 +437,13 @@ impl FrameNaming {
     /// configured naming misses.
     pub fn fit(&self, has: impl Fn(&str) -> bool) -> Result<FrameNaming, String> {
         let missing = self.missing_essential(&has);
-        if self.preset != Preset::Auto && missing.is_empty() {
+        if (self.preset != Preset::Auto && missing.is_empty()) || self.preset == Preset::Custom {
+            if self.preset == Preset::Custom && !missing.is_empty() {
+                return Err(format!(
+                    "skeleton.joint_map: the input has no frame for {}",
+                    missing.join(", ")
+                ));
+            }
             return Ok(self.clone());
         }
         let mut best: Option<(usize, FrameNaming)> = None;
@@ -362,7 +451,8 @@ impl FrameNaming {
             let Ok(n) = FrameNaming::new(p, &self.prefix, &self.suffix, &self.body_id) else {
                 continue;
             };
-            if p == Preset::Auto || !n.missing_essential(&has).is_empty() {
+            if matches!(p, Preset::Auto | Preset::Custom) || !n.missing_essential(&has).is_empty()
+            {
                 continue;
             }
             let found = n.frames().iter().filter(|f| has(f)).count();
@@ -375,7 +465,7 @@ impl FrameNaming {
             None if self.preset == Preset::Auto => Err(format!(
                 "skeleton.preset = auto: no preset ({}) finds the essential joints; as canonical \
                  it misses {}",
-                Preset::ALL[..Preset::ALL.len() - 1]
+                Preset::ALL[..Preset::ALL.len() - 2]
                     .iter()
                     .map(|p| p.name())
                     .collect::<Vec<_>>()
@@ -425,7 +515,7 @@ impl FrameNaming {
         let mut out: Vec<&str> = Vec::new();
         for s in &self.sources {
             for f in s.frames() {
-                if !out.contains(&f) {
+                if !f.is_empty() && !out.contains(&f) {
                     out.push(f);
                 }
             }
@@ -513,6 +603,59 @@ fn daz_sources(name: &dyn Fn(&str) -> String) -> Vec<FrameSource> {
             Joint::RightShoulder => f("rShldr"),
             Joint::RightElbow => f("rForeArm"),
             Joint::RightWrist => f("rHand"),
+        })
+        .collect()
+}
+
+/// Xsens MVN, OptiTrack Motive and Unity/VRM humanoid names (see the module docs).
+fn vendor_sources(preset: Preset, name: &dyn Fn(&str) -> String) -> Vec<FrameSource> {
+    // Per joint: (Xsens MVN segment, OptiTrack Motive bone, VRM humanoid bone), each the
+    // segment whose origin is that joint centre.
+    const TABLE: [(Joint, &str, &str, &str); JOINT_COUNT] = [
+        (Joint::Pelvis, "Pelvis", "Hip", "hips"),
+        (Joint::Spine, "L3", "Ab", "spine"),
+        (Joint::Chest, "T8", "Chest", "chest"),
+        (Joint::Neck, "Neck", "Neck", "neck"),
+        (Joint::Head, "Head", "Head", "head"),
+        (Joint::LeftHip, "LeftUpperLeg", "LThigh", "leftUpperLeg"),
+        (Joint::LeftKnee, "LeftLowerLeg", "LShin", "leftLowerLeg"),
+        (Joint::LeftAnkle, "LeftFoot", "LFoot", "leftFoot"),
+        (Joint::LeftFoot, "LeftToe", "LToe", "leftToes"),
+        (Joint::RightHip, "RightUpperLeg", "RThigh", "rightUpperLeg"),
+        (Joint::RightKnee, "RightLowerLeg", "RShin", "rightLowerLeg"),
+        (Joint::RightAnkle, "RightFoot", "RFoot", "rightFoot"),
+        (Joint::RightFoot, "RightToe", "RToe", "rightToes"),
+        (Joint::LeftShoulder, "LeftUpperArm", "LUArm", "leftUpperArm"),
+        (Joint::LeftElbow, "LeftForeArm", "LFArm", "leftLowerArm"),
+        (Joint::LeftWrist, "LeftHand", "LHand", "leftHand"),
+        (Joint::RightShoulder, "RightUpperArm", "RUArm", "rightUpperArm"),
+        (Joint::RightElbow, "RightForeArm", "RFArm", "rightLowerArm"),
+        (Joint::RightWrist, "RightHand", "RHand", "rightHand"),
+    ];
+    TABLE
+        .iter()
+        .map(|&(j, xsens, motive, vrm)| {
+            let n = match preset {
+                Preset::Xsens => xsens,
+                Preset::Optitrack => motive,
+                _ => vrm,
+            };
+            if j == Joint::Head {
+                // The head segment's origin is the head-neck joint: the centre of the skull
+                // is half a neck above it.
+                let neck = TABLE[Joint::Neck.index()];
+                let neck = match preset {
+                    Preset::Xsens => neck.1,
+                    Preset::Optitrack => neck.2,
+                    _ => neck.3,
+                };
+                return FrameSource::Lerp {
+                    from: name(neck),
+                    to: name(n),
+                    t: 1.5,
+                };
+            }
+            FrameSource::Frame(name(n))
         })
         .collect()
 }
@@ -627,6 +770,66 @@ mod tests {
         assert!(m.frames().contains(&"mixamorig:HeadTop_End"));
         let p = FrameNaming::from_params("bvh", "dancer1/", "", "").unwrap();
         assert_eq!(p.direct_frame(Joint::Pelvis), Some("dancer1/Hips"));
+    }
+
+    #[test]
+    fn vendor_presets_use_the_segments_that_start_at_each_joint() {
+        let cases = [
+            ("xsens", ["Pelvis", "RightUpperLeg", "RightLowerLeg", "RightFoot", "LeftUpperArm", "LeftForeArm", "LeftHand"]),
+            ("optitrack", ["Hip", "RThigh", "RShin", "RFoot", "LUArm", "LFArm", "LHand"]),
+            ("vrm", ["hips", "rightUpperLeg", "rightLowerLeg", "rightFoot", "leftUpperArm", "leftLowerArm", "leftHand"]),
+            ("daz", ["hip", "rThigh", "rShin", "rFoot", "lShldr", "lForeArm", "lHand"]),
+        ];
+        let joints = [
+            Joint::Pelvis,
+            Joint::RightHip,
+            Joint::RightKnee,
+            Joint::RightAnkle,
+            Joint::LeftShoulder,
+            Joint::LeftElbow,
+            Joint::LeftWrist,
+        ];
+        for (preset, names) in cases {
+            let n = FrameNaming::from_params(preset, "", "", "").unwrap();
+            for (j, f) in joints.iter().zip(names) {
+                assert_eq!(n.direct_frame(*j), Some(f), "{preset} {j:?}");
+            }
+            // The head centre lies beyond the head segment's origin.
+            assert!(matches!(n.source(Joint::Head), FrameSource::Lerp { t, .. } if *t > 1.0));
+        }
+    }
+
+    #[test]
+    fn custom_maps_joints_and_names_what_is_missing() {
+        let map: Vec<String> = ["pelvis:hip", "left_hip:lThigh", "left_knee:lShin", "left_ankle:lFoot"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let e = FrameNaming::custom("", "", &map).unwrap_err().to_string();
+        assert!(e.contains("right_hip, right_knee, right_ankle"), "{e}");
+        let mut full = map.clone();
+        full.extend(["right_hip:rThigh", "right_knee:rShin", "right_ankle:rFoot"].map(String::from));
+        let n = FrameNaming::custom("a/", "", &full).unwrap();
+        assert_eq!(n.direct_frame(Joint::LeftKnee), Some("a/lShin"));
+        assert_eq!(n.frames().len(), 7, "unmapped joints read no frame");
+        for (bad, why) in [("tail:x", "unknown joint `tail`"), ("pelvis", "joint:frame"), ("pelvis:", "empty"), ("pelvis:hip", "twice")] {
+            let mut m = full.clone();
+            m.push(bad.to_string());
+            let e = FrameNaming::custom("", "", &m).unwrap_err().to_string();
+            assert!(e.contains(why) && e.contains(bad), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn fit_picks_the_preset_whose_frames_are_there() {
+        let daz = ["hip", "abdomen", "chest", "neck", "head", "lThigh", "lShin", "lFoot", "rThigh", "rShin", "rFoot"];
+        let auto = FrameNaming::from_params("auto", "", "", "").unwrap();
+        assert_eq!(auto.fit(|f| daz.contains(&f)).unwrap().preset(), Preset::Daz);
+        // A preset set explicitly is kept when the frames are there, replaced when not.
+        let canonical = FrameNaming::from_params("canonical", "", "", "").unwrap();
+        assert_eq!(canonical.fit(|f| daz.contains(&f)).unwrap().preset(), Preset::Daz);
+        let e = auto.fit(|f| f == "hip").unwrap_err();
+        assert!(e.contains("left_knee (left_knee)"), "{e}");
     }
 
     #[test]

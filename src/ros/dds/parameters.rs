@@ -607,6 +607,14 @@ impl ParameterValues {
         }
     }
 
+    /// A `string array` parameter.
+    pub fn str_array(&self, name: &str) -> Option<&[String]> {
+        match self.0.get(name)? {
+            ParameterValue::StringArray(a) => Some(a),
+            _ => None,
+        }
+    }
+
     /// A `double array` parameter.
     pub fn f64_array(&self, name: &str) -> Option<&[f64]> {
         match self.0.get(name)? {
