@@ -155,11 +155,13 @@ fn main() -> Result<()> {
             stats.record(sim.penetration());
             if trace {
                 let pen = sim.penetration();
-                let (i, m) = pen
-                    .iter()
-                    .copied()
-                    .enumerate()
-                    .fold((0, 0.0), |a, (i, p)| if p > a.1 { (i, p) } else { a });
+                let (i, m) = pen.iter().copied().enumerate().fold((0, 0.0), |a, (i, p)| {
+                    if p > a.1 {
+                        (i, p)
+                    } else {
+                        a
+                    }
+                });
                 let filter = driver_stats_line(sim);
                 let pinned = sim.masses()[i] == 0.0;
                 eprintln!(
@@ -175,8 +177,9 @@ fn main() -> Result<()> {
             let p = sim.pose().get(cloth_sim::skeleton::Joint::Pelvis);
             let s = sim.state();
             for i in 0..s.x.len() {
-                let d = ((s.x[i] - p[0]).powi(2) + (s.y[i] - p[1]).powi(2) + (s.z[i] - p[2]).powi(2))
-                    .sqrt();
+                let d =
+                    ((s.x[i] - p[0]).powi(2) + (s.y[i] - p[1]).powi(2) + (s.z[i] - p[2]).powi(2))
+                        .sqrt();
                 max_dist = max_dist.max(d);
             }
         });

@@ -45,10 +45,11 @@ fn a_bvh_clip_replays_with_penetration_statistics() {
         serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     assert_eq!(s["storage"], "bvh");
     assert_eq!(s["preset"], "bvh");
-    // 241 frames at 120 Hz = 2 s: 120 frames at 60 Hz after the first placement.
-    assert_eq!(s["frames"], 121, "{s}");
+    // 241 frames of .0083333 s (the file's frame time, a hair under 1/120 s) end at
+    // 1.99999 s: the first placement plus 60 Hz frames at 1/60 ... 119/60 s.
+    assert_eq!(s["frames"], 120, "{s}");
     let p = &s["penetration"];
-    assert_eq!(p["frames"], 120);
+    assert_eq!(p["frames"], 119);
     let (p50, p99, max) = (
         p["p50_m"].as_f64().unwrap(),
         p["p99_m"].as_f64().unwrap(),
@@ -73,11 +74,18 @@ fn a_damaged_bvh_is_one_line_with_its_line_number_and_leaves_nothing() {
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(err.trim().lines().count(), 1, "{err}");
-    let expect = format!("line {}: motion truncated: 201 of 241 frames", lines.len() - 39);
+    let expect = format!(
+        "line {}: motion truncated: 201 of 241 frames",
+        lines.len() - 39
+    );
     assert!(err.contains(&expect), "{err}");
     assert!(!out.exists(), "nothing written");
     // A NaN in the first frame (the line after `Frame Time:`).
-    let k = lines.iter().position(|l| l.starts_with("Frame Time")).unwrap() + 1;
+    let k = lines
+        .iter()
+        .position(|l| l.starts_with("Frame Time"))
+        .unwrap()
+        + 1;
     let mut nan_lines = lines.clone();
     let first = format!("nan {}", lines[k].split_once(' ').unwrap().1);
     nan_lines[k] = &first;
@@ -85,9 +93,18 @@ fn a_damaged_bvh_is_one_line_with_its_line_number_and_leaves_nothing() {
     std::fs::write(&bad, nan).unwrap();
     let o = replay(&[bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("not a finite number"), "{err}");
+    assert!(
+        !o.status.success() && err.contains("not a finite number"),
+        "{err}"
+    );
     // Unknown options are refused before anything is read.
-    let o = replay(&[bad.to_str().unwrap(), "--out", "x.mcap", "--bvh-units", "furlong"]);
+    let o = replay(&[
+        bad.to_str().unwrap(),
+        "--out",
+        "x.mcap",
+        "--bvh-units",
+        "furlong",
+    ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--bvh-units"));
 }

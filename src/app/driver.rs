@@ -13,6 +13,7 @@ use crate::sim::{BodyModel, FrameReport, GarmentSpec, Real, SimError, SimParams,
 use crate::skeleton::filter::{
     FilterOutcome, FilterParamError, FilterParams, RawSample, RejectReason, SampleFilter,
 };
+use crate::skeleton::smoothing::{OneEuro, OneEuroParams};
 use crate::skeleton::Pose;
 
 /// After a hold, a returning source this far behind the held frames restarts the frame clock at
@@ -35,6 +36,8 @@ pub struct DriverConfig {
     /// `body.fit = auto`: scale the body's radii and the garment's waist to the performer
     /// measured on the first pose (and again on a reset that finds another size).
     pub fit: bool,
+    /// `skeleton.smoothing`: the one-euro filter on accepted poses (`None`: off).
+    pub smoothing: Option<OneEuroParams>,
 }
 
 impl Default for DriverConfig {
@@ -46,6 +49,7 @@ impl Default for DriverConfig {
             rate_hz: 60.0,
             filter: FilterParams::default(),
             fit: true,
+            smoothing: None,
         }
     }
 }
@@ -112,6 +116,7 @@ pub struct Driver {
     last_reject: Option<RejectReason>,
     fit_scale: Real,
     penetration: PenetrationStats,
+    smoother: OneEuro,
 }
 
 /// A fitted scale this close to the current one (or to 1) keeps the body as it is: joint
@@ -128,7 +133,6 @@ fn fit_scale(fit: bool, pose: &Pose) -> Real {
         _ => 1.0,
     }
 }
-
 
 /// The garment fitted to a performer of `scale` on `pose` (`body` already fitted): the waist
 /// ring's height above the pelvis joint scales with the performer, and its radius fits the
@@ -179,7 +183,6 @@ impl Driver {
         crate::sim::Cloth::build(&config.garment).map_err(SimError::from)?;
         let filter = SampleFilter::new(config.filter.clone())?;
         Ok(Driver {
-            config,
             filter,
             sim: None,
             before: None,
@@ -193,6 +196,8 @@ impl Driver {
             last_reject: None,
             fit_scale: 1.0,
             penetration: PenetrationStats::default(),
+            smoother: OneEuro::new(config.smoothing.unwrap_or_default()),
+            config,
         })
     }
 
@@ -293,6 +298,9 @@ impl Driver {
             }
         }
         self.filter.set_params(config.filter.clone())?;
+        if config.smoothing != self.config.smoothing {
+            self.smoother = OneEuro::new(config.smoothing.unwrap_or_default());
+        }
         self.config = config;
         Ok(rebuild)
     }
@@ -304,7 +312,17 @@ impl Driver {
         emit: &mut dyn FnMut(&FrameEvent, &Simulation),
     ) -> FilterOutcome {
         self.stats.samples += 1;
-        let outcome = self.filter.push(raw);
+        let mut outcome = self.filter.push(raw);
+        if let Some(p) = self.config.smoothing {
+            match &mut outcome {
+                FilterOutcome::Accepted(pose) => self.smoother.apply(pose),
+                FilterOutcome::Reset(pose) => {
+                    self.smoother = OneEuro::new(p);
+                    self.smoother.apply(pose);
+                }
+                FilterOutcome::Rejected(_) => {}
+            }
+        }
         match &outcome {
             FilterOutcome::Rejected(r) => {
                 self.stats.rejected += 1;

@@ -354,10 +354,7 @@ mod tests {
 
     #[test]
     fn auto_finds_the_preset_of_the_frames_on_tf() {
-        let mut s = TfSampler::new(
-            FrameNaming::new(Preset::Auto, "", "", "").unwrap(),
-            "world",
-        );
+        let mut s = TfSampler::new(FrameNaming::new(Preset::Auto, "", "", "").unwrap(), "world");
         let bvh = FrameNaming::new(Preset::Bvh, "", "", "").unwrap();
         let pose = HulaDancer::default().pose_at(0.5);
         let ns = 1_000_000_000;
@@ -372,7 +369,10 @@ mod tests {
                 .chain([tf("world", "Neck1", ns, [0.0, 0.0, 1.5])])
                 .collect(),
         };
-        assert!(s.sample(0.0).is_none(), "nothing before the preset is known");
+        assert!(
+            s.sample(0.0).is_none(),
+            "nothing before the preset is known"
+        );
         s.insert(&msg, false, ns, 0.0);
         assert_eq!(s.naming().preset(), Preset::Bvh);
         let got = s.sample(0.0).unwrap();

@@ -23,9 +23,9 @@ use crate::ros::dds::parameters::{
 use crate::sim::material::Material;
 use crate::sim::params::{ClothParams, CollisionParams, Integrator, SimParams, WindParams};
 use crate::sim::{BodyModel, Cloth, GarmentSpec, Real};
+use crate::skeleton::bvh::{BvhOptions, Units, UpAxis};
 use crate::skeleton::demo::{HulaDancer, HulaDancerParams};
 use crate::skeleton::filter::FilterParams;
-use crate::skeleton::bvh::{BvhOptions, Units, UpAxis};
 use crate::skeleton::naming::{FrameNaming, NamingError, Preset};
 
 /// Value of `cloth.material` that applies no preset.
@@ -431,6 +431,24 @@ pub fn specs() -> Vec<ParameterSpec> {
         )
         .choices(&presets),
         s(
+            "skeleton.smoothing",
+            false,
+            "One-euro filter on the joints (Casiez 2012) against pose-estimator jitter: cut-off \
+             skeleton.smoothing_min_cutoff + skeleton.smoothing_beta * speed",
+        ),
+        s(
+            "skeleton.smoothing_min_cutoff",
+            1.0,
+            "Cut-off of a still joint for skeleton.smoothing [Hz]",
+        )
+        .float_range(0.01, 100.0, 0.0),
+        s(
+            "skeleton.smoothing_beta",
+            0.5,
+            "Cut-off increase per unit joint speed for skeleton.smoothing [Hz per m/s]",
+        )
+        .float_range(0.0, 100.0, 0.0),
+        s(
             "skeleton.joint_map",
             Vec::<String>::new(),
             "For skeleton.preset = custom: one `joint:frame` entry per joint (canonical joint \
@@ -765,6 +783,15 @@ pub fn driver_config(v: &ParameterValues) -> Result<DriverConfig, String> {
         body: body_of(v)?,
         rate_hz: f64_of(v, "sim.rate_hz")?,
         filter,
+        smoothing: if bool_of(v, "skeleton.smoothing")? {
+            Some(crate::skeleton::smoothing::OneEuroParams {
+                min_cutoff: f64_of(v, "skeleton.smoothing_min_cutoff")?,
+                beta: f64_of(v, "skeleton.smoothing_beta")?,
+                d_cutoff: 1.0,
+            })
+        } else {
+            None
+        },
         fit: match str_of(v, "body.fit")? {
             "auto" => true,
             "off" => false,

@@ -449,7 +449,9 @@ impl ClipPlayer {
         // the cloth back on the body).
         let period = self.clip.clip().frame_time();
         let length = self.clip.clip().duration() + period;
-        let t = (now - t0).rem_euclid(length).min(self.clip.clip().duration());
+        let t = (now - t0)
+            .rem_euclid(length)
+            .min(self.clip.clip().duration());
         let header = Header {
             stamp: Time::from_secs_f64(now),
             frame_id: fixed_frame.to_string(),
@@ -1000,7 +1002,10 @@ fn run(args: Vec<String>) -> Result<()> {
         if config.skeleton.source == SkeletonSource::Demo && demo.next_tick < wake {
             wake = demo.next_tick;
         }
-        if let Some(p) = player.as_ref().filter(|_| config.skeleton.source == SkeletonSource::Bvh) {
+        if let Some(p) = player
+            .as_ref()
+            .filter(|_| config.skeleton.source == SkeletonSource::Bvh)
+        {
             wake = wake.min(p.next_tick);
         }
         let now_i = Instant::now();

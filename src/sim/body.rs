@@ -544,7 +544,10 @@ mod tests {
             .unwrap();
             // Mid-dance, knees bent: the estimate is still the dancer's height.
             let p = Performer::measure(&d.pose_at(7.3)).unwrap();
-            assert!((p.height_m - h as Real).abs() < 0.01 * h as Real, "{h}: {p:?}");
+            assert!(
+                (p.height_m - h as Real).abs() < 0.01 * h as Real,
+                "{h}: {p:?}"
+            );
             let body = BodyModel::default_adult().fitted(p.scale());
             let thigh = body.bones.iter().find(|b| b.name == "left_thigh").unwrap();
             let expect = 0.089 * h as Real / REFERENCE_HEIGHT_M;
@@ -570,7 +573,9 @@ mod tests {
         assert!((caps[1].a[1] - 0.15).abs() < 1e-6 && (caps[1].b[1] - 0.15).abs() < 1e-6);
         assert_eq!((caps[1].a[0], caps[1].a[2]), (0.0, 0.9));
         // The surfaces are now the gap apart.
-        let d = trunk.contact_point([0.0, caps[1].a[1] - 0.03, 1.0]).distance;
+        let d = trunk
+            .contact_point([0.0, caps[1].a[1] - 0.03, 1.0])
+            .distance;
         assert!((d - 0.01).abs() < 1e-6, "{d}");
     }
 

@@ -146,7 +146,11 @@ pub fn project_out(
             let vrel = [p.vx[i] - vs[0], p.vy[i] - vs[1], p.vz[i] - vs[2]];
             let vn = vrel[0] * n[0] + vrel[1] * n[1] + vrel[2] * n[2];
             if vn < 0.0 {
-                let vt = [vrel[0] - vn * n[0], vrel[1] - vn * n[1], vrel[2] - vn * n[2]];
+                let vt = [
+                    vrel[0] - vn * n[0],
+                    vrel[1] - vn * n[1],
+                    vrel[2] - vn * n[2],
+                ];
                 let vtn = (vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]).sqrt();
                 // Coulomb: the tangential change is at most μ times the normal one.
                 let cut = if vtn > 0.0 {
@@ -192,7 +196,12 @@ mod tests {
         }
     }
 
-    fn run(caps: &[Capsule], outer: &[bool], pos: [Real; 3], vel: [Real; 3]) -> ([Real; 6], ProjectionReport) {
+    fn run(
+        caps: &[Capsule],
+        outer: &[bool],
+        pos: [Real; 3],
+        vel: [Real; 3],
+    ) -> ([Real; 6], ProjectionReport) {
         let frames: Vec<_> = caps.iter().map(|c| c.frame()).collect();
         let boxes: Vec<_> = caps.iter().map(|c| c.aabb(0.004)).collect();
         let v = vec![([0.0; 3], [0.0; 3]); caps.len()];
@@ -221,10 +230,19 @@ mod tests {
         let leg = Capsule::uniform([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.1);
         // 3 cm deep, moving inwards and along the axis.
         let (s, r) = run(&[leg], &[false], [0.075, 0.0, 0.5], [-1.0, 0.0, 0.3]);
-        assert_eq!(r, ProjectionReport { moved: 1, pinched: 0 });
+        assert_eq!(
+            r,
+            ProjectionReport {
+                moved: 1,
+                pinched: 0
+            }
+        );
         // Centre at r + thickness − allowance = 0.1 + 0.002.
         assert!((s[0] - 0.102).abs() < 1e-6 && s[1].abs() < 1e-7, "{s:?}");
-        assert!(s[3].abs() < 1e-6 && (s[5] - 0.3).abs() < 1e-6, "normal removed, slide kept");
+        assert!(
+            s[3].abs() < 1e-6 && (s[5] - 0.3).abs() < 1e-6,
+            "normal removed, slide kept"
+        );
     }
 
     #[test]
@@ -245,7 +263,10 @@ mod tests {
         assert_eq!(r.pinched, 0, "{s:?}");
         let limit = 0.004 - depth_allowance(0.004) - 1e-5;
         for c in [a, b] {
-            assert!(c.contact_point([s[0], s[1], s[2]]).distance >= limit, "{s:?}");
+            assert!(
+                c.contact_point([s[0], s[1], s[2]]).distance >= limit,
+                "{s:?}"
+            );
         }
     }
 
@@ -255,7 +276,13 @@ mod tests {
         let thigh = Capsule::uniform([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.1);
         let arm = Capsule::uniform([0.12, 0.0, 0.0], [0.12, 0.0, 1.0], 0.03);
         let (s, r) = run(&[thigh, arm], &[false, true], [0.095, 0.0, 0.5], [0.0; 3]);
-        assert_eq!(r, ProjectionReport { moved: 1, pinched: 1 });
+        assert_eq!(
+            r,
+            ProjectionReport {
+                moved: 1,
+                pinched: 1
+            }
+        );
         let p = [s[0], s[1], s[2]];
         assert!(thigh.contact_point(p).distance >= 0.002 - 1e-5, "{s:?}");
         assert!(arm.contact_point(p).distance < 0.0, "left inside the arm");
@@ -284,6 +311,9 @@ mod tests {
                 vz: &mut vz,
             },
         );
-        assert!(vx[0].abs() < 1e-6 && (vz[0] - 0.9).abs() < 1e-6, "{vx:?} {vz:?}");
+        assert!(
+            vx[0].abs() < 1e-6 && (vz[0] - 0.9).abs() < 1e-6,
+            "{vx:?} {vz:?}"
+        );
     }
 }

@@ -130,7 +130,9 @@ fn check_channels(line: usize, joint: &str, ch: &[Channel]) -> Result<(), BvhErr
     if rot != 0 && rot != 3 {
         return err(
             line,
-            format!("joint `{joint}`: unknown rotation order ({rot} rotation channels, expected 3)"),
+            format!(
+                "joint `{joint}`: unknown rotation order ({rot} rotation channels, expected 3)"
+            ),
         );
     }
     Ok(())
@@ -151,7 +153,10 @@ impl<'a, I: Iterator<Item = (usize, Vec<&'a str>)>> HierarchyParser<'a, I> {
                 self.last_line = l.0;
                 Ok(l)
             }
-            None => err(self.last_line + 1, format!("file ends early: expected {what}")),
+            None => err(
+                self.last_line + 1,
+                format!("file ends early: expected {what}"),
+            ),
         }
     }
 
@@ -166,7 +171,10 @@ impl<'a, I: Iterator<Item = (usize, Vec<&'a str>)>> HierarchyParser<'a, I> {
     fn offset(&mut self) -> Result<[f64; 3], BvhError> {
         let (n, w) = self.next("OFFSET")?;
         if w[0] != "OFFSET" || w.len() != 4 {
-            return err(n, format!("expected `OFFSET x y z`, found `{}`", w.join(" ")));
+            return err(
+                n,
+                format!("expected `OFFSET x y z`, found `{}`", w.join(" ")),
+            );
         }
         Ok([
             number(n, w[1], "offset")?,
@@ -184,7 +192,10 @@ impl<'a, I: Iterator<Item = (usize, Vec<&'a str>)>> HierarchyParser<'a, I> {
         let offset = self.offset()?;
         let (n, w) = self.next("CHANNELS")?;
         if w[0] != "CHANNELS" || w.len() < 2 {
-            return err(n, format!("expected `CHANNELS n ...`, found `{}`", w.join(" ")));
+            return err(
+                n,
+                format!("expected `CHANNELS n ...`, found `{}`", w.join(" ")),
+            );
         }
         let count: usize = match w[1].parse() {
             Ok(c) if c <= 6 => c,
@@ -252,7 +263,12 @@ impl Bvh {
             match w[0] {
                 "ROOT" if w.len() == 2 => p.joint(w[1], None)?,
                 "MOTION" if w.len() == 1 => break,
-                _ => return err(n, format!("expected `ROOT name` or `MOTION`, found `{}`", w.join(" "))),
+                _ => {
+                    return err(
+                        n,
+                        format!("expected `ROOT name` or `MOTION`, found `{}`", w.join(" ")),
+                    )
+                }
             }
         }
         if p.joints.is_empty() {
@@ -261,19 +277,32 @@ impl Bvh {
         let (n, w) = p.next("Frames:")?;
         let frames: usize = match (w.as_slice(), w.get(1).map(|s| s.parse::<usize>())) {
             (["Frames:", _], Some(Ok(f))) if f > 0 => f,
-            _ => return err(n, format!("expected `Frames: N` (N > 0), found `{}`", w.join(" "))),
+            _ => {
+                return err(
+                    n,
+                    format!("expected `Frames: N` (N > 0), found `{}`", w.join(" ")),
+                )
+            }
         };
         let (n, w) = p.next("Frame Time:")?;
         let frame_time = match w.as_slice() {
             ["Frame", "Time:", t] => number(n, t, "frame time")?,
-            _ => return err(n, format!("expected `Frame Time: s`, found `{}`", w.join(" "))),
+            _ => {
+                return err(
+                    n,
+                    format!("expected `Frame Time: s`, found `{}`", w.join(" ")),
+                )
+            }
         };
         if !(frame_time > 1e-5 && frame_time < 10.0) {
             return err(n, format!("frame time {frame_time} s is not in (1e-5, 10)"));
         }
         let channels = p.channels;
         if frames.saturating_mul(channels.max(1)) > 50_000_000 {
-            return err(n, format!("{frames} frames of {channels} channels is too large"));
+            return err(
+                n,
+                format!("{frames} frames of {channels} channels is too large"),
+            );
         }
         let mut values = Vec::with_capacity(frames * channels);
         for k in 0..frames {
@@ -332,7 +361,8 @@ impl Bvh {
     /// A joint's local translation and rotation in one frame (file units and axes).
     fn local(&self, j: usize, k: usize) -> (V3, Q) {
         let joint = &self.joints[j];
-        let v = &self.frame_values(k)[joint.first_channel..joint.first_channel + joint.channels.len()];
+        let v =
+            &self.frame_values(k)[joint.first_channel..joint.first_channel + joint.channels.len()];
         let mut t = V3::from(joint.offset);
         let mut r = Q::identity();
         for (c, value) in joint.channels.iter().zip(v) {
@@ -533,7 +563,10 @@ impl BvhClip {
     pub fn new(bvh: Bvh, options: BvhOptions) -> Result<BvhClip, BvhError> {
         let h = bvh.rest_height(options.up);
         if !(h > 0.0 && h.is_finite()) {
-            return err(0, "the rest skeleton has no height along the up axis (check --bvh-up)");
+            return err(
+                0,
+                "the rest skeleton has no height along the up axis (check --bvh-up)",
+            );
         }
         if !(options.scale > 0.01 && options.scale < 100.0) {
             return err(0, format!("scale {} is not in (0.01, 100)", options.scale));
@@ -727,7 +760,10 @@ Frame Time: 0.5
             up: UpAxis::Z,
             ..Default::default()
         };
-        assert!(BvhClip::from_text(TWO_BONES, z).unwrap_err().to_string().contains("height"));
+        assert!(BvhClip::from_text(TWO_BONES, z)
+            .unwrap_err()
+            .to_string()
+            .contains("height"));
     }
 
     #[test]
@@ -767,13 +803,25 @@ Frame Time: 0.5
         assert!(l == 8 && e.contains("`x` is not a number"), "{e}");
         // Channel count disagreeing with the list.
         let (l, e) = line_of(&TWO_BONES.replace("CHANNELS 3 Zrotation", "CHANNELS 4 Zrotation"));
-        assert!(l == 9 && e.contains("declares 4 channels but lists 3"), "{e}");
+        assert!(
+            l == 9 && e.contains("declares 4 channels but lists 3"),
+            "{e}"
+        );
         // Unknown rotation orders: a repeated axis, two axes, an unknown channel.
-        let (l, e) = line_of(&TWO_BONES.replace("Zrotation Xrotation Yrotation", "Zrotation Xrotation Xrotation"));
+        let (l, e) = line_of(&TWO_BONES.replace(
+            "Zrotation Xrotation Yrotation",
+            "Zrotation Xrotation Xrotation",
+        ));
         assert!(l == 9 && e.contains("twice"), "{e}");
-        let (l, e) = line_of(&TWO_BONES.replace("CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS 2 Zrotation Xrotation"));
+        let (l, e) = line_of(&TWO_BONES.replace(
+            "CHANNELS 3 Zrotation Xrotation Yrotation",
+            "CHANNELS 2 Zrotation Xrotation",
+        ));
         assert!(l == 9 && e.contains("unknown rotation order"), "{e}");
-        let (l, e) = line_of(&TWO_BONES.replace("Zrotation Xrotation Yrotation", "Zrotation Xrotation Wrotation"));
+        let (l, e) = line_of(&TWO_BONES.replace(
+            "Zrotation Xrotation Yrotation",
+            "Zrotation Xrotation Wrotation",
+        ));
         assert!(l == 9 && e.contains("unknown channel `Wrotation`"), "{e}");
         // Hierarchy cut short, a missing brace, extra motion.
         let (l, e) = line_of("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n");

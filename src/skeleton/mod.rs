@@ -6,12 +6,14 @@
 //! - [`demo`]: the built-in procedural hula dancer (the default input) and its proportions.
 //! - [`naming`]: which TF frame names carry each joint (canonical, ROS4HRI, BVH/CMU, Mixamo).
 //! - [`bvh`]: BVH motion files (parser, forward kinematics, units and axes).
+//! - [`smoothing`]: the one-euro filter against pose-estimator jitter.
 //! - [`filter`]: validation of samples from any source (NaN, low confidence, stamps, teleports).
 
 pub mod bvh;
 pub mod demo;
 pub mod filter;
 pub mod naming;
+pub mod smoothing;
 
 /// Canonical joints, in the order of INTERFACE.md. The discriminant indexes [`Pose`] arrays.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]

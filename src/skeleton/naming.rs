@@ -286,7 +286,9 @@ impl FrameNaming {
         };
         let sources: Vec<FrameSource> = match preset {
             // Until fitted, auto reads the canonical names.
-            Preset::Canonical | Preset::Auto => Joint::ALL.iter().map(|j| frame(j.name())).collect(),
+            Preset::Canonical | Preset::Auto => {
+                Joint::ALL.iter().map(|j| frame(j.name())).collect()
+            }
             Preset::Ros4hri => Joint::ALL
                 .iter()
                 .map(|j| match j {
@@ -396,7 +398,10 @@ impl FrameNaming {
                 )
             })?;
             if frame.is_empty() || frame.chars().any(char::is_whitespace) {
-                return Err(bad(entry, "the frame name is empty or has whitespace".into()));
+                return Err(bad(
+                    entry,
+                    "the frame name is empty or has whitespace".into(),
+                ));
             }
             if std::mem::replace(&mut seen[j.index()], true) {
                 return Err(bad(entry, format!("`{joint}` is mapped twice")));
@@ -451,8 +456,7 @@ impl FrameNaming {
             let Ok(n) = FrameNaming::new(p, &self.prefix, &self.suffix, &self.body_id) else {
                 continue;
             };
-            if matches!(p, Preset::Auto | Preset::Custom) || !n.missing_essential(&has).is_empty()
-            {
+            if matches!(p, Preset::Auto | Preset::Custom) || !n.missing_essential(&has).is_empty() {
                 continue;
             }
             let found = n.frames().iter().filter(|f| has(f)).count();
@@ -628,7 +632,12 @@ fn vendor_sources(preset: Preset, name: &dyn Fn(&str) -> String) -> Vec<FrameSou
         (Joint::LeftShoulder, "LeftUpperArm", "LUArm", "leftUpperArm"),
         (Joint::LeftElbow, "LeftForeArm", "LFArm", "leftLowerArm"),
         (Joint::LeftWrist, "LeftHand", "LHand", "leftHand"),
-        (Joint::RightShoulder, "RightUpperArm", "RUArm", "rightUpperArm"),
+        (
+            Joint::RightShoulder,
+            "RightUpperArm",
+            "RUArm",
+            "rightUpperArm",
+        ),
         (Joint::RightElbow, "RightForeArm", "RFArm", "rightLowerArm"),
         (Joint::RightWrist, "RightHand", "RHand", "rightHand"),
     ];
@@ -775,10 +784,40 @@ mod tests {
     #[test]
     fn vendor_presets_use_the_segments_that_start_at_each_joint() {
         let cases = [
-            ("xsens", ["Pelvis", "RightUpperLeg", "RightLowerLeg", "RightFoot", "LeftUpperArm", "LeftForeArm", "LeftHand"]),
-            ("optitrack", ["Hip", "RThigh", "RShin", "RFoot", "LUArm", "LFArm", "LHand"]),
-            ("vrm", ["hips", "rightUpperLeg", "rightLowerLeg", "rightFoot", "leftUpperArm", "leftLowerArm", "leftHand"]),
-            ("daz", ["hip", "rThigh", "rShin", "rFoot", "lShldr", "lForeArm", "lHand"]),
+            (
+                "xsens",
+                [
+                    "Pelvis",
+                    "RightUpperLeg",
+                    "RightLowerLeg",
+                    "RightFoot",
+                    "LeftUpperArm",
+                    "LeftForeArm",
+                    "LeftHand",
+                ],
+            ),
+            (
+                "optitrack",
+                ["Hip", "RThigh", "RShin", "RFoot", "LUArm", "LFArm", "LHand"],
+            ),
+            (
+                "vrm",
+                [
+                    "hips",
+                    "rightUpperLeg",
+                    "rightLowerLeg",
+                    "rightFoot",
+                    "leftUpperArm",
+                    "leftLowerArm",
+                    "leftHand",
+                ],
+            ),
+            (
+                "daz",
+                [
+                    "hip", "rThigh", "rShin", "rFoot", "lShldr", "lForeArm", "lHand",
+                ],
+            ),
         ];
         let joints = [
             Joint::Pelvis,
@@ -801,18 +840,30 @@ mod tests {
 
     #[test]
     fn custom_maps_joints_and_names_what_is_missing() {
-        let map: Vec<String> = ["pelvis:hip", "left_hip:lThigh", "left_knee:lShin", "left_ankle:lFoot"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let map: Vec<String> = [
+            "pelvis:hip",
+            "left_hip:lThigh",
+            "left_knee:lShin",
+            "left_ankle:lFoot",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
         let e = FrameNaming::custom("", "", &map).unwrap_err().to_string();
         assert!(e.contains("right_hip, right_knee, right_ankle"), "{e}");
         let mut full = map.clone();
-        full.extend(["right_hip:rThigh", "right_knee:rShin", "right_ankle:rFoot"].map(String::from));
+        full.extend(
+            ["right_hip:rThigh", "right_knee:rShin", "right_ankle:rFoot"].map(String::from),
+        );
         let n = FrameNaming::custom("a/", "", &full).unwrap();
         assert_eq!(n.direct_frame(Joint::LeftKnee), Some("a/lShin"));
         assert_eq!(n.frames().len(), 7, "unmapped joints read no frame");
-        for (bad, why) in [("tail:x", "unknown joint `tail`"), ("pelvis", "joint:frame"), ("pelvis:", "empty"), ("pelvis:hip", "twice")] {
+        for (bad, why) in [
+            ("tail:x", "unknown joint `tail`"),
+            ("pelvis", "joint:frame"),
+            ("pelvis:", "empty"),
+            ("pelvis:hip", "twice"),
+        ] {
             let mut m = full.clone();
             m.push(bad.to_string());
             let e = FrameNaming::custom("", "", &m).unwrap_err().to_string();
@@ -822,12 +873,21 @@ mod tests {
 
     #[test]
     fn fit_picks_the_preset_whose_frames_are_there() {
-        let daz = ["hip", "abdomen", "chest", "neck", "head", "lThigh", "lShin", "lFoot", "rThigh", "rShin", "rFoot"];
+        let daz = [
+            "hip", "abdomen", "chest", "neck", "head", "lThigh", "lShin", "lFoot", "rThigh",
+            "rShin", "rFoot",
+        ];
         let auto = FrameNaming::from_params("auto", "", "", "").unwrap();
-        assert_eq!(auto.fit(|f| daz.contains(&f)).unwrap().preset(), Preset::Daz);
+        assert_eq!(
+            auto.fit(|f| daz.contains(&f)).unwrap().preset(),
+            Preset::Daz
+        );
         // A preset set explicitly is kept when the frames are there, replaced when not.
         let canonical = FrameNaming::from_params("canonical", "", "", "").unwrap();
-        assert_eq!(canonical.fit(|f| daz.contains(&f)).unwrap().preset(), Preset::Daz);
+        assert_eq!(
+            canonical.fit(|f| daz.contains(&f)).unwrap().preset(),
+            Preset::Daz
+        );
         let e = auto.fit(|f| f == "hip").unwrap_err();
         assert!(e.contains("left_knee (left_knee)"), "{e}");
     }
