@@ -297,7 +297,8 @@ pub fn specs() -> Vec<ParameterSpec> {
         .float_range(0.0, 0.1, 0.0),
         s(
             "collision.projection",
-            col.projection,
+            // On for the node (real mocap needs it); the engine's own default is off.
+            true,
             "After each substep move cloth deeper than half of collision.thickness back out of \
              the body (trunk and legs win when an arm pinches it)",
         ),

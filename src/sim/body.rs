@@ -345,10 +345,9 @@ pub fn separate_outer(caps: &mut [Capsule], outer: &[bool], gap: Real) {
                     continue;
                 }
                 let k = (need - dist) / dist;
-                let push = [d[0] * k, d[1] * k, d[2] * k];
-                for q in 0..3 {
-                    caps[o].a[q] += push[q];
-                    caps[o].b[q] += push[q];
+                for (q, dq) in d.iter().enumerate() {
+                    caps[o].a[q] += dq * k;
+                    caps[o].b[q] += dq * k;
                 }
                 moved = true;
             }

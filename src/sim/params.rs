@@ -106,7 +106,9 @@ pub struct CollisionParams {
     /// Scale of every body radius (dimensionless).
     pub radius_scale: Real,
     /// After each substep, move cloth deeper than half the thickness back out of the body
-    /// (`sim::projection`).
+    /// (`sim::projection`), and let arms yield to the trunk, legs and waistband. Off in the
+    /// engine's defaults (penalty contact as the paper); the node's `collision.projection`
+    /// turns it on.
     pub projection: bool,
 }
 
@@ -118,7 +120,7 @@ impl Default for CollisionParams {
             friction: 0.3,
             thickness: 0.005,
             radius_scale: 1.0,
-            projection: true,
+            projection: false,
         }
     }
 }

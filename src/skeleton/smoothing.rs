@@ -40,11 +40,14 @@ fn alpha(cutoff: f64, te: f64) -> f64 {
     1.0 / (1.0 + tau / te)
 }
 
+/// Per joint: last filtered position and speed.
+type JointState = [[f64; 3]; JOINT_COUNT];
+
 /// The filter over every joint of a pose.
 #[derive(Clone, Debug)]
 pub struct OneEuro {
     params: OneEuroParams,
-    last: Option<(f64, [[f64; 3]; JOINT_COUNT], [[f64; 3]; JOINT_COUNT])>,
+    last: Option<(f64, JointState, JointState)>,
 }
 
 impl OneEuro {
