@@ -942,8 +942,8 @@ fn run(args: Vec<String>) -> Result<()> {
             }
             SkeletonSource::Topic => {}
             SkeletonSource::Bvh => {
-                if let Some(p) = player.as_mut() {
-                    let t = now(&clock, &config);
+                // With use_sim_time the clip waits for the first /clock, as the demo does.
+                if let (Some(p), Some(t)) = (player.as_mut(), now(&clock, &config)) {
                     samples.extend(p.tick(t, &tf_pub, &config.skeleton.fixed_frame));
                 }
             }
@@ -1133,10 +1133,11 @@ fn run(args: Vec<String>) -> Result<()> {
     Ok(())
 }
 
-/// What a `tf` or `topic` node waits for before its first sample (None for the demo).
+/// What a `tf` or `topic` node waits for before its first sample (None for the demo and a
+/// BVH clip, which make their own).
 fn waiting_for(config: &NodeConfig, resolver: &NameResolver) -> Option<String> {
     match config.skeleton.source {
-        SkeletonSource::Demo => None,
+        SkeletonSource::Demo | SkeletonSource::Bvh => None,
         SkeletonSource::Tf => {
             let frames = config.skeleton.naming.frames();
             let shown = frames
