@@ -1,9 +1,10 @@
 //! The ROS messages of a frame: the particle cloud, the mesh and body markers, diagnostics.
 //!
 //! Buffers are kept between frames, so a stream of same-sized frames allocates nothing new
-//! for the cloud and the mesh. Bytes: the cloud is 20 B a particle (x y z, penetration, speed as
-//! float32); the mesh marker is 24 B a vertex (geometry_msgs/Point is 3 × float64) with one
-//! colour for the whole mesh instead of 16 B of colour per vertex, which looks the same.
+//! for the cloud and the mesh. Bytes: the cloud is 28 B a particle (x y z, penetration, speed,
+//! u, v as float32); the mesh marker is 24 B a vertex (geometry_msgs/Point is 3 × float64) with
+//! one colour for the whole mesh, or, when the garment has a print, 16 B more a vertex for its
+//! colour there (sampled once per garment: a particle's texture coordinates never change).
 
 use crate::app::driver::{Driver, FrameEvent};
 use crate::ros::msgs::builtin_interfaces::Time;
@@ -13,6 +14,7 @@ use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::std_msgs::{ColorRGBA, Header};
 use crate::ros::msgs::visualization_msgs::{Marker, MarkerArray};
 use crate::sim::contact::Capsule;
+use crate::app::texture::Texture;
 use crate::sim::Simulation;
 
 /// Colour of the cloth mesh (a hula pāʻū red).
@@ -43,6 +45,11 @@ pub struct OutputBuilder {
     cloud: PointCloud2,
     markers: MarkerArray,
     speed: Vec<f32>,
+    u: Vec<f32>,
+    v: Vec<f32>,
+    texture: Option<Texture>,
+    /// The print's colour at each particle (empty: one colour, or not sampled yet).
+    particle_colors: Vec<ColorRGBA>,
 }
 
 /// A stamp from simulated seconds.
@@ -58,7 +65,32 @@ impl OutputBuilder {
             cloud: PointCloud2::default(),
             markers: MarkerArray::default(),
             speed: Vec::new(),
+            u: Vec::new(),
+            v: Vec::new(),
+            texture: None,
+            particle_colors: Vec::new(),
         }
+    }
+
+    /// The print the mesh shows (`None`: one colour); sampled at the next markers.
+    pub fn set_texture(&mut self, texture: Option<Texture>) {
+        self.texture = texture;
+        self.particle_colors.clear();
+    }
+
+    /// The print's colour at each particle of `sim` (empty without a print).
+    pub fn particle_colors(&mut self, sim: &Simulation) -> &[ColorRGBA] {
+        let uv = &sim.cloth().uv;
+        if let Some(t) = &self.texture {
+            if self.particle_colors.len() != uv.len() {
+                self.particle_colors.clear();
+                self.particle_colors.extend(uv.iter().map(|&[u, v]| {
+                    let [r, g, b, a] = t.sample(u, v);
+                    ColorRGBA { r, g, b, a }
+                }));
+            }
+        }
+        &self.particle_colors
     }
 
     /// Change the output frame.
@@ -73,8 +105,13 @@ impl OutputBuilder {
         }
     }
 
-    /// `cloth/points`: one point per particle, float32 `x y z penetration speed`.
+    /// `cloth/points`: one point per particle, float32 `x y z penetration speed u v`.
     pub fn cloud(&mut self, sim: &Simulation, time: f64) -> &PointCloud2 {
+        let uv = &sim.cloth().uv;
+        self.u.clear();
+        self.u.extend(uv.iter().map(|t| t[0]));
+        self.v.clear();
+        self.v.extend(uv.iter().map(|t| t[1]));
         let s = sim.state();
         self.speed.clear();
         self.speed.extend(
@@ -93,6 +130,8 @@ impl OutputBuilder {
                     ("z", &s.z),
                     ("penetration", sim.penetration()),
                     ("speed", &self.speed),
+                    ("u", &self.u),
+                    ("v", &self.v),
                 ],
             )
             .expect("columns have one length and distinct names");
@@ -102,6 +141,11 @@ impl OutputBuilder {
     /// `cloth/markers`: a DELETEALL first when the topology changed, then the `cloth`
     /// TRIANGLE_LIST mesh and the `body` capsules (a cylinder and two end spheres each).
     pub fn markers(&mut self, sim: &Simulation, event: &FrameEvent) -> &MarkerArray {
+        if event.topology_changed {
+            // A new garment: its particles and texture coordinates are new.
+            self.particle_colors.clear();
+        }
+        self.particle_colors(sim);
         let header = self.header(event.time);
         let mut k = 0;
         let mut next = |markers: &mut Vec<Marker>| -> usize {
@@ -143,6 +187,7 @@ impl OutputBuilder {
             mk.colors.clear();
             let s = sim.state();
             mk.points.clear();
+            let colors = &self.particle_colors;
             for t in &sim.cloth().triangles {
                 for &v in t {
                     let v = v as usize;
@@ -151,6 +196,9 @@ impl OutputBuilder {
                         y: s.y[v] as f64,
                         z: s.z[v] as f64,
                     });
+                    if let Some(c) = colors.get(v) {
+                        mk.colors.push(*c);
+                    }
                 }
             }
         }
@@ -390,6 +438,58 @@ mod tests {
             .values
             .iter()
             .any(|kv| kv.key == "max_penetration_m"));
+    }
+
+    #[test]
+    fn a_print_colours_each_vertex_at_its_uv_and_the_cloud_carries_u_v() {
+        use crate::sim::{GarmentSpec, PauSpec};
+        let cfg = DriverConfig {
+            garment: GarmentSpec::Pau(PauSpec {
+                columns: 16,
+                rows: 5,
+                ..Default::default()
+            }),
+            ..Default::default()
+        };
+        let mut d = Driver::new(cfg).unwrap();
+        let dancer = HulaDancer::default();
+        let mut events = vec![];
+        for k in 0..3 {
+            d.push(
+                &RawSample::from_pose(&dancer.pose_at(k as f64 / 60.0)),
+                &mut |e, _| events.push(*e),
+            );
+        }
+        let sim = d.sim().unwrap();
+        // 2 × 1 texels: red for u < 0.5, blue for u ≥ 0.5 (nearest at the texel centres).
+        let tex = Texture::from_texels(2, 1, vec![[1.0, 0.0, 0.0, 1.0], [0.0, 0.0, 1.0, 1.0]]);
+        let mut out = OutputBuilder::new("world");
+        out.set_texture(tex);
+        let mk = out.markers(sim, &events[0]).markers[1].clone();
+        let tris = &sim.cloth().triangles;
+        assert_eq!(mk.colors.len(), mk.points.len());
+        for (k, c) in mk.colors.iter().enumerate() {
+            let [u, _] = sim.cloth().uv[tris[k / 3][k % 3] as usize];
+            // Linear between the centres u = 0.25 (red) and 0.75 (blue), periodic.
+            let w = ((u - 0.25).rem_euclid(1.0) * 2.0).min(2.0 - (u - 0.25).rem_euclid(1.0) * 2.0);
+            assert!((c.b - w).abs() < 1e-5 && (c.r - (1.0 - w)).abs() < 1e-5, "u {u}: {c:?}");
+        }
+        // Column 4 of 16 is u = 0.25: pure red.
+        let p = 4 * 5 + 2;
+        assert_eq!(out.particle_colors(sim)[p], ColorRGBA { r: 1.0, g: 0.0, b: 0.0, a: 1.0 });
+        let cloud = out.cloud(sim, events[1].time).clone();
+        let names: Vec<_> = cloud.fields.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, ["x", "y", "z", "penetration", "speed", "u", "v"]);
+        assert_eq!(cloud.point_step, 28);
+        let field = |name: &str, i: usize| {
+            let f = cloud.fields.iter().find(|f| f.name == name).unwrap();
+            let at = i * cloud.point_step as usize + f.offset as usize;
+            f32::from_le_bytes(cloud.data[at..at + 4].try_into().unwrap())
+        };
+        assert_eq!((field("u", p), field("v", p)), (0.25, 0.5));
+        // Without a print: one colour, no per-vertex colours.
+        out.set_texture(None);
+        assert!(out.markers(sim, &events[1]).markers[0].colors.is_empty());
     }
 
     #[test]

@@ -22,7 +22,9 @@ use crate::ros::dds::parameters::{
 };
 use crate::sim::material::Material;
 use crate::sim::params::{ClothParams, CollisionParams, Integrator, SimParams, WindParams};
-use crate::sim::{BodyModel, Cloth, GarmentSpec, Real};
+use crate::sim::self_contact::SelfCollision;
+use crate::sim::{BodyModel, Cloth, GarmentSpec, PauSpec, Real, TiLeafSpec};
+use crate::app::texture::{Texture, TextureError};
 use crate::skeleton::demo::{HulaDancer, HulaDancerParams};
 use crate::skeleton::filter::FilterParams;
 use crate::skeleton::naming::{FrameNaming, NamingError, Preset};
@@ -101,6 +103,8 @@ pub struct NodeConfig {
     pub demo: DemoConfig,
     /// `use_sim_time`: "now" is the newest `/clock` message instead of the system clock.
     pub use_sim_time: bool,
+    /// The mesh's print (`garment.texture`), checked to load.
+    pub texture: TextureChoice,
 }
 
 /// A shortest-decimal f64 of an f32 default, so `ros2 param get` shows `0.05`, not
@@ -148,6 +152,9 @@ pub fn specs() -> Vec<ParameterSpec> {
     let col = CollisionParams::default();
     let wind = WindParams::default();
     let skirt = crate::sim::SkirtSpec::default();
+    let pau = PauSpec::default();
+    let leaf = TiLeafSpec::default();
+    let self_choices: Vec<&str> = SelfCollision::ALL.iter().map(|c| c.name()).collect();
     let filter = FilterParams::default();
     let demo = HulaDancerParams::default();
     let driver = DriverConfig::default();
@@ -261,6 +268,20 @@ pub fn specs() -> Vec<ParameterSpec> {
             "Linear air drag per unit area [N*s/m^3]",
         )
         .float_range(0.0, 100.0, 0.0),
+        s(
+            "cloth.self_collision",
+            cloth.self_collision.name(),
+            "Particle-particle contact between the garment's layers and leaves: auto (on for a \
+             layered pau and ti leaves, off for a single tube), on, off",
+        )
+        .choices(&self_choices),
+        s(
+            "cloth.self_distance",
+            dec(cloth.self_distance),
+            "Distance the cloth keeps between its own layers when self-collision is on [m]; at \
+             most garment.layer_spacing",
+        )
+        .float_range(0.001, 0.1, 0.0),
         // Contact.
         s(
             "collision.stiffness",
@@ -300,6 +321,49 @@ pub fn specs() -> Vec<ParameterSpec> {
              empty = the shipped adult",
         ),
         // Garment (a change rebuilds the cloth on the current pose).
+        s(
+            "garment.type",
+            "skirt",
+            "Garment: skirt (a tube), pau (gathered, garment.fullness, 1-3 garment.layers), \
+             ti_leaf (garment.strips leaves from a band) (a change rebuilds the cloth)",
+        )
+        .choices(&GARMENT_TYPES),
+        s(
+            "garment.fullness",
+            dec(pau.fullness),
+            "pau: fabric width over the waist circumference (gathered onto the waist)",
+        )
+        .float_range(1.0, 6.0, 0.0),
+        s(
+            "garment.layers",
+            pau.layers as i64,
+            "pau: layers of fabric, inner to outer",
+        )
+        .integer_range(1, 3, 1),
+        s(
+            "garment.layer_spacing",
+            dec(pau.layer_spacing),
+            "pau: radial distance between neighbouring layers [m]",
+        )
+        .float_range(0.005, 0.2, 0.0),
+        s(
+            "garment.strips",
+            leaf.strips as i64,
+            "ti_leaf: leaves around the band (they must fit side by side on the waist)",
+        )
+        .integer_range(1, 512, 1),
+        s(
+            "garment.strip_width",
+            dec(leaf.strip_width),
+            "ti_leaf: width of one leaf [m]",
+        )
+        .float_range(0.005, 0.5, 0.0),
+        s(
+            "garment.texture",
+            "",
+            "Print on the mesh's vertex colours: a PNG file, hula (the built-in print), none \
+             (one colour); empty = the garment's own (hula for pau, none otherwise)",
+        ),
         s(
             "garment.columns",
             skirt.columns as i64,
@@ -568,8 +632,11 @@ fn filter_param(field: &str) -> &'static str {
         .map_or("skeleton.filter", |(p, _)| p)
 }
 
+/// Values of `garment.type`.
+pub const GARMENT_TYPES: [&str; 3] = ["skirt", "pau", "ti_leaf"];
+
 /// The garment of the values.
-fn garment_of(v: &ParameterValues) -> Result<GarmentSpec, String> {
+pub fn garment_of(v: &ParameterValues) -> Result<GarmentSpec, String> {
     let skirt = crate::sim::SkirtSpec {
         columns: count_of(v, "garment.columns")?,
         rows: count_of(v, "garment.rows")?,
@@ -586,9 +653,85 @@ fn garment_of(v: &ParameterValues) -> Result<GarmentSpec, String> {
             skirt.hem_radius, skirt.waist_radius, skirt.length
         ));
     }
-    let spec = GarmentSpec::Skirt(skirt);
-    Cloth::build(&spec).map_err(|e| e.to_string().replace("skirt ", "garment."))?;
+    let kind = str_of(v, "garment.type")?;
+    let spec = match kind {
+        "skirt" => GarmentSpec::Skirt(skirt),
+        "pau" => GarmentSpec::Pau(PauSpec {
+            columns: skirt.columns,
+            rows: skirt.rows,
+            waist_radius: skirt.waist_radius,
+            hem_radius: skirt.hem_radius,
+            length: skirt.length,
+            waist_height: skirt.waist_height,
+            fullness: f32_of(v, "garment.fullness")?,
+            layers: count_of(v, "garment.layers")?,
+            layer_spacing: f32_of(v, "garment.layer_spacing")?,
+        }),
+        "ti_leaf" => GarmentSpec::TiLeaf(TiLeafSpec {
+            strips: count_of(v, "garment.strips")?,
+            strip_width: f32_of(v, "garment.strip_width")?,
+            rows: skirt.rows,
+            waist_radius: skirt.waist_radius,
+            hem_radius: skirt.hem_radius,
+            length: skirt.length,
+            waist_height: skirt.waist_height,
+        }),
+        other => {
+            return Err(format!(
+                "garment.type = {other:?} is not allowed: one of {}",
+                GARMENT_TYPES.join(", ")
+            ))
+        }
+    };
+    Cloth::build(&spec).map_err(|e| {
+        let e = e.to_string();
+        ["skirt ", "pau ", "ti_leaf "]
+            .iter()
+            .fold(e, |e, p| e.replace(p, "garment."))
+    })?;
     Ok(spec)
+}
+
+/// Where the mesh's colours come from (`garment.texture`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum TextureChoice {
+    /// One colour.
+    None,
+    /// The built-in hula print.
+    Hula,
+    /// A PNG file.
+    File(String),
+}
+
+impl TextureChoice {
+    /// The choice of the values (the empty default resolved by the garment type).
+    pub fn of(v: &ParameterValues) -> Result<TextureChoice, String> {
+        Ok(match str_of(v, "garment.texture")? {
+            "" if str_of(v, "garment.type")? == "pau" => TextureChoice::Hula,
+            "" | "none" => TextureChoice::None,
+            "hula" => TextureChoice::Hula,
+            path => TextureChoice::File(path.to_string()),
+        })
+    }
+
+    /// The image (None for one colour); a file is read and decoded now.
+    pub fn load(&self) -> Result<Option<Texture>, TextureError> {
+        Ok(match self {
+            TextureChoice::None => None,
+            TextureChoice::Hula => Some(Texture::hula_print(512, 128)),
+            TextureChoice::File(p) => Some(Texture::load(std::path::Path::new(p))?),
+        })
+    }
+}
+
+/// The texture choice of the values; a file must exist and decode (a damaged one is refused
+/// with the decoder's reason).
+fn texture_choice(v: &ParameterValues) -> Result<TextureChoice, String> {
+    let choice = TextureChoice::of(v)?;
+    if let TextureChoice::File(_) = &choice {
+        choice.load().map_err(|e| e.to_string())?;
+    }
+    Ok(choice)
 }
 
 fn body_of(v: &ParameterValues) -> Result<BodyModel, String> {
@@ -663,6 +806,13 @@ pub fn driver_config(v: &ParameterValues) -> Result<DriverConfig, String> {
             mass: f32_of(v, "cloth.mass")?,
             damping: f32_of(v, "cloth.damping")?,
             air_drag: f32_of(v, "cloth.air_drag")?,
+            self_collision: {
+                let name = str_of(v, "cloth.self_collision")?;
+                SelfCollision::from_name(name).ok_or_else(|| {
+                    format!("cloth.self_collision = {name:?} is not allowed: one of auto, on, off")
+                })?
+            },
+            self_distance: f32_of(v, "cloth.self_distance")?,
         },
         collision: CollisionParams {
             stiffness: f32_of(v, "collision.stiffness")?,
@@ -784,6 +934,7 @@ pub fn node_config(v: &ParameterValues) -> Result<NodeConfig, String> {
         },
         demo: demo_config(v)?,
         use_sim_time: bool_of(v, "use_sim_time")?,
+        texture: texture_choice(v)?,
     })
 }
 

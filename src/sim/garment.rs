@@ -9,6 +9,14 @@
 //! for a strip of width `w` gets `k = S·w/L` (exact for tension on a square grid), a shear
 //! diagonal pair in a `hx × hy` cell `k = G·d²/(2·hx·hy)` (the cell's shear energy), a bend
 //! spring `k = B·w/L`. Changing the resolution changes the look, not the material.
+//!
+//! Every garment is cut from flat fabric: its *pattern* (the fabric laid out without strain)
+//! gives the springs' rest lengths, the particles' areas and the texture coordinates, while the
+//! *placement* (`Cloth::rest`) is where the particles start on the body. For a skirt, a sheet or
+//! a ti leaf the two agree; a pāʻū is gathered, so its waist is shorter than its fabric and the
+//! compressed weft springs buckle into folds by themselves. Garments of several pieces (layers,
+//! leaves) are pieces of one grid shape laid end to end in the index space: the stencil families
+//! stay families, and slots that would join two pieces have `k = 0`.
 
 use crate::sim::springs::{SpringFamily, SpringKind, SpringList, Springs};
 use crate::sim::Real;
@@ -46,6 +54,81 @@ impl Default for SkirtSpec {
             rows: 20,
             waist_radius: 0.15,
             hem_radius: 0.34,
+            length: 0.55,
+            waist_height: 0.08,
+        }
+    }
+}
+
+/// A pāʻū: fabric `fullness` times the waist, gathered onto an elastic waist, in 1–3 layers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PauSpec {
+    /// Particles around each layer (≥ 8).
+    pub columns: usize,
+    /// Rows from waist to hem, including the waist ring (≥ 2).
+    pub rows: usize,
+    /// Waist radius of the inner layer, m.
+    pub waist_radius: Real,
+    /// Hem radius of the inner layer where it is placed, m (the fabric then hangs as it likes).
+    pub hem_radius: Real,
+    /// Length from waist to hem along the cloth, m.
+    pub length: Real,
+    /// Height of the waist ring above the pelvis joint, m.
+    pub waist_height: Real,
+    /// Fabric width over waist circumference, [1, 6] (2–3 for a real pāʻū).
+    pub fullness: Real,
+    /// Layers, 1–3.
+    pub layers: usize,
+    /// Radial distance between neighbouring layers at the waist and where placed, m.
+    pub layer_spacing: Real,
+}
+
+impl Default for PauSpec {
+    fn default() -> Self {
+        PauSpec {
+            columns: 48,
+            rows: 20,
+            waist_radius: 0.15,
+            hem_radius: 0.34,
+            length: 0.55,
+            waist_height: 0.08,
+            fullness: 2.5,
+            layers: 2,
+            layer_spacing: 0.03,
+        }
+    }
+}
+
+/// Particles across one ti leaf (its two edges and its midrib).
+pub const LEAF_COLUMNS: usize = 3;
+
+/// A ti-leaf skirt: `strips` narrow leaves hanging from a band, free to swing apart.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TiLeafSpec {
+    /// Leaves around the band (≥ 1); they must fit side by side on it.
+    pub strips: usize,
+    /// Width of a leaf, m.
+    pub strip_width: Real,
+    /// Rows from band to tip, including the pinned top (≥ 2).
+    pub rows: usize,
+    /// Band radius, m.
+    pub waist_radius: Real,
+    /// Radius of the leaf tips where placed, m.
+    pub hem_radius: Real,
+    /// Leaf length, m.
+    pub length: Real,
+    /// Height of the band above the pelvis joint, m.
+    pub waist_height: Real,
+}
+
+impl Default for TiLeafSpec {
+    fn default() -> Self {
+        TiLeafSpec {
+            strips: 24,
+            strip_width: 0.035,
+            rows: 20,
+            waist_radius: 0.15,
+            hem_radius: 0.30,
             length: 0.55,
             waist_height: 0.08,
         }
@@ -112,6 +195,22 @@ pub enum GarmentSpec {
     Skirt(SkirtSpec),
     /// A sheet.
     Sheet(SheetSpec),
+    /// A gathered, layered pāʻū on the pelvis.
+    Pau(PauSpec),
+    /// A ti-leaf skirt on the pelvis.
+    TiLeaf(TiLeafSpec),
+}
+
+impl GarmentSpec {
+    /// The `garment.type` name.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            GarmentSpec::Skirt(_) => "skirt",
+            GarmentSpec::Sheet(_) => "sheet",
+            GarmentSpec::Pau(_) => "pau",
+            GarmentSpec::TiLeaf(_) => "ti_leaf",
+        }
+    }
 }
 
 /// Errors building a garment.
@@ -144,6 +243,19 @@ pub struct Cloth {
     pub springs: Springs,
     /// Triangles of the surface (counter-clockwise seen from outside for a skirt).
     pub triangles: Vec<[u32; 3]>,
+    /// Each particle in the fabric laid out without strain (what rest lengths and areas are
+    /// measured on; equal to `rest` except for a gathered garment), m.
+    pub pattern: Vec<[Real; 3]>,
+    /// Texture coordinates `(u, v)` of each particle in its piece's fabric, each in [0, 1]:
+    /// `u` across (around a tube, across a leaf or sheet), `v` down from the waist or top edge.
+    pub uv: Vec<[Real; 2]>,
+    /// Pieces (layers, leaves) laid end to end: particle `p` is in piece `p / piece_len`.
+    pub pieces: usize,
+    /// Particles per piece.
+    pub piece_len: usize,
+    /// Distance between neighbouring layers where they are placed (a pāʻū's layer spacing),
+    /// m; `None` when the garment has no layers (one piece, or leaves side by side).
+    pub layer_gap: Option<Real>,
 }
 
 impl Cloth {
@@ -167,7 +279,16 @@ impl Cloth {
         match spec {
             GarmentSpec::Skirt(s) => build_skirt(s),
             GarmentSpec::Sheet(s) => build_sheet(s),
+            GarmentSpec::Pau(s) => build_pau(s),
+            GarmentSpec::TiLeaf(s) => build_ti_leaf(s),
         }
+    }
+
+    /// Grid coordinates `(a, b)` of particle `p` inside its piece (`a` = grid row: around a
+    /// tube, across a leaf, down a sheet; `b` = grid column), for topological neighbourhoods.
+    pub fn grid_coords(&self, p: usize) -> (usize, usize) {
+        let q = p % self.piece_len.max(1);
+        (q / self.columns, q % self.columns)
     }
 }
 
@@ -221,7 +342,206 @@ fn build_skirt(s: &SkirtSpec) -> Result<Cloth, GarmentError> {
         }
     }
     let pinned = (0..c * r).map(|p| p % r == 0).collect();
-    Ok(grid_cloth(c, r, Wrap::Rows, rest, pinned, Anchor::Pelvis))
+    let pattern = rest.clone();
+    let mut cloth = grid_cloth(c, r, Wrap::Rows, rest, &pattern, pinned, Anchor::Pelvis);
+    cloth.uv = tube_uv(c, r);
+    Ok(cloth)
+}
+
+/// `u` around (column / columns), `v` down, for an around-major tube.
+fn tube_uv(c: usize, r: usize) -> Vec<[Real; 2]> {
+    (0..c * r)
+        .map(|p| {
+            [
+                (p / r) as Real / c as Real,
+                (p % r) as Real / (r - 1) as Real,
+            ]
+        })
+        .collect()
+}
+
+fn check_count(name: &str, v: usize, lo: usize, hi: usize) -> Result<(), GarmentError> {
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(GarmentError::Invalid(format!(
+            "{name} must be {lo}..={hi}, got {v}"
+        )))
+    }
+}
+
+fn build_pau(s: &PauSpec) -> Result<Cloth, GarmentError> {
+    check_count("pau columns", s.columns, 8, 1024)?;
+    check_count("pau rows", s.rows, 2, 1024)?;
+    check_count("pau layers", s.layers, 1, 3)?;
+    positive("pau waist_radius", s.waist_radius)?;
+    positive("pau hem_radius", s.hem_radius)?;
+    positive("pau length", s.length)?;
+    if !(s.fullness.is_finite() && (1.0..=6.0).contains(&s.fullness)) {
+        return Err(GarmentError::Invalid(format!(
+            "pau fullness must be in [1, 6] (fabric width over the waist; below 1 the fabric \
+             cannot close around the waist), got {}",
+            s.fullness
+        )));
+    }
+    if s.layers > 1 {
+        positive("pau layer_spacing", s.layer_spacing)?;
+    }
+    let dr = s.hem_radius - s.waist_radius;
+    if dr.abs() >= s.length {
+        return Err(GarmentError::Invalid(format!(
+            "pau flare |hem_radius - waist_radius| = {} must be shorter than its length {}",
+            dr.abs(),
+            s.length
+        )));
+    }
+    let drop = (s.length * s.length - dr * dr).sqrt();
+    let (c, r) = (s.columns, s.rows);
+    let mut pieces = Vec::with_capacity(s.layers);
+    for layer in 0..s.layers {
+        let out = layer as Real * s.layer_spacing;
+        let rw = s.waist_radius + out;
+        // The fabric laid flat and closed into a tube: a cylinder of its own circumference.
+        let rf = s.fullness * rw;
+        let mut rest = Vec::with_capacity(c * r);
+        let mut pattern = Vec::with_capacity(c * r);
+        for col in 0..c {
+            let a = std::f32::consts::TAU * col as Real / c as Real;
+            // A 1 mm seed of folds four columns long (the shortest fold the bend springs
+            // allow), so the gathered waist buckles the same way every run.
+            let seed = 0.001 * (a * c as Real / 4.0).sin();
+            for row in 0..r {
+                let t = row as Real / (r - 1) as Real;
+                let rad = rw + t * dr + seed * t.min(0.25) * 4.0;
+                let z = s.waist_height - t * drop;
+                rest.push([rad * a.cos(), rad * a.sin(), z]);
+                pattern.push([rf * a.cos(), rf * a.sin(), -t * s.length]);
+            }
+        }
+        let pinned = (0..c * r).map(|p| p % r == 0).collect();
+        let mut piece = grid_cloth(c, r, Wrap::Rows, rest, &pattern, pinned, Anchor::Pelvis);
+        piece.uv = tube_uv(c, r);
+        pieces.push(piece);
+    }
+    let gap = (s.layers > 1).then_some(s.layer_spacing);
+    concat(pieces, gap)
+}
+
+fn build_ti_leaf(s: &TiLeafSpec) -> Result<Cloth, GarmentError> {
+    check_count("ti_leaf strips", s.strips, 1, 512)?;
+    check_count("ti_leaf rows", s.rows, 2, 1024)?;
+    positive("ti_leaf strip_width", s.strip_width)?;
+    positive("ti_leaf waist_radius", s.waist_radius)?;
+    positive("ti_leaf hem_radius", s.hem_radius)?;
+    positive("ti_leaf length", s.length)?;
+    let band = std::f32::consts::TAU * s.waist_radius;
+    let used = s.strips as Real * s.strip_width;
+    if used > band {
+        return Err(GarmentError::Invalid(format!(
+            "ti_leaf strips: {} leaves of {} m need {used} m of band, more than the waist's \
+             2π·{} = {band} m; at most {} fit",
+            s.strips,
+            s.strip_width,
+            s.waist_radius,
+            (band / s.strip_width).floor()
+        )));
+    }
+    let dr = s.hem_radius - s.waist_radius;
+    if dr.abs() >= s.length {
+        return Err(GarmentError::Invalid(format!(
+            "ti_leaf flare |hem_radius - waist_radius| = {} must be shorter than its length {}",
+            dr.abs(),
+            s.length
+        )));
+    }
+    let drop = (s.length * s.length - dr * dr).sqrt();
+    let (j, r) = (LEAF_COLUMNS, s.rows);
+    let mut pieces = Vec::with_capacity(s.strips);
+    for k in 0..s.strips {
+        let th = std::f32::consts::TAU * k as Real / s.strips as Real;
+        let (er, et) = ([th.cos(), th.sin()], [-th.sin(), th.cos()]);
+        // Each leaf is flat: its placement is its pattern (an isometric embedding).
+        let mut rest = Vec::with_capacity(j * r);
+        for across in 0..j {
+            let w = (across as Real / (j - 1) as Real - 0.5) * s.strip_width;
+            for row in 0..r {
+                let t = row as Real / (r - 1) as Real;
+                let rad = s.waist_radius + t * dr;
+                rest.push([
+                    rad * er[0] + w * et[0],
+                    rad * er[1] + w * et[1],
+                    s.waist_height - t * drop,
+                ]);
+            }
+        }
+        let pinned = (0..j * r).map(|p| p % r == 0).collect();
+        let pattern = rest.clone();
+        let mut piece = grid_cloth(j, r, Wrap::None, rest, &pattern, pinned, Anchor::Pelvis);
+        piece.uv = (0..j * r)
+            .map(|p| {
+                [
+                    (p / r) as Real / (j - 1) as Real,
+                    (p % r) as Real / (r - 1) as Real,
+                ]
+            })
+            .collect();
+        pieces.push(piece);
+    }
+    concat(pieces, None)
+}
+
+/// Pieces of one grid shape laid end to end: families merged (slots that would join two pieces
+/// get `k = 0`), index lists and triangles shifted.
+fn concat(pieces: Vec<Cloth>, gap: Option<Real>) -> Result<Cloth, GarmentError> {
+    let mut it = pieces.into_iter();
+    let Some(mut all) = it.next() else {
+        return Err(GarmentError::Invalid("a garment needs at least one piece".into()));
+    };
+    let m = all.len();
+    for (k, piece) in it.enumerate() {
+        let base = (k + 1) * m;
+        let offsets = |c: &Cloth| c.springs.families.iter().map(|f| f.offset).collect::<Vec<_>>();
+        if piece.len() != m || offsets(&piece) != offsets(&all) {
+            return Err(GarmentError::Invalid(
+                "garment pieces must share one grid shape".into(),
+            ));
+        }
+        for (fa, fp) in all.springs.families.iter_mut().zip(&piece.springs.families) {
+            // Slots from the previous piece's tail into this piece: no spring.
+            let pad = base - fa.len();
+            fa.rest.extend(std::iter::repeat_n(1.0, pad));
+            for v in [&mut fa.factor, &mut fa.k, &mut fa.c] {
+                v.extend(std::iter::repeat_n(0.0, pad));
+            }
+            fa.rest.extend_from_slice(&fp.rest);
+            fa.factor.extend_from_slice(&fp.factor);
+            fa.k.extend_from_slice(&fp.k);
+            fa.c.extend_from_slice(&fp.c);
+        }
+        let (la, lp) = (&mut all.springs.list, &piece.springs.list);
+        la.i.extend(lp.i.iter().map(|&i| i + base as u32));
+        la.j.extend(lp.j.iter().map(|&j| j + base as u32));
+        la.kind.extend_from_slice(&lp.kind);
+        la.rest.extend_from_slice(&lp.rest);
+        la.factor.extend_from_slice(&lp.factor);
+        la.k.extend_from_slice(&lp.k);
+        la.c.extend_from_slice(&lp.c);
+        all.triangles.extend(
+            piece
+                .triangles
+                .iter()
+                .map(|t| t.map(|v| v + base as u32)),
+        );
+        all.rest.extend_from_slice(&piece.rest);
+        all.area.extend_from_slice(&piece.area);
+        all.pinned.extend_from_slice(&piece.pinned);
+        all.uv.extend_from_slice(&piece.uv);
+        all.pattern.extend_from_slice(&piece.pattern);
+        all.pieces += 1;
+    }
+    all.piece_len = m;
+    all.layer_gap = gap;
+    Ok(all)
 }
 
 fn build_sheet(s: &SheetSpec) -> Result<Cloth, GarmentError> {
@@ -279,7 +599,19 @@ fn build_sheet(s: &SheetSpec) -> Result<Cloth, GarmentError> {
             }
         }
     }
-    Ok(grid_cloth(r, c, Wrap::None, rest, pinned, s.anchor))
+    let pattern = rest.clone();
+    let mut cloth = grid_cloth(r, c, Wrap::None, rest, &pattern, pinned, s.anchor);
+    cloth.uv = (0..c * r)
+        .map(|p| {
+            let v = if r > 1 {
+                (p / c) as Real / (r - 1) as Real
+            } else {
+                0.0
+            };
+            [(p % c) as Real / (c - 1) as Real, v]
+        })
+        .collect();
+    Ok(cloth)
 }
 
 fn dist(a: [Real; 3], b: [Real; 3]) -> Real {
@@ -293,15 +625,18 @@ enum Wrap {
     Rows,
 }
 
-/// Springs, areas and triangles of a grid (`rows × cols`, row-major indices).
+/// Springs, areas and triangles of a grid (`rows × cols`, row-major indices): rest lengths,
+/// spacings and areas from the fabric's `pattern`, `placement` where the particles start.
 fn grid_cloth(
     rows: usize,
     cols: usize,
     wrap: Wrap,
-    rest: Vec<[Real; 3]>,
+    placement: Vec<[Real; 3]>,
+    pattern: &[[Real; 3]],
     pinned: Vec<bool>,
     anchor: Anchor,
 ) -> Cloth {
+    let rest = pattern;
     let n = rows * cols;
     let id = |r: usize, c: usize| r * cols + c;
     // Neighbours; None past an edge, wrapping where the grid closes.
@@ -468,12 +803,17 @@ fn grid_cloth(
         rows,
         columns: cols,
         wrap: wrap == Wrap::Rows,
-        rest,
+        rest: placement,
         area,
         pinned,
         anchor,
         springs: Springs { families, list },
         triangles,
+        pattern: pattern.to_vec(),
+        uv: vec![[0.0; 2]; n],
+        pieces: 1,
+        piece_len: n,
+        layer_gap: None,
     }
 }
 
@@ -595,5 +935,208 @@ mod tests {
         let cloth = Cloth::build(&GarmentSpec::Sheet(s)).unwrap();
         assert_eq!(cloth.springs.count_kind(SpringKind::Stretch), 5);
         assert!(cloth.area.iter().all(|a| *a > 0.0));
+    }
+
+    /// Spring forces of `cloth` with every particle at `pos`, largest magnitude.
+    fn max_spring_force(cloth: &Cloth, pos: &[[Real; 3]]) -> Real {
+        use crate::sim::springs::{accumulate_spring_forces, ForceView, SpringScratch, StateView};
+        let n = cloth.len();
+        let mut springs = cloth.springs.clone();
+        springs.set_stiffness([2000.0, 50.0, 1.0], 0.0, &vec![1e-3; n]);
+        let (x, y, z): (Vec<_>, Vec<_>, Vec<_>) = (
+            pos.iter().map(|p| p[0]).collect(),
+            pos.iter().map(|p| p[1]).collect(),
+            pos.iter().map(|p| p[2]).collect(),
+        );
+        let zero = vec![0.0; n];
+        let (mut fx, mut fy, mut fz) = (zero.clone(), zero.clone(), zero.clone());
+        let state = StateView {
+            x: &x,
+            y: &y,
+            z: &z,
+            vx: &zero,
+            vy: &zero,
+            vz: &zero,
+        };
+        let mut f = ForceView {
+            fx: &mut fx,
+            fy: &mut fy,
+            fz: &mut fz,
+        };
+        accumulate_spring_forces(&springs, state, &mut f, &mut SpringScratch::new(n));
+        (0..n)
+            .map(|i| (fx[i] * fx[i] + fy[i] * fy[i] + fz[i] * fz[i]).sqrt())
+            .fold(0.0, Real::max)
+    }
+
+    /// Every existing spring as (i, j, rest length).
+    fn all_springs(cloth: &Cloth) -> Vec<(usize, usize, Real, SpringKind)> {
+        let mut out = Vec::new();
+        for f in &cloth.springs.families {
+            for p in 0..f.len() {
+                if f.factor[p] > 0.0 {
+                    out.push((p, p + f.offset, f.rest[p], f.kind.unwrap()));
+                }
+            }
+        }
+        let l = &cloth.springs.list;
+        for s in 0..l.i.len() {
+            out.push((l.i[s] as usize, l.j[s] as usize, l.rest[s], l.kind[s]));
+        }
+        out
+    }
+
+    #[test]
+    fn pau_springs_rest_on_the_ungathered_fabric() {
+        let spec = PauSpec {
+            columns: 16,
+            rows: 6,
+            layers: 3,
+            ..Default::default()
+        };
+        let cloth = Cloth::build(&GarmentSpec::Pau(spec.clone())).unwrap();
+        let (c, r) = (spec.columns, spec.rows);
+        assert_eq!(cloth.len(), 3 * c * r);
+        assert_eq!((cloth.pieces, cloth.piece_len), (3, c * r));
+        // The fabric at rest: no spring pulls or pushes.
+        assert!(max_spring_force(&cloth, &cloth.pattern) < 1e-3);
+        // Every layer has exactly the springs of a lone tube, none joins two layers.
+        let tube = Cloth::build(&GarmentSpec::Skirt(SkirtSpec {
+            columns: c,
+            rows: r,
+            ..Default::default()
+        }))
+        .unwrap();
+        for k in SpringKind::ALL {
+            assert_eq!(cloth.springs.count_kind(k), 3 * tube.springs.count_kind(k));
+        }
+        let springs = all_springs(&cloth);
+        assert!(springs.iter().all(|s| s.0 / (c * r) == s.1 / (c * r)));
+        for layer in 0..3 {
+            let rw = spec.waist_radius + layer as Real * spec.layer_spacing;
+            let width = spec.fullness * std::f32::consts::TAU * rw;
+            // Around: a chord of the fabric's own circumference (fullness × the waist).
+            let chord = 2.0 * spec.fullness * rw * (std::f32::consts::PI / c as Real).sin();
+            let down = spec.length / (r - 1) as Real;
+            for &(i, j, l0, kind) in &springs {
+                if i / (c * r) != layer || kind != SpringKind::Stretch {
+                    continue;
+                }
+                let expect = if i % r == j % r { chord } else { down };
+                assert!((l0 - expect).abs() < 1e-5, "{i}-{j}: {l0} vs {expect}");
+            }
+            // The waist ring is gathered: it is `fullness` times shorter than the fabric.
+            let ring: Real = (0..c)
+                .map(|a| dist(cloth.rest[layer * c * r + a * r], cloth.rest[layer * c * r + ((a + 1) % c) * r]))
+                .sum();
+            assert!((ring * spec.fullness - c as Real * chord).abs() < 1e-3 * width);
+            // Area of the fabric, not of the gathered placement.
+            let area: Real = cloth.area[layer * c * r..(layer + 1) * c * r].iter().sum();
+            assert!((area - c as Real * chord * spec.length).abs() < 1e-3 * area);
+        }
+        // In place the gathered waist pushes: the placement is not at rest.
+        assert!(max_spring_force(&cloth, &cloth.rest) > 1.0);
+        assert_eq!(cloth.layer_gap, Some(spec.layer_spacing));
+    }
+
+    #[test]
+    fn ti_leaves_are_separate_flat_sheets() {
+        let spec = TiLeafSpec {
+            strips: 10,
+            rows: 8,
+            ..Default::default()
+        };
+        let cloth = Cloth::build(&GarmentSpec::TiLeaf(spec.clone())).unwrap();
+        let (j, r, s) = (LEAF_COLUMNS, spec.rows, spec.strips);
+        assert_eq!(cloth.len(), s * j * r);
+        // Each leaf has the springs of a lone j × r sheet and none reaches another leaf.
+        assert_eq!(
+            cloth.springs.count_kind(SpringKind::Stretch),
+            s * ((j - 1) * r + j * (r - 1))
+        );
+        assert_eq!(cloth.springs.count_kind(SpringKind::Shear), s * 2 * (j - 1) * (r - 1));
+        assert_eq!(
+            cloth.springs.count_kind(SpringKind::Bend),
+            s * ((j - 2) * r + j * (r - 2))
+        );
+        assert!(all_springs(&cloth).iter().all(|p| p.0 / (j * r) == p.1 / (j * r)));
+        // A flat leaf is placed as cut: at rest where it starts.
+        assert!(max_spring_force(&cloth, &cloth.rest) < 1e-3);
+        let half = spec.strip_width / 2.0;
+        for &(a, b, l0, kind) in &all_springs(&cloth) {
+            if kind == SpringKind::Stretch && a % r == b % r {
+                assert!((l0 - half).abs() < 1e-5);
+            }
+        }
+        let area = cloth.total_area();
+        let expect = s as Real * spec.strip_width * spec.length;
+        assert!((area - expect).abs() < 1e-3 * expect, "{area} vs {expect}");
+        assert_eq!(cloth.pinned.iter().filter(|p| **p).count(), s * j);
+        assert_eq!(cloth.triangles.len(), s * 2 * (j - 1) * (r - 1));
+        assert_eq!(cloth.layer_gap, None);
+    }
+
+    #[test]
+    fn texture_coordinates_span_each_piece() {
+        for spec in [
+            GarmentSpec::Pau(PauSpec {
+                columns: 8,
+                rows: 3,
+                ..Default::default()
+            }),
+            GarmentSpec::TiLeaf(TiLeafSpec {
+                strips: 4,
+                rows: 3,
+                ..Default::default()
+            }),
+            GarmentSpec::Skirt(SkirtSpec::default()),
+        ] {
+            let cloth = Cloth::build(&spec).unwrap();
+            for piece in cloth.uv.chunks(cloth.piece_len) {
+                let (u, v): (Vec<_>, Vec<_>) = piece.iter().map(|t| (t[0], t[1])).unzip();
+                let lo = |a: &[Real]| a.iter().copied().fold(Real::MAX, Real::min);
+                let hi = |a: &[Real]| a.iter().copied().fold(Real::MIN, Real::max);
+                assert_eq!((lo(&u), lo(&v), hi(&v)), (0.0, 0.0, 1.0), "{spec:?}");
+                assert!(hi(&u) <= 1.0 && hi(&u) > 0.5);
+            }
+            // v = 0 exactly on the pinned waist or band.
+            for (p, t) in cloth.uv.iter().enumerate() {
+                assert_eq!(cloth.pinned[p], t[1] == 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn impossible_costumes_are_refused_with_the_reason() {
+        let e = Cloth::build(&GarmentSpec::Pau(PauSpec {
+            fullness: 0.8,
+            ..Default::default()
+        }))
+        .unwrap_err();
+        assert!(e.to_string().contains("fullness") && e.to_string().contains("below 1"));
+        let e = Cloth::build(&GarmentSpec::Pau(PauSpec {
+            layers: 4,
+            ..Default::default()
+        }))
+        .unwrap_err();
+        assert!(e.to_string().contains("layers"), "{e}");
+        let e = Cloth::build(&GarmentSpec::Pau(PauSpec {
+            layer_spacing: 0.0,
+            ..Default::default()
+        }))
+        .unwrap_err();
+        assert!(e.to_string().contains("layer_spacing"), "{e}");
+        // 2π·0.15 m = 0.94 m of band holds 26 leaves of 3.5 cm, not 30.
+        let e = Cloth::build(&GarmentSpec::TiLeaf(TiLeafSpec {
+            strips: 30,
+            ..Default::default()
+        }))
+        .unwrap_err();
+        assert!(e.to_string().contains("at most 26 fit"), "{e}");
+        assert!(Cloth::build(&GarmentSpec::TiLeaf(TiLeafSpec {
+            strips: 26,
+            ..Default::default()
+        }))
+        .is_ok());
     }
 }

@@ -1,11 +1,12 @@
 //! The physics: mass-spring cloth on a body of capsules. Knows nothing of ROS or I/O.
 //!
-//! - [`garment`]: the particle grid of a skirt or sheet, its springs and attachment;
+//! - [`garment`]: the particle grids of a skirt, pāʻū, ti-leaf skirt or sheet, springs, pattern, UVs;
 //! - [`material`]: KES fabric properties turned into sheet stiffnesses;
 //! - [`springs`]: the spring force kernels (vectorised stencil families);
 //! - [`body`]: bones into split, tapered capsules; the pelvis frame;
 //! - [`contact`]: particle–capsule distance, normal and the penalty force law;
 //! - [`params`]: all parameters, with units, defaults and validation;
+//! - [`self_contact`]: particle–particle contact between layers and leaves (spatial hash);
 //! - [`stability`]: stability bounds and the automatic substep;
 //! - [`world`]: the [`Simulation`] and its integrators; [`implicit`]: backward Euler.
 //!
@@ -18,6 +19,7 @@ pub mod implicit;
 pub mod material;
 pub mod params;
 pub mod scene;
+pub mod self_contact;
 mod simd;
 pub mod springs;
 pub mod stability;
@@ -27,6 +29,6 @@ pub mod world;
 pub type Real = f32;
 
 pub use body::{BodyModel, Frame};
-pub use garment::{Anchor, Cloth, GarmentSpec, Pins, SheetSpec, SkirtSpec};
+pub use garment::{Anchor, Cloth, GarmentSpec, PauSpec, Pins, SheetSpec, SkirtSpec, TiLeafSpec};
 pub use params::{ClothParams, CollisionParams, Integrator, SimParams, WindParams};
 pub use world::{Energy, FrameReport, SimError, Simulation, State, Stats};

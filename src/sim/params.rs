@@ -1,6 +1,7 @@
 //! Simulation parameters: one plain struct per subsystem, units and defaults in each field's doc.
 
 use crate::sim::material::Material;
+use crate::sim::self_contact::SelfCollision;
 use crate::sim::Real;
 
 /// Time integration scheme.
@@ -67,6 +68,11 @@ pub struct ClothParams {
     pub damping: Real,
     /// Linear air drag per unit area, N·s/m³ (force `−drag · area · v`).
     pub air_drag: Real,
+    /// Particle–particle contact between the garment's own layers and leaves.
+    pub self_collision: SelfCollision,
+    /// Distance two particles of the cloth keep apart when self-collision is on, m (the
+    /// thickness the cloth has against itself; see `sim::self_contact`).
+    pub self_distance: Real,
 }
 
 impl ClothParams {
@@ -80,6 +86,8 @@ impl ClothParams {
             mass: s.areal_density * area,
             damping: 0.05,
             air_drag: 0.05,
+            self_collision: SelfCollision::Auto,
+            self_distance: 0.025,
         }
     }
 }
@@ -269,6 +277,12 @@ impl SimParams {
             c.air_drag,
             (0.0..=100.0).contains(&c.air_drag),
             "[0, 100] N·s/m³",
+        )?;
+        check(
+            "cloth.self_distance",
+            c.self_distance,
+            (0.001..=0.1).contains(&c.self_distance),
+            "[0.001, 0.1] m",
         )?;
         let k = &self.collision;
         check(

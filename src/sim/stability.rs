@@ -73,6 +73,12 @@ pub fn per_particle_bound(
     let mut k_sum = vec![0.0; n];
     let mut c_sum = vec![0.0; n];
     cloth.springs.per_particle_sums(&mut k_sum, &mut c_sum);
+    // Self contacts add their penalty springs (several at once between two layers).
+    let self_k = if p.cloth.self_collision.enabled_for(cloth) {
+        crate::sim::self_contact::CONTACTS_IN_BOUND * p.collision.stiffness
+    } else {
+        0.0
+    };
     let mut best = Bound {
         dt_fb_euler: Real::INFINITY,
         dt_euler: Real::INFINITY,
@@ -84,7 +90,7 @@ pub fn per_particle_bound(
         if m <= 0.0 {
             continue;
         }
-        let k = k_sum[i] + p.collision.stiffness;
+        let k = k_sum[i] + p.collision.stiffness + self_k;
         let c = c_sum[i] + contact_damping[i] + p.cloth.air_drag * cloth.area[i];
         if k <= 0.0 {
             continue;

@@ -17,6 +17,7 @@ use crate::sim::contact::{
 };
 use crate::sim::garment::{Anchor, Cloth, GarmentError, GarmentSpec};
 use crate::sim::params::{Integrator, ParamError, SimParams};
+use crate::sim::self_contact::{SelfContact, SelfContactLaw};
 use crate::sim::springs::{
     accumulate_list_forces, add_assign, family_forces_range, sub_assign, ForceView, StateView,
 };
@@ -166,6 +167,10 @@ pub struct FrameReport {
     pub rolled_back: bool,
     /// True when the frame hit `max_substeps` (the frame gap was too long to cover).
     pub substeps_capped: bool,
+    /// Particle pairs the self-collision pass tested (summed over force evaluations).
+    pub self_pairs_tested: u64,
+    /// Particle pairs in self contact (summed over force evaluations).
+    pub self_contacts: u64,
 }
 
 /// Running totals.
@@ -211,6 +216,8 @@ pub struct Simulation {
     tile_aabb: Vec<([Real; 3], [Real; 3])>,
     fam_scratch: Vec<[Vec<Real>; 3]>,
     pub(crate) implicit: implicit::Workspace,
+    self_contact: SelfContact,
+    self_on: bool,
     pose: Pose,
     target: Pose,
     time: f64,
@@ -253,6 +260,21 @@ fn fill_capsules(
     out[nb..].copy_from_slice(obstacles);
 }
 
+/// Layers closer than the self-contact distance would start pressed into each other.
+fn check_layer_gap(cloth: &Cloth, p: &SimParams) -> Result<(), SimError> {
+    match cloth.layer_gap {
+        Some(gap) if p.cloth.self_collision.enabled_for(cloth) && gap < p.cloth.self_distance => {
+            Err(SimError::Param(ParamError {
+                name: "cloth.self_distance",
+                value: p.cloth.self_distance.to_string(),
+                allowed: "at most garment.layer_spacing (layers closer than the self-contact \
+                          distance would start pressed into each other)",
+            }))
+        }
+        _ => Ok(()),
+    }
+}
+
 fn pose_is_finite(p: &Pose) -> bool {
     p.positions.iter().flatten().all(|v| v.is_finite())
 }
@@ -270,6 +292,7 @@ impl Simulation {
             return Err(SimError::BadPose("initial pose"));
         }
         let cloth = Cloth::build(garment)?;
+        check_layer_gap(&cloth, &params)?;
         let n = cloth.len();
         let nc = body.capsule_count();
         let pin_idx: Vec<usize> = (0..n).filter(|&i| cloth.pinned[i]).collect();
@@ -305,6 +328,8 @@ impl Simulation {
             tile_aabb: vec![([0.0; 3], [0.0; 3]); n.div_ceil(TILE)],
             fam_scratch: Vec::new(),
             implicit: implicit::Workspace::new(n),
+            self_contact: SelfContact::new(&cloth),
+            self_on: false,
             cloth,
             body,
             obstacles: Vec::new(),
@@ -419,6 +444,7 @@ impl Simulation {
     /// masses and the automatic substep are recomputed; the cloth's state is kept.
     pub fn set_params(&mut self, params: SimParams) -> Result<(), SimError> {
         params.validate()?;
+        check_layer_gap(&self.cloth, &params)?;
         self.params = params;
         self.apply_params();
         Ok(())
@@ -473,6 +499,7 @@ impl Simulation {
     }
 
     fn apply_params(&mut self) {
+        self.self_on = self.params.cloth.self_collision.enabled_for(&self.cloth);
         let p = &self.params;
         let total_area = self.cloth.total_area().max(1e-12);
         for i in 0..self.cloth.len() {
@@ -817,6 +844,23 @@ impl Simulation {
             fz: &mut f.fz,
         };
         accumulate_list_forces(&self.cloth.springs.list, self.state.view(), &mut fv);
+        if self.self_on {
+            let law = SelfContactLaw {
+                distance: self.params.cloth.self_distance,
+                stiffness: self.params.collision.stiffness,
+                damping: self.params.collision.damping,
+            };
+            let s = &self.state;
+            let count = self.self_contact.accumulate(
+                &law,
+                [&s.x, &s.y, &s.z],
+                [&s.vx, &s.vy, &s.vz],
+                &self.mass,
+                [&mut f.fx, &mut f.fy, &mut f.fz],
+            );
+            self.report.self_pairs_tested += count.pairs_tested;
+            self.report.self_contacts += count.contacts;
+        }
     }
 
     /// External forces, spring-family scratch and tile boxes of one block.

@@ -1,0 +1,318 @@
+//! Self-collision: particle–particle penalty contact found with a spatial hash.
+//!
+//! Two particles closer than the contact distance `d` (`cloth.self_distance`, the thickness the
+//! cloth keeps between its own layers) push apart with the body contact's law: `k·(d − r)` along
+//! the line between them, plus a normal dashpot (damping ratio on the pair's reduced mass) that
+//! only resists approach. Pairs that already interact through springs (same piece, within two
+//! grid steps, the stencil of every spring family, across a tube's seam too) are left out, so
+//! the rest shape carries no self-contact force however fine the mesh.
+//!
+//! The broad phase is a hash grid of cell `d` (Teschner et al. 2003, "Optimized Spatial Hashing
+//! for Collision Detection of Deformable Objects"; the counting-sort layout of Müller's "Ten
+//! Minute Physics" notes): every particle goes into its cell's bucket, and a particle's partners
+//! can only be in the 27 cells around it. A bucket may hold particles of other cells that hash
+//! alike; a partner counts only when its own cell is the one searched, so no pair is found
+//! twice. Buffers are sized when the garment is built: a step allocates nothing. The pass is
+//! serial and in index order, so results are deterministic.
+//!
+//! Limits: particles are spheres, not triangles. A particle can slip through a cell of the
+//! other layer whose half-diagonal is larger than `d`; keep the particle spacing where the cloth
+//! hangs below about `1.4·d` (the default pāʻū: 48 columns gathered to 2.0–3.4 cm around, rows
+//! 2.9 cm apart, `d` = 2.5 cm). There is no friction between layers.
+
+use crate::sim::garment::Cloth;
+use crate::sim::Real;
+
+/// `cloth.self_collision`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SelfCollision {
+    /// On for garments of several pieces (layers, leaves), off for a single tube or sheet.
+    Auto,
+    /// Always on.
+    On,
+    /// Always off.
+    Off,
+}
+
+impl SelfCollision {
+    /// Every choice.
+    pub const ALL: [SelfCollision; 3] = [SelfCollision::Auto, SelfCollision::On, SelfCollision::Off];
+
+    /// The parameter value.
+    pub const fn name(self) -> &'static str {
+        match self {
+            SelfCollision::Auto => "auto",
+            SelfCollision::On => "on",
+            SelfCollision::Off => "off",
+        }
+    }
+
+    /// Parses a parameter value.
+    pub fn from_name(s: &str) -> Option<SelfCollision> {
+        SelfCollision::ALL.into_iter().find(|c| c.name() == s)
+    }
+
+    /// Whether self-collision runs for `cloth`.
+    pub fn enabled_for(self, cloth: &Cloth) -> bool {
+        match self {
+            SelfCollision::Auto => cloth.pieces > 1,
+            SelfCollision::On => true,
+            SelfCollision::Off => false,
+        }
+    }
+}
+
+/// Simultaneous self contacts a particle is assumed to carry in the stability bound (a particle
+/// of one layer sits between up to four of the other's).
+pub const CONTACTS_IN_BOUND: Real = 4.0;
+
+/// The contact law of a pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SelfContactLaw {
+    /// Contact distance `d`, m.
+    pub distance: Real,
+    /// Penalty stiffness, N/m.
+    pub stiffness: Real,
+    /// Normal damping ratio (of `2√(k μ)`, μ the pair's reduced mass).
+    pub damping: Real,
+}
+
+/// What a pass found.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SelfContactCount {
+    /// Candidate pairs whose distance was computed.
+    pub pairs_tested: u64,
+    /// Pairs closer than `d` (and not spring neighbours) that pushed apart.
+    pub contacts: u64,
+}
+
+/// Buffers and topology of the hash grid.
+#[derive(Clone, Debug)]
+pub struct SelfContact {
+    cell: Vec<[i32; 3]>,
+    start: Vec<u32>,
+    entries: Vec<u32>,
+    mask: usize,
+    piece_len: usize,
+    /// Grid rows of a tube piece (the around direction wraps), 0 for a sheet.
+    wrap: usize,
+    coords: Vec<[u16; 2]>,
+}
+
+/// Grid steps within which two particles of one piece share a spring.
+const SPRING_REACH: usize = 2;
+
+fn hash(c: [i32; 3], mask: usize) -> usize {
+    let h = (c[0].wrapping_mul(92_837_111)) ^ (c[1].wrapping_mul(689_287_499)) ^ (c[2].wrapping_mul(283_923_481));
+    (h as u32 as usize) & mask
+}
+
+impl SelfContact {
+    /// Buffers for `cloth`.
+    pub fn new(cloth: &Cloth) -> Self {
+        let n = cloth.len();
+        let table = (2 * n).next_power_of_two().max(16);
+        SelfContact {
+            cell: vec![[0; 3]; n],
+            start: vec![0; table + 1],
+            entries: vec![0; n],
+            mask: table - 1,
+            piece_len: cloth.piece_len.max(1),
+            wrap: if cloth.wrap { cloth.rows } else { 0 },
+            coords: (0..n)
+                .map(|p| {
+                    let (a, b) = cloth.grid_coords(p);
+                    [a as u16, b as u16]
+                })
+                .collect(),
+        }
+    }
+
+    /// True when `i` and `j` share a spring stencil (same piece, within two grid steps).
+    pub fn spring_neighbours(&self, i: usize, j: usize) -> bool {
+        if i / self.piece_len != j / self.piece_len {
+            return false;
+        }
+        let (a, b) = (self.coords[i], self.coords[j]);
+        let mut da = (a[0] as isize - b[0] as isize).unsigned_abs();
+        if self.wrap > 0 {
+            da = da.min(self.wrap - da);
+        }
+        let db = (a[1] as isize - b[1] as isize).unsigned_abs();
+        da <= SPRING_REACH && db <= SPRING_REACH
+    }
+
+    /// Add every self-contact force to `f`: the hash grid finds the candidates.
+    #[allow(clippy::too_many_arguments)]
+    pub fn accumulate(
+        &mut self,
+        law: &SelfContactLaw,
+        x: [&[Real]; 3],
+        v: [&[Real]; 3],
+        mass: &[Real],
+        f: [&mut [Real]; 3],
+    ) -> SelfContactCount {
+        let n = self.entries.len();
+        let inv = 1.0 / law.distance.max(1e-6);
+        // Counting sort of the particles by bucket.
+        self.start.iter_mut().for_each(|s| *s = 0);
+        for i in 0..n {
+            let c = [
+                (x[0][i] * inv).floor() as i32,
+                (x[1][i] * inv).floor() as i32,
+                (x[2][i] * inv).floor() as i32,
+            ];
+            self.cell[i] = c;
+            self.start[hash(c, self.mask)] += 1;
+        }
+        let mut sum = 0;
+        for s in self.start.iter_mut() {
+            sum += *s;
+            *s = sum;
+        }
+        for i in 0..n {
+            let h = hash(self.cell[i], self.mask);
+            self.start[h] -= 1;
+            self.entries[self.start[h] as usize] = i as u32;
+        }
+        let [fx, fy, fz] = f;
+        let mut count = SelfContactCount::default();
+        for i in 0..n {
+            let ci = self.cell[i];
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let c = [ci[0] + dx, ci[1] + dy, ci[2] + dz];
+                        let h = hash(c, self.mask);
+                        for e in self.start[h]..self.start[h + 1] {
+                            let j = self.entries[e as usize] as usize;
+                            if j <= i || self.cell[j] != c {
+                                continue;
+                            }
+                            count.pairs_tested += 1;
+                            if pair_force(law, i, j, x, v, mass, [fx, fy, fz], self) {
+                                count.contacts += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        count
+    }
+
+    /// The same forces by testing every pair (the reference of the hash grid; O(n²)).
+    pub fn accumulate_all_pairs(
+        &self,
+        law: &SelfContactLaw,
+        x: [&[Real]; 3],
+        v: [&[Real]; 3],
+        mass: &[Real],
+        f: [&mut [Real]; 3],
+    ) -> SelfContactCount {
+        let [fx, fy, fz] = f;
+        let n = self.entries.len();
+        let mut count = SelfContactCount::default();
+        for i in 0..n {
+            for j in i + 1..n {
+                count.pairs_tested += 1;
+                if pair_force(law, i, j, x, v, mass, [fx, fy, fz], self) {
+                    count.contacts += 1;
+                }
+            }
+        }
+        count
+    }
+}
+
+/// The penalty force of pair (i, j), added to both; true when they touch.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn pair_force(
+    law: &SelfContactLaw,
+    i: usize,
+    j: usize,
+    x: [&[Real]; 3],
+    v: [&[Real]; 3],
+    mass: &[Real],
+    f: [&mut [Real]; 3],
+    topo: &SelfContact,
+) -> bool {
+    let d = [x[0][j] - x[0][i], x[1][j] - x[1][i], x[2][j] - x[2][i]];
+    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    if r2 >= law.distance * law.distance || topo.spring_neighbours(i, j) {
+        return false;
+    }
+    let (mi, mj) = (mass[i], mass[j]);
+    if mi <= 0.0 && mj <= 0.0 {
+        // Two pinned particles: nothing can move.
+        return false;
+    }
+    let r = r2.sqrt();
+    // Coincident particles get a fixed direction, so they separate instead of producing NaN.
+    let nrm = if r > 1e-9 {
+        [d[0] / r, d[1] / r, d[2] / r]
+    } else {
+        [0.0, 0.0, 1.0]
+    };
+    let mu = match (mi > 0.0, mj > 0.0) {
+        (true, true) => mi * mj / (mi + mj),
+        (true, false) => mi,
+        _ => mj,
+    };
+    let vn = (v[0][j] - v[0][i]) * nrm[0] + (v[1][j] - v[1][i]) * nrm[1] + (v[2][j] - v[2][i]) * nrm[2];
+    let c = 2.0 * law.damping * (law.stiffness * mu).sqrt();
+    // Push apart by the overlap; damp approach only (a contact never pulls).
+    let push = law.stiffness * (law.distance - r) - c * vn.min(0.0);
+    let [fx, fy, fz] = f;
+    fx[i] -= push * nrm[0];
+    fy[i] -= push * nrm[1];
+    fz[i] -= push * nrm[2];
+    fx[j] += push * nrm[0];
+    fy[j] += push * nrm[1];
+    fz[j] += push * nrm[2];
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::garment::{GarmentSpec, PauSpec, SheetSpec, SkirtSpec, TiLeafSpec};
+
+    #[test]
+    fn auto_is_on_for_layers_and_leaves_only() {
+        let build = |s: GarmentSpec| Cloth::build(&s).unwrap();
+        let skirt = build(GarmentSpec::Skirt(SkirtSpec::default()));
+        let one = build(GarmentSpec::Pau(PauSpec {
+            layers: 1,
+            ..Default::default()
+        }));
+        let two = build(GarmentSpec::Pau(PauSpec::default()));
+        let leaves = build(GarmentSpec::TiLeaf(TiLeafSpec::default()));
+        let sheet = build(GarmentSpec::Sheet(SheetSpec::hanging(4, 4, 1.0, 1.0, 1.0)));
+        let auto = SelfCollision::Auto;
+        assert!(!auto.enabled_for(&skirt) && !auto.enabled_for(&one) && !auto.enabled_for(&sheet));
+        assert!(auto.enabled_for(&two) && auto.enabled_for(&leaves));
+        assert!(SelfCollision::On.enabled_for(&skirt));
+        assert!(!SelfCollision::Off.enabled_for(&two));
+        for c in SelfCollision::ALL {
+            assert_eq!(SelfCollision::from_name(c.name()), Some(c));
+        }
+    }
+
+    #[test]
+    fn spring_neighbours_wrap_around_a_tube() {
+        let cloth = Cloth::build(&GarmentSpec::Skirt(SkirtSpec {
+            columns: 10,
+            rows: 6,
+            ..Default::default()
+        }))
+        .unwrap();
+        let sc = SelfContact::new(&cloth);
+        let id = |around: usize, down: usize| around * 6 + down;
+        assert!(sc.spring_neighbours(id(0, 0), id(9, 2)));
+        assert!(sc.spring_neighbours(id(1, 3), id(9, 5)));
+        assert!(!sc.spring_neighbours(id(0, 0), id(7, 0)));
+        assert!(!sc.spring_neighbours(id(0, 0), id(0, 3)));
+    }
+}
