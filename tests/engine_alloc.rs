@@ -57,3 +57,32 @@ fn stepping_allocates_nothing_for_any_integrator() {
         let _ = Integrator::FbEuler;
     }
 }
+
+#[test]
+fn stepping_a_layered_pau_and_ti_leaves_with_self_collision_allocates_nothing() {
+    use cloth_sim::sim::{PauSpec, TiLeafSpec};
+    for garment in [
+        GarmentSpec::Pau(PauSpec::default()),
+        GarmentSpec::TiLeaf(TiLeafSpec::default()),
+    ] {
+        let mut sim = Simulation::new(
+            &garment,
+            BodyModel::default_adult(),
+            SimParams::default(),
+            &common::swaying(0.0),
+        )
+        .unwrap();
+        let poses: Vec<_> = (1..=10).map(|f| common::swaying(f as f64 / 60.0)).collect();
+        sim.step_frame(&poses[0], 1.0 / 60.0).unwrap();
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        for p in &poses[1..] {
+            sim.step_frame(p, 1.0 / 60.0).unwrap();
+        }
+        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        assert!(
+            sim.last_report().self_pairs_tested > 0,
+            "self-collision ran"
+        );
+        assert_eq!(after - before, 0, "{} allocated", garment.type_name());
+    }
+}

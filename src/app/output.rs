@@ -7,6 +7,7 @@
 //! colour there (sampled once per garment: a particle's texture coordinates never change).
 
 use crate::app::driver::{Driver, FrameEvent};
+use crate::app::texture::Texture;
 use crate::ros::msgs::builtin_interfaces::Time;
 use crate::ros::msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 use crate::ros::msgs::geometry_msgs::{Point, Pose, Quaternion, Vector3};
@@ -14,7 +15,6 @@ use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::std_msgs::{ColorRGBA, Header};
 use crate::ros::msgs::visualization_msgs::{Marker, MarkerArray};
 use crate::sim::contact::Capsule;
-use crate::app::texture::Texture;
 use crate::sim::Simulation;
 
 /// Colour of the cloth mesh (a hula pāʻū red).
@@ -472,11 +472,22 @@ mod tests {
             let [u, _] = sim.cloth().uv[tris[k / 3][k % 3] as usize];
             // Linear between the centres u = 0.25 (red) and 0.75 (blue), periodic.
             let w = ((u - 0.25).rem_euclid(1.0) * 2.0).min(2.0 - (u - 0.25).rem_euclid(1.0) * 2.0);
-            assert!((c.b - w).abs() < 1e-5 && (c.r - (1.0 - w)).abs() < 1e-5, "u {u}: {c:?}");
+            assert!(
+                (c.b - w).abs() < 1e-5 && (c.r - (1.0 - w)).abs() < 1e-5,
+                "u {u}: {c:?}"
+            );
         }
         // Column 4 of 16 is u = 0.25: pure red.
         let p = 4 * 5 + 2;
-        assert_eq!(out.particle_colors(sim)[p], ColorRGBA { r: 1.0, g: 0.0, b: 0.0, a: 1.0 });
+        assert_eq!(
+            out.particle_colors(sim)[p],
+            ColorRGBA {
+                r: 1.0,
+                g: 0.0,
+                b: 0.0,
+                a: 1.0
+            }
+        );
         let cloud = out.cloud(sim, events[1].time).clone();
         let names: Vec<_> = cloud.fields.iter().map(|f| f.name.as_str()).collect();
         assert_eq!(names, ["x", "y", "z", "penetration", "speed", "u", "v"]);

@@ -17,6 +17,7 @@
 use std::collections::HashSet;
 
 use crate::app::driver::{Driver, DriverConfig};
+use crate::app::texture::{Texture, TextureError};
 use crate::ros::dds::parameters::{
     ParameterError, ParameterSpec, ParameterStore, ParameterValue, ParameterValues,
 };
@@ -24,7 +25,6 @@ use crate::sim::material::Material;
 use crate::sim::params::{ClothParams, CollisionParams, Integrator, SimParams, WindParams};
 use crate::sim::self_contact::SelfCollision;
 use crate::sim::{BodyModel, Cloth, GarmentSpec, PauSpec, Real, TiLeafSpec};
-use crate::app::texture::{Texture, TextureError};
 use crate::skeleton::demo::{HulaDancer, HulaDancerParams};
 use crate::skeleton::filter::FilterParams;
 use crate::skeleton::naming::{FrameNaming, NamingError, Preset};

@@ -103,6 +103,8 @@ pub struct ReplayConfig {
     pub settle_s: f64,
     /// Output options.
     pub writer: WriterOptions,
+    /// The mesh's print (`garment.texture`).
+    pub texture: super::params::TextureChoice,
 }
 
 impl ReplayConfig {
@@ -117,6 +119,7 @@ impl ReplayConfig {
             node_fqn: format!("/{NODE_NAME}"),
             settle_s: 0.0,
             writer: WriterOptions::default(),
+            texture: node.texture,
         }
     }
 }
@@ -124,6 +127,9 @@ impl ReplayConfig {
 /// Why a replay failed. The output is never left behind.
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
+    /// The garment's print could not be loaded.
+    #[error(transparent)]
+    Texture(#[from] super::texture::TextureError),
     /// The input could not be read or the output written.
     #[error(transparent)]
     Bag(#[from] BagError),
@@ -449,7 +455,11 @@ pub fn replay(
 
     let mut tf = TfSampler::new(config.skeleton.naming.clone(), &config.skeleton.fixed_frame);
     let mut sink = Sink {
-        out: OutputBuilder::new(config.skeleton.fixed_frame.clone()),
+        out: {
+            let mut out = OutputBuilder::new(config.skeleton.fixed_frame.clone());
+            out.set_texture(config.texture.load()?);
+            out
+        },
         frames: Vec::new(),
         used: 0,
         diag: Vec::new(),

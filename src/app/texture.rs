@@ -231,7 +231,13 @@ pub fn hula_texel(u: f32, v: f32) -> [f32; 4] {
 mod tests {
     use super::*;
 
-    fn png_bytes(w: u32, h: u32, color: png::ColorType, depth: png::BitDepth, data: &[u8]) -> Vec<u8> {
+    fn png_bytes(
+        w: u32,
+        h: u32,
+        color: png::ColorType,
+        depth: png::BitDepth,
+        data: &[u8],
+    ) -> Vec<u8> {
         let mut out = Vec::new();
         {
             let mut enc = png::Encoder::new(&mut out, w, h);
@@ -272,8 +278,17 @@ mod tests {
     #[test]
     fn grey_palette_and_sixteen_bit_pngs_are_expanded() {
         let grey = png_bytes(1, 1, png::ColorType::Grayscale, png::BitDepth::Eight, &[51]);
-        assert_eq!(Texture::from_png(&grey, "g").unwrap().texel(0, 0), [0.2, 0.2, 0.2, 1.0]);
-        let deep = png_bytes(1, 1, png::ColorType::Rgba, png::BitDepth::Sixteen, &[255, 255, 0, 0, 0, 0, 128, 0]);
+        assert_eq!(
+            Texture::from_png(&grey, "g").unwrap().texel(0, 0),
+            [0.2, 0.2, 0.2, 1.0]
+        );
+        let deep = png_bytes(
+            1,
+            1,
+            png::ColorType::Rgba,
+            png::BitDepth::Sixteen,
+            &[255, 255, 0, 0, 0, 0, 128, 0],
+        );
         let t = Texture::from_png(&deep, "d").unwrap().texel(0, 0);
         assert_eq!(&t[..3], &[1.0, 0.0, 0.0]);
         assert!((t[3] - 128.0 / 255.0).abs() < 1e-6);
@@ -300,7 +315,11 @@ mod tests {
         let mut flipped = good.clone();
         let at = flipped.len() - 20;
         flipped[at] ^= 0xff;
-        for bad in [&good[..good.len() / 2], &flipped[..], b"GIF89a not a png".as_slice()] {
+        for bad in [
+            &good[..good.len() / 2],
+            &flipped[..],
+            b"GIF89a not a png".as_slice(),
+        ] {
             let e = Texture::from_png(bad, "bad.png").unwrap_err();
             assert!(matches!(e, TextureError::Decode { .. }), "{e}");
             assert!(e.to_string().contains("not a valid PNG"), "{e}");
@@ -323,7 +342,12 @@ mod tests {
         assert_eq!(hula_texel(0.3, 0.89), GOLD);
         assert_eq!(hula_texel(0.3, 0.855), PETAL);
         // The image samples the same function at texel centres; every colour is used.
-        let count = |c: [f32; 4]| (0..128).flat_map(|y| (0..256).map(move |x| (x, y))).filter(|&(x, y)| t.texel(x, y) == c).count();
+        let count = |c: [f32; 4]| {
+            (0..128)
+                .flat_map(|y| (0..256).map(move |x| (x, y)))
+                .filter(|&(x, y)| t.texel(x, y) == c)
+                .count()
+        };
         for c in [GROUND, PETAL, HEART, LEAF, GOLD] {
             assert!(count(c) > 50, "{c:?}");
         }

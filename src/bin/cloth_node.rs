@@ -552,6 +552,8 @@ fn run(args: Vec<String>) -> Result<()> {
         last_event: None,
         publish_failures: RateLimited::new(5.0),
     };
+    out.builder
+        .set_texture(config.texture.load().map_err(|e| anyhow!(e))?);
 
     let spinner = node.spinner().context("cannot start the DDS spinner")?;
     std::thread::Builder::new()
@@ -947,6 +949,13 @@ fn apply_parameters(
     if fresh.demo.dancer != config.demo.dancer {
         if let Ok(d) = HulaDancer::new(fresh.demo.dancer.clone()) {
             demo.dancer = d;
+        }
+    }
+    if fresh.texture != config.texture {
+        match fresh.texture.load() {
+            Ok(t) => out.builder.set_texture(t),
+            // The validator decoded it a moment ago: the file changed under us. Keep the print.
+            Err(e) => warn!("{e}"),
         }
     }
     demo.frame_names = demo_frames(&fresh, namespace);

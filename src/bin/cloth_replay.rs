@@ -281,6 +281,7 @@ fn replay_cmd(ros: &RosArgs, args: &[String], stop: &'static AtomicBool) -> Resu
     let config = ReplayConfig {
         driver: node.driver,
         skeleton: node.skeleton,
+        texture: node.texture,
         topics,
         node_fqn: resolver.fully_qualified_node_name(),
         settle_s: settle,

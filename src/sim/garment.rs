@@ -199,6 +199,9 @@ pub enum GarmentSpec {
     Pau(PauSpec),
     /// A ti-leaf skirt on the pelvis.
     TiLeaf(TiLeafSpec),
+    /// Several sheets of one grid shape (layers for tests and studies); `layer_gap` is the
+    /// smallest distance between the first particles of neighbouring sheets.
+    Sheets(Vec<SheetSpec>),
 }
 
 impl GarmentSpec {
@@ -209,6 +212,7 @@ impl GarmentSpec {
             GarmentSpec::Sheet(_) => "sheet",
             GarmentSpec::Pau(_) => "pau",
             GarmentSpec::TiLeaf(_) => "ti_leaf",
+            GarmentSpec::Sheets(_) => "sheets",
         }
     }
 }
@@ -281,6 +285,14 @@ impl Cloth {
             GarmentSpec::Sheet(s) => build_sheet(s),
             GarmentSpec::Pau(s) => build_pau(s),
             GarmentSpec::TiLeaf(s) => build_ti_leaf(s),
+            GarmentSpec::Sheets(s) => {
+                let pieces = s.iter().map(build_sheet).collect::<Result<Vec<_>, _>>()?;
+                let gap = s
+                    .windows(2)
+                    .map(|w| dist(w[0].origin, w[1].origin))
+                    .reduce(Real::min);
+                concat(pieces, gap)
+            }
         }
     }
 
@@ -495,12 +507,20 @@ fn build_ti_leaf(s: &TiLeafSpec) -> Result<Cloth, GarmentError> {
 fn concat(pieces: Vec<Cloth>, gap: Option<Real>) -> Result<Cloth, GarmentError> {
     let mut it = pieces.into_iter();
     let Some(mut all) = it.next() else {
-        return Err(GarmentError::Invalid("a garment needs at least one piece".into()));
+        return Err(GarmentError::Invalid(
+            "a garment needs at least one piece".into(),
+        ));
     };
     let m = all.len();
     for (k, piece) in it.enumerate() {
         let base = (k + 1) * m;
-        let offsets = |c: &Cloth| c.springs.families.iter().map(|f| f.offset).collect::<Vec<_>>();
+        let offsets = |c: &Cloth| {
+            c.springs
+                .families
+                .iter()
+                .map(|f| f.offset)
+                .collect::<Vec<_>>()
+        };
         if piece.len() != m || offsets(&piece) != offsets(&all) {
             return Err(GarmentError::Invalid(
                 "garment pieces must share one grid shape".into(),
@@ -526,12 +546,8 @@ fn concat(pieces: Vec<Cloth>, gap: Option<Real>) -> Result<Cloth, GarmentError> 
         la.factor.extend_from_slice(&lp.factor);
         la.k.extend_from_slice(&lp.k);
         la.c.extend_from_slice(&lp.c);
-        all.triangles.extend(
-            piece
-                .triangles
-                .iter()
-                .map(|t| t.map(|v| v + base as u32)),
-        );
+        all.triangles
+            .extend(piece.triangles.iter().map(|t| t.map(|v| v + base as u32)));
         all.rest.extend_from_slice(&piece.rest);
         all.area.extend_from_slice(&piece.area);
         all.pinned.extend_from_slice(&piece.pinned);
@@ -1027,7 +1043,12 @@ mod tests {
             }
             // The waist ring is gathered: it is `fullness` times shorter than the fabric.
             let ring: Real = (0..c)
-                .map(|a| dist(cloth.rest[layer * c * r + a * r], cloth.rest[layer * c * r + ((a + 1) % c) * r]))
+                .map(|a| {
+                    dist(
+                        cloth.rest[layer * c * r + a * r],
+                        cloth.rest[layer * c * r + ((a + 1) % c) * r],
+                    )
+                })
                 .sum();
             assert!((ring * spec.fullness - c as Real * chord).abs() < 1e-3 * width);
             // Area of the fabric, not of the gathered placement.
@@ -1054,12 +1075,17 @@ mod tests {
             cloth.springs.count_kind(SpringKind::Stretch),
             s * ((j - 1) * r + j * (r - 1))
         );
-        assert_eq!(cloth.springs.count_kind(SpringKind::Shear), s * 2 * (j - 1) * (r - 1));
+        assert_eq!(
+            cloth.springs.count_kind(SpringKind::Shear),
+            s * 2 * (j - 1) * (r - 1)
+        );
         assert_eq!(
             cloth.springs.count_kind(SpringKind::Bend),
             s * ((j - 2) * r + j * (r - 2))
         );
-        assert!(all_springs(&cloth).iter().all(|p| p.0 / (j * r) == p.1 / (j * r)));
+        assert!(all_springs(&cloth)
+            .iter()
+            .all(|p| p.0 / (j * r) == p.1 / (j * r)));
         // A flat leaf is placed as cut: at rest where it starts.
         assert!(max_spring_force(&cloth, &cloth.rest) < 1e-3);
         let half = spec.strip_width / 2.0;

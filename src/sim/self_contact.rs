@@ -7,13 +7,17 @@
 //! grid steps, the stencil of every spring family, across a tube's seam too) are left out, so
 //! the rest shape carries no self-contact force however fine the mesh.
 //!
-//! The broad phase is a hash grid of cell `d` (Teschner et al. 2003, "Optimized Spatial Hashing
-//! for Collision Detection of Deformable Objects"; the counting-sort layout of Müller's "Ten
-//! Minute Physics" notes): every particle goes into its cell's bucket, and a particle's partners
-//! can only be in the 27 cells around it. A bucket may hold particles of other cells that hash
-//! alike; a partner counts only when its own cell is the one searched, so no pair is found
-//! twice. Buffers are sized when the garment is built: a step allocates nothing. The pass is
-//! serial and in index order, so results are deterministic.
+//! The broad phase is a hash grid (Teschner et al. 2003, "Optimized Spatial Hashing for Collision
+//! Detection of Deformable Objects"; the counting-sort layout of Müller's "Ten Minute Physics"
+//! notes): every particle goes into its cell's bucket, and a particle's partners can only be in
+//! the 27 cells around it. A bucket may hold particles of other cells that hash alike; a partner
+//! counts only when its own cell is the one searched, so no pair is found twice. The grid is not
+//! rebuilt every force evaluation: it lists the pairs closer than `d + skin` (a Verlet list,
+//! skin = `d`), and the list is rebuilt only when some particle has moved more than half the
+//! skin since, so no pair can have come within `d` unlisted. Buffers are sized when the garment
+//! is built (the list holds up to [`PAIRS_PER_PARTICLE`] pairs a particle; pairs past that are
+//! counted as `overflow`, never allocated): a step allocates nothing. The pass is serial and in
+//! index order, so results are deterministic.
 //!
 //! Limits: particles are spheres, not triangles. A particle can slip through a cell of the
 //! other layer whose half-diagonal is larger than `d`; keep the particle spacing where the cloth
@@ -36,7 +40,8 @@ pub enum SelfCollision {
 
 impl SelfCollision {
     /// Every choice.
-    pub const ALL: [SelfCollision; 3] = [SelfCollision::Auto, SelfCollision::On, SelfCollision::Off];
+    pub const ALL: [SelfCollision; 3] =
+        [SelfCollision::Auto, SelfCollision::On, SelfCollision::Off];
 
     /// The parameter value.
     pub const fn name(self) -> &'static str {
@@ -84,11 +89,28 @@ pub struct SelfContactCount {
     pub pairs_tested: u64,
     /// Pairs closer than `d` (and not spring neighbours) that pushed apart.
     pub contacts: u64,
+    /// Times the pair list was rebuilt from the hash grid.
+    pub rebuilds: u64,
+    /// Pairs within `d + skin` that did not fit in the list (0 unless the cloth is crumpled far
+    /// beyond a garment's density).
+    pub overflow: u64,
 }
+
+/// Room in the pair list, per particle (a particle between two layers has about eight partners
+/// within `d + skin`).
+pub const PAIRS_PER_PARTICLE: usize = 24;
+
+/// Skin of the pair list, as a fraction of the contact distance.
+const SKIN: Real = 1.0;
 
 /// Buffers and topology of the hash grid.
 #[derive(Clone, Debug)]
 pub struct SelfContact {
+    pair_i: Vec<u32>,
+    pair_j: Vec<u32>,
+    built_at: [Vec<Real>; 3],
+    built: bool,
+    built_distance: Real,
     cell: Vec<[i32; 3]>,
     start: Vec<u32>,
     entries: Vec<u32>,
@@ -99,11 +121,31 @@ pub struct SelfContact {
     coords: Vec<[u16; 2]>,
 }
 
+/// The own cell and the 13 of the 26 neighbours that come after it in (x, y, z) order.
+const HALF_NEIGHBOURHOOD: [[i32; 3]; 14] = [
+    [0, 0, 0],
+    [0, 0, 1],
+    [0, 1, -1],
+    [0, 1, 0],
+    [0, 1, 1],
+    [1, -1, -1],
+    [1, -1, 0],
+    [1, -1, 1],
+    [1, 0, -1],
+    [1, 0, 0],
+    [1, 0, 1],
+    [1, 1, -1],
+    [1, 1, 0],
+    [1, 1, 1],
+];
+
 /// Grid steps within which two particles of one piece share a spring.
 const SPRING_REACH: usize = 2;
 
 fn hash(c: [i32; 3], mask: usize) -> usize {
-    let h = (c[0].wrapping_mul(92_837_111)) ^ (c[1].wrapping_mul(689_287_499)) ^ (c[2].wrapping_mul(283_923_481));
+    let h = (c[0].wrapping_mul(92_837_111))
+        ^ (c[1].wrapping_mul(689_287_499))
+        ^ (c[2].wrapping_mul(283_923_481));
     (h as u32 as usize) & mask
 }
 
@@ -112,7 +154,13 @@ impl SelfContact {
     pub fn new(cloth: &Cloth) -> Self {
         let n = cloth.len();
         let table = (2 * n).next_power_of_two().max(16);
+        let cap = PAIRS_PER_PARTICLE * n;
         SelfContact {
+            pair_i: Vec::with_capacity(cap),
+            pair_j: Vec::with_capacity(cap),
+            built_at: std::array::from_fn(|_| vec![0.0; n]),
+            built: false,
+            built_distance: 0.0,
             cell: vec![[0; 3]; n],
             start: vec![0; table + 1],
             entries: vec![0; n],
@@ -142,8 +190,8 @@ impl SelfContact {
         da <= SPRING_REACH && db <= SPRING_REACH
     }
 
-    /// Add every self-contact force to `f`: the hash grid finds the candidates.
-    #[allow(clippy::too_many_arguments)]
+    /// Add every self-contact force to `f`: the pair list (rebuilt from the hash grid when a
+    /// particle has moved half the skin) gives the candidates.
     pub fn accumulate(
         &mut self,
         law: &SelfContactLaw,
@@ -152,8 +200,42 @@ impl SelfContact {
         mass: &[Real],
         f: [&mut [Real]; 3],
     ) -> SelfContactCount {
+        let mut count = SelfContactCount::default();
+        let skin = SKIN * law.distance;
+        if !self.built || self.built_distance != law.distance || self.moved_more_than(x, 0.5 * skin)
+        {
+            count.overflow = self.rebuild(law, x, law.distance + skin);
+            count.rebuilds = 1;
+        }
+        let [fx, fy, fz] = f;
+        for k in 0..self.pair_i.len() {
+            let (i, j) = (self.pair_i[k] as usize, self.pair_j[k] as usize);
+            count.pairs_tested += 1;
+            if pair_force(law, i, j, x, v, mass, [fx, fy, fz]) {
+                count.contacts += 1;
+            }
+        }
+        count
+    }
+
+    /// True when some particle is further than `limit` from where the list was built.
+    fn moved_more_than(&self, x: [&[Real]; 3], limit: Real) -> bool {
+        let [bx, by, bz] = &self.built_at;
+        let n = bx.len();
+        let mut worst: Real = 0.0;
+        for i in 0..n {
+            let (dx, dy, dz) = (x[0][i] - bx[i], x[1][i] - by[i], x[2][i] - bz[i]);
+            worst = worst.max(dx * dx + dy * dy + dz * dz);
+        }
+        // NaN positions count as moved (the rebuild then finds no pair; rollback follows).
+        !(worst <= limit * limit)
+    }
+
+    /// The pairs closer than `reach` that share no spring, from the hash grid of cell `reach`;
+    /// returns how many did not fit.
+    fn rebuild(&mut self, law: &SelfContactLaw, x: [&[Real]; 3], reach: Real) -> u64 {
         let n = self.entries.len();
-        let inv = 1.0 / law.distance.max(1e-6);
+        let inv = 1.0 / reach.max(1e-6);
         // Counting sort of the particles by bucket.
         self.start.iter_mut().for_each(|s| *s = 0);
         for i in 0..n {
@@ -175,30 +257,48 @@ impl SelfContact {
             self.start[h] -= 1;
             self.entries[self.start[h] as usize] = i as u32;
         }
-        let [fx, fy, fz] = f;
-        let mut count = SelfContactCount::default();
+        self.pair_i.clear();
+        self.pair_j.clear();
+        let cap = self.pair_i.capacity();
+        let mut overflow = 0;
+        let r2 = reach * reach;
         for i in 0..n {
             let ci = self.cell[i];
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        let c = [ci[0] + dx, ci[1] + dy, ci[2] + dz];
+            // The own cell (partners of higher index) and the 13 cells lexicographically after
+            // it: every pair of neighbouring cells is searched from one side only.
+            for (o, off) in HALF_NEIGHBOURHOOD.iter().enumerate() {
+                {
+                    {
+                        let c = [ci[0] + off[0], ci[1] + off[1], ci[2] + off[2]];
                         let h = hash(c, self.mask);
                         for e in self.start[h]..self.start[h + 1] {
                             let j = self.entries[e as usize] as usize;
-                            if j <= i || self.cell[j] != c {
+                            if (o == 0 && j <= i) || self.cell[j] != c {
                                 continue;
                             }
-                            count.pairs_tested += 1;
-                            if pair_force(law, i, j, x, v, mass, [fx, fy, fz], self) {
-                                count.contacts += 1;
+                            let d2 = (x[0][j] - x[0][i]).powi(2)
+                                + (x[1][j] - x[1][i]).powi(2)
+                                + (x[2][j] - x[2][i]).powi(2);
+                            if d2 >= r2 || self.spring_neighbours(i, j) {
+                                continue;
+                            }
+                            if self.pair_i.len() < cap {
+                                self.pair_i.push(i as u32);
+                                self.pair_j.push(j as u32);
+                            } else {
+                                overflow += 1;
                             }
                         }
                     }
                 }
             }
         }
-        count
+        for k in 0..3 {
+            self.built_at[k].copy_from_slice(x[k]);
+        }
+        self.built = true;
+        self.built_distance = law.distance;
+        overflow
     }
 
     /// The same forces by testing every pair (the reference of the hash grid; O(n²)).
@@ -216,7 +316,8 @@ impl SelfContact {
         for i in 0..n {
             for j in i + 1..n {
                 count.pairs_tested += 1;
-                if pair_force(law, i, j, x, v, mass, [fx, fy, fz], self) {
+                if !self.spring_neighbours(i, j) && pair_force(law, i, j, x, v, mass, [fx, fy, fz])
+                {
                     count.contacts += 1;
                 }
             }
@@ -225,8 +326,8 @@ impl SelfContact {
     }
 }
 
-/// The penalty force of pair (i, j), added to both; true when they touch.
-#[allow(clippy::too_many_arguments)]
+/// The penalty force of pair (i, j) (not spring neighbours), added to both; true when they
+/// touch.
 #[inline]
 fn pair_force(
     law: &SelfContactLaw,
@@ -236,11 +337,10 @@ fn pair_force(
     v: [&[Real]; 3],
     mass: &[Real],
     f: [&mut [Real]; 3],
-    topo: &SelfContact,
 ) -> bool {
     let d = [x[0][j] - x[0][i], x[1][j] - x[1][i], x[2][j] - x[2][i]];
     let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    if r2 >= law.distance * law.distance || topo.spring_neighbours(i, j) {
+    if r2 >= law.distance * law.distance {
         return false;
     }
     let (mi, mj) = (mass[i], mass[j]);
@@ -260,7 +360,8 @@ fn pair_force(
         (true, false) => mi,
         _ => mj,
     };
-    let vn = (v[0][j] - v[0][i]) * nrm[0] + (v[1][j] - v[1][i]) * nrm[1] + (v[2][j] - v[2][i]) * nrm[2];
+    let vn =
+        (v[0][j] - v[0][i]) * nrm[0] + (v[1][j] - v[1][i]) * nrm[1] + (v[2][j] - v[2][i]) * nrm[2];
     let c = 2.0 * law.damping * (law.stiffness * mu).sqrt();
     // Push apart by the overlap; damp approach only (a contact never pulls).
     let push = law.stiffness * (law.distance - r) - c * vn.min(0.0);

@@ -171,6 +171,10 @@ pub struct FrameReport {
     pub self_pairs_tested: u64,
     /// Particle pairs in self contact (summed over force evaluations).
     pub self_contacts: u64,
+    /// Rebuilds of the self-collision pair list.
+    pub self_list_rebuilds: u64,
+    /// Close pairs that did not fit in the self-collision pair list (should stay 0).
+    pub self_pairs_overflow: u64,
 }
 
 /// Running totals.
@@ -860,6 +864,8 @@ impl Simulation {
             );
             self.report.self_pairs_tested += count.pairs_tested;
             self.report.self_contacts += count.contacts;
+            self.report.self_list_rebuilds += count.rebuilds;
+            self.report.self_pairs_overflow += count.overflow;
         }
     }
 
