@@ -3,11 +3,15 @@
 #
 # Usage: launch_scripts/make_pictures.sh [OUT_DIR]   (default launch_scripts/pictures)
 # Writes OUT_DIR/skirt.png (a snapshot) and OUT_DIR/dance.gif (a few seconds of dance), checks
-# the snapshot with tests/python/check_snapshot.py and the total size (at most 1 MB).
+# the snapshot with tests/python/check_snapshot.py and the total size (at most 1 MB); then one
+# snapshot per costume: OUT_DIR/pau.png (two layers, the built-in hula print) and
+# OUT_DIR/ti_leaf.png. `--costumes-only` makes only those.
 # Environment: ROS_DOMAIN_ID (default 74); DDS stays on loopback.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
+COSTUMES_ONLY=0
+if [[ "${1:-}" == "--costumes-only" ]]; then COSTUMES_ONLY=1; shift; fi
 OUT="${1:-$ROOT/launch_scripts/pictures}"
 mkdir -p "$OUT"
 
@@ -36,11 +40,27 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 130' INT TERM
 
+# A view framed on the dancer; the same for every picture.
+VIEW=(--ns "$NS" --joint-prefix "${NS#/}/" --bounds=-0.55,0.55,-0.55,0.55,0.0,1.65 --elev 10 --azim -65)
+
+# costume NAME PARAMS...: a snapshot of the node in one garment after 3 s of dance.
+costume() {
+    local name="$1"; shift
+    "$NODE" --ros-args -r "__ns:=$NS" --params-file "$ROOT/config/cloth_sim.demo.yaml" "$@" 2>/dev/null &
+    NODE_PID=$!
+    "$CLOTH_SIM_PYTHON" launch_scripts/visualise.py "${VIEW[@]}" --snapshot "$OUT/$name.png" --frames 180 \
+        --width 480 --height 480 --timeout 60
+    cleanup
+    NODE_PID=""
+}
+if (( COSTUMES_ONLY )); then
+    costume pau -p garment.type:=pau -p cloth.material:=cotton
+    costume ti_leaf -p garment.type:=ti_leaf -p cloth.material:=cotton
+    exit 0
+fi
+
 "$NODE" --ros-args -r "__ns:=$NS" --params-file "$ROOT/config/cloth_sim.demo.yaml" 2>/dev/null &
 NODE_PID=$!
-
-# A view framed on the dancer; the same for both pictures.
-VIEW=(--ns "$NS" --joint-prefix "${NS#/}/" --bounds=-0.55,0.55,-0.55,0.55,0.0,1.65 --elev 10 --azim -65)
 # The first seconds: the skirt falls from its rest shape onto the hips; let the dance get going.
 "$CLOTH_SIM_PYTHON" launch_scripts/visualise.py "${VIEW[@]}" --snapshot "$OUT/skirt.png" --frames 240 \
     --width 640 --height 640 --timeout 30
@@ -54,3 +74,7 @@ if (( total > 1048576 )); then
     echo "make_pictures: the pictures are larger than 1 MB together; use a smaller --width/--fps" >&2
     exit 1
 fi
+cleanup
+NODE_PID=""
+costume pau -p garment.type:=pau -p cloth.material:=cotton
+costume ti_leaf -p garment.type:=ti_leaf -p cloth.material:=cotton

@@ -56,9 +56,10 @@ fn stepping_allocates_nothing_for_any_integrator() {
         );
         let _ = Integrator::FbEuler;
     }
+    stepping_a_layered_pau_and_ti_leaves_with_self_collision_allocates_nothing();
 }
 
-#[test]
+/// Run inside the one test: the counter is global, and tests of a binary run in parallel.
 fn stepping_a_layered_pau_and_ti_leaves_with_self_collision_allocates_nothing() {
     use cloth_sim::sim::{PauSpec, TiLeafSpec};
     for garment in [

@@ -99,8 +99,10 @@ impl Default for PauSpec {
     }
 }
 
-/// Particles across one ti leaf (its two edges and its midrib).
-pub const LEAF_COLUMNS: usize = 3;
+/// Particles across one ti leaf: its two edges. A leaf folds freely along its length (no bend
+/// spring across, as a real leaf along its midrib), and a 3.5 cm spacing across keeps the
+/// stability bound near the skirt's (a third particle would halve the substep).
+pub const LEAF_COLUMNS: usize = 2;
 
 /// A ti-leaf skirt: `strips` narrow leaves hanging from a band, free to swing apart.
 #[derive(Clone, Debug, PartialEq)]
@@ -1088,10 +1090,10 @@ mod tests {
             .all(|p| p.0 / (j * r) == p.1 / (j * r)));
         // A flat leaf is placed as cut: at rest where it starts.
         assert!(max_spring_force(&cloth, &cloth.rest) < 1e-3);
-        let half = spec.strip_width / 2.0;
+        let across = spec.strip_width / (j - 1) as Real;
         for &(a, b, l0, kind) in &all_springs(&cloth) {
             if kind == SpringKind::Stretch && a % r == b % r {
-                assert!((l0 - half).abs() < 1e-5);
+                assert!((l0 - across).abs() < 1e-5);
             }
         }
         let area = cloth.total_area();
