@@ -103,7 +103,7 @@ fn the_pair_list_is_kept_until_a_particle_moves_half_its_skin() {
     let v: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; n]);
     let mass = vec![1e-3; n];
     let mut grid = SelfContact::new(&cloth);
-    let mut step = |x: &[Vec<Real>; 3], all: bool, grid: &mut SelfContact| {
+    let step = |x: &[Vec<Real>; 3], all: bool, grid: &mut SelfContact| {
         let mut f: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; n]);
         let [fx, fy, fz] = &mut f;
         let (xs, vs) = (

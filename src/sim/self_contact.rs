@@ -228,7 +228,7 @@ impl SelfContact {
             worst = worst.max(dx * dx + dy * dy + dz * dz);
         }
         // NaN positions count as moved (the rebuild then finds no pair; rollback follows).
-        !(worst <= limit * limit)
+        worst.is_nan() || worst > limit * limit
     }
 
     /// The pairs closer than `reach` that share no spring, from the hash grid of cell `reach`;
@@ -238,13 +238,13 @@ impl SelfContact {
         let inv = 1.0 / reach.max(1e-6);
         // Counting sort of the particles by bucket.
         self.start.iter_mut().for_each(|s| *s = 0);
-        for i in 0..n {
+        for (i, cell) in self.cell.iter_mut().enumerate().take(n) {
             let c = [
                 (x[0][i] * inv).floor() as i32,
                 (x[1][i] * inv).floor() as i32,
                 (x[2][i] * inv).floor() as i32,
             ];
-            self.cell[i] = c;
+            *cell = c;
             self.start[hash(c, self.mask)] += 1;
         }
         let mut sum = 0;
@@ -293,8 +293,8 @@ impl SelfContact {
                 }
             }
         }
-        for k in 0..3 {
-            self.built_at[k].copy_from_slice(x[k]);
+        for (b, xk) in self.built_at.iter_mut().zip(x) {
+            b.copy_from_slice(xk);
         }
         self.built = true;
         self.built_distance = law.distance;
