@@ -108,6 +108,8 @@ pub struct ReplayConfig {
     pub writer: WriterOptions,
     /// How a `.bvh` input is read (units, up axis, scale, mirror).
     pub bvh: BvhOptions,
+    /// The mesh's print (`garment.texture`).
+    pub texture: super::params::TextureChoice,
 }
 
 impl ReplayConfig {
@@ -123,6 +125,7 @@ impl ReplayConfig {
             settle_s: 0.0,
             writer: WriterOptions::default(),
             bvh: BvhOptions::default(),
+            texture: node.texture,
         }
     }
 }
@@ -130,6 +133,9 @@ impl ReplayConfig {
 /// Why a replay failed. The output is never left behind.
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
+    /// The garment's print could not be loaded.
+    #[error(transparent)]
+    Texture(#[from] super::texture::TextureError),
     /// The input could not be read or the output written.
     #[error(transparent)]
     Bag(#[from] BagError),
@@ -469,6 +475,7 @@ pub fn replay(
     let mut tf = TfSampler::new(config.skeleton.naming.clone(), &config.skeleton.fixed_frame);
     tf.set_loop_backward(config.driver.filter.loop_backward_s);
     let mut sink = Sink::new(config);
+    sink.out.set_texture(config.texture.load()?);
     let diag_name = format!("{}: cloth", config.node_fqn);
     let mut input_messages: BTreeMap<String, u64> = BTreeMap::new();
     let mut decode_errors = 0u64;

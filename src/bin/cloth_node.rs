@@ -736,6 +736,8 @@ fn run(args: Vec<String>) -> Result<()> {
         last_event: None,
         publish_failures: RateLimited::new(5.0),
     };
+    out.builder
+        .set_texture(config.texture.load().map_err(|e| anyhow!(e))?);
 
     // No ros2-client spinner: all it would do here is keep match bookkeeping nothing reads,
     // and subscribe `/clock` as `builtin_interfaces/msg/Time` (ros2-client 0.12 always does),
@@ -1211,6 +1213,13 @@ fn apply_parameters(
     if fresh.demo.dancer != config.demo.dancer {
         if let Ok(d) = HulaDancer::new(fresh.demo.dancer.clone()) {
             demo.dancer = d;
+        }
+    }
+    if fresh.texture != config.texture {
+        match fresh.texture.load() {
+            Ok(t) => out.builder.set_texture(t),
+            // The validator decoded it a moment ago: the file changed under us. Keep the print.
+            Err(e) => warn!("{e}"),
         }
     }
     demo.frame_names = demo_frames(&fresh, namespace);

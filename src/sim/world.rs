@@ -19,6 +19,7 @@ use crate::sim::params::{Integrator, ParamError, SimParams};
 use crate::sim::simd::Isa;
 use crate::sim::springs::{SpringFamily, SpringList, StateView};
 use crate::sim::{implicit, projection, stability, Real};
+use crate::sim::self_contact::{SelfContact, SelfContactLaw};
 use crate::skeleton::Pose;
 
 /// Particles per broad-phase tile (consecutive indices: neighbouring particles of a row).
@@ -137,6 +138,14 @@ pub struct FrameReport {
     pub projected: u32,
     /// Projected particles left inside an arm, pinched against the body (summed over substeps).
     pub pinched: u32,
+    /// Particle pairs the self-collision pass tested (summed over force evaluations).
+    pub self_pairs_tested: u64,
+    /// Particle pairs in self contact (summed over force evaluations).
+    pub self_contacts: u64,
+    /// Rebuilds of the self-collision pair list.
+    pub self_list_rebuilds: u64,
+    /// Close pairs that did not fit in the self-collision pair list (should stay 0).
+    pub self_pairs_overflow: u64,
 }
 
 /// Running totals.
@@ -194,6 +203,8 @@ pub struct Simulation {
     min_block: usize,
     pub(crate) isa: Isa,
     pub(crate) implicit: implicit::Workspace,
+    self_contact: SelfContact,
+    self_on: bool,
     pose: Pose,
     target: Pose,
     time: f64,
@@ -275,6 +286,21 @@ fn fill_capsules(
     out[nb..].copy_from_slice(obstacles);
 }
 
+/// Layers closer than the self-contact distance would start pressed into each other.
+fn check_layer_gap(cloth: &Cloth, p: &SimParams) -> Result<(), SimError> {
+    match cloth.layer_gap {
+        Some(gap) if p.cloth.self_collision.enabled_for(cloth) && gap < p.cloth.self_distance => {
+            Err(SimError::Param(ParamError {
+                name: "cloth.self_distance",
+                value: p.cloth.self_distance.to_string(),
+                allowed: "at most garment.layer_spacing (layers closer than the self-contact \
+                          distance would start pressed into each other)",
+            }))
+        }
+        _ => Ok(()),
+    }
+}
+
 fn pose_is_finite(p: &Pose) -> bool {
     p.positions.iter().flatten().all(|v| v.is_finite())
 }
@@ -292,6 +318,7 @@ impl Simulation {
             return Err(SimError::BadPose("initial pose"));
         }
         let cloth = Cloth::build(garment)?;
+        check_layer_gap(&cloth, &params)?;
         let n = cloth.len();
         let nc = body.capsule_count();
         let pin_idx: Vec<usize> = (0..n).filter(|&i| cloth.pinned[i]).collect();
@@ -333,6 +360,8 @@ impl Simulation {
             min_block: MIN_PARTICLES_PER_THREAD,
             isa: Isa::detect(),
             implicit: implicit::Workspace::new(n),
+            self_contact: SelfContact::new(&cloth),
+            self_on: false,
             cloth,
             body,
             obstacles: Vec::new(),
@@ -442,6 +471,7 @@ impl Simulation {
     /// masses and the automatic substep are recomputed; the cloth's state is kept.
     pub fn set_params(&mut self, params: SimParams) -> Result<(), SimError> {
         params.validate()?;
+        check_layer_gap(&self.cloth, &params)?;
         self.params = params;
         self.apply_params();
         Ok(())
@@ -501,6 +531,7 @@ impl Simulation {
     }
 
     fn apply_params(&mut self) {
+        self.self_on = self.params.cloth.self_collision.enabled_for(&self.cloth);
         let p = &self.params;
         let total_area = self.cloth.total_area().max(1e-12);
         for i in 0..self.cloth.len() {
@@ -880,6 +911,30 @@ impl Simulation {
         };
         self.report.pairs_tested += counts.tested;
         self.report.pairs_culled += counts.culled;
+        if self.self_on {
+            self.self_contact_forces();
+        }
+    }
+
+    /// Particle–particle contact (`sim::self_contact`), added to `self.forces`.
+    fn self_contact_forces(&mut self) {
+        let law = SelfContactLaw {
+            distance: self.params.cloth.self_distance,
+            stiffness: self.params.collision.stiffness,
+            damping: self.params.collision.damping,
+        };
+        let (s, f) = (&self.state, &mut self.forces);
+        let count = self.self_contact.accumulate(
+            &law,
+            [&s.x, &s.y, &s.z],
+            [&s.vx, &s.vy, &s.vz],
+            &self.mass,
+            [&mut f.fx, &mut f.fy, &mut f.fz],
+        );
+        self.report.self_pairs_tested += count.pairs_tested;
+        self.report.self_contacts += count.contacts;
+        self.report.self_list_rebuilds += count.rebuilds;
+        self.report.self_pairs_overflow += count.overflow;
     }
 
     /// Threads the force evaluation runs on: `sim.threads` (0 = one per core), but at least
