@@ -9,9 +9,11 @@ at a reliable keep-last-10 subscriber.
 These fail without our rustdds patches (patches/rustdds/, README "Patched dependencies"):
 - 0001: a reply longer than one datagram goes as DATA_FRAG, whose inline QoS rustdds 0.15.1 writes
   with a stray byte; Fast DDS drops it and list_parameters (62 names, ~1.6 KB) never answers;
-- 0003: a client's first request, sent before the node has matched the client's writer, waited for
-  Fast DDS's next HEARTBEAT (3 s) in 2 of 3 fresh clients: the median first call of seven new
-  clients must stay below 1 s (a rarer 3 s first call remains, about 1 in 50; README Notes);
+- 0003 + 0005: a client's first request, sent before the node has matched the client's writer,
+  waited for Fast DDS's next HEARTBEAT (3 s): in 2 of 3 fresh clients without 0003, and in about 1
+  of 30 under load without 0005 (the on-match request for it was lost to Fast DDS's nack
+  suppression). Every first call of 37 new clients must answer within 2.5 s, so one heartbeat
+  wait fails the test (without 0005 it fails in about 3 runs of 4 on this shared machine);
 - 0002: the default skirt's markers (147 KB) overflowed the 208 KB receive buffer: 13-24 Hz.
 Bounds are functional and generous (the machine is shared); the rates themselves are measured by
 tests/python/measure_delivery.py (README "Delivered rate to rclpy").
@@ -37,9 +39,11 @@ NODE = Path(os.environ.get("CLOTH_NODE", REPO / "target" / "release" / "cloth_no
 PEER = REPO / "tests" / "python" / "stock_peer.py"
 DOMAIN = int(os.environ.get("CLOTH_SIM_STOCK_TEST_DOMAIN", "78"))
 NS = "/stock"
-# The median first call of new clients (target 1 s); a request lost to the discovery race waits
-# for Fast DDS's 3 s heartbeat.
-FIRST_CALL_MEDIAN_BOUND_S = 1.0
+# Every first call of a new client (target 1 s; generous for a shared machine): a request lost to
+# the discovery race waits for Fast DDS's 3 s heartbeat.
+FIRST_CALL_BOUND_S = 2.5
+# New clients timed after the seven services' own first calls (each a new discovery race).
+FIRST_CALL_TRIALS = 30
 # A call once both sides know each other (target 100 ms; generous for a shared machine).
 REPEAT_CALL_BOUND_S = 1.0
 # Half the node's 60 Hz: unpatched, the markers arrived at 13-24 Hz.
@@ -75,7 +79,8 @@ def results():
     try:
         if not ready.wait(30):
             pytest.fail("cloth_node not ready after 30 s:\n" + "\n".join(log[-20:]))
-        peer = subprocess.run([sys.executable, str(PEER), "--ns", NS, "--seconds", "5"], env=stock_env(),
+        peer = subprocess.run([sys.executable, str(PEER), "--ns", NS, "--seconds", "5",
+                               "--first-call-trials", str(FIRST_CALL_TRIALS)], env=stock_env(),
                               capture_output=True, text=True, timeout=240)
         lines = [ln for ln in peer.stdout.splitlines() if ln.startswith("{")]
         if not lines:
@@ -96,10 +101,10 @@ def test_every_service_answers_a_stock_client(results):
 
 
 def test_first_call_after_a_client_appears_does_not_wait_for_a_heartbeat(results):
-    trials = sorted(results["first_call_trials_s"] + list(results["first_call_s"].values()))
-    assert len(trials) >= 10, results
-    median = trials[len(trials) // 2]
-    assert median < FIRST_CALL_MEDIAN_BOUND_S, f"median first call {median} s of new clients: {trials}"
+    trials = results["first_call_trials_s"] + list(results["first_call_s"].values())
+    assert len(trials) == FIRST_CALL_TRIALS + len(SERVICES), results
+    slow = [t for t in trials if t >= FIRST_CALL_BOUND_S]
+    assert not slow, f"{len(slow)} of {len(trials)} first calls took >= {FIRST_CALL_BOUND_S} s: {sorted(trials)}"
 
 
 def test_calls_once_discovered_answer_promptly(results):

@@ -37,7 +37,8 @@ NS = "/twohosts"
 ADDR_A, ADDR_B = "192.0.2.1/24", "192.0.2.2/24"
 MTU = 1500
 # Functional bounds, generous for a shared machine (rates are measured by measure_delivery.py).
-FIRST_CALL_MEDIAN_BOUND_S = 1.0
+# Every first call of a new client (target 1 s): one wait for Fast DDS's 3 s heartbeat fails.
+FIRST_CALL_BOUND_S = 2.5
 RATE_BOUND_HZ = 30.0
 
 pytestmark = pytest.mark.skipif("CLOTH_SIM_ROOT" not in os.environ, reason="source launch_scripts/env.sh first")
@@ -161,10 +162,10 @@ def test_parameter_and_control_services_answer_across_the_link(across_the_link):
     r = across_the_link
     assert r["errors"] == [], r
     assert r["parameters"] >= 60, r
-    trials = sorted(r["first_call_trials_s"] + list(r["first_call_s"].values()))
+    trials = r["first_call_trials_s"] + list(r["first_call_s"].values())
     assert len(trials) >= 10, r
-    median = trials[len(trials) // 2]
-    assert median < FIRST_CALL_MEDIAN_BOUND_S, f"median first call {median} s of new clients: {trials}"
+    slow = [t for t in trials if t >= FIRST_CALL_BOUND_S]
+    assert not slow, f"{len(slow)} of {len(trials)} first calls took >= {FIRST_CALL_BOUND_S} s: {sorted(trials)}"
 
 
 def test_a_reply_over_64_kb_crosses_a_1500_byte_mtu(across_the_link):
