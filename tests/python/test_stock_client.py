@@ -11,9 +11,9 @@ These fail without our rustdds patches (patches/rustdds/, README "Patched depend
   with a stray byte; Fast DDS drops it and list_parameters (62 names, ~1.6 KB) never answers;
 - 0003 + 0005: a client's first request, sent before the node has matched the client's writer,
   waited for Fast DDS's next HEARTBEAT (3 s): in 2 of 3 fresh clients without 0003, and in about 1
-  of 30 under load without 0005 (the on-match request for it was lost to Fast DDS's nack
-  suppression). Every first call of 37 new clients must answer within 2.5 s, so one heartbeat
-  wait fails the test (without 0005 it fails in about 3 runs of 4 on this shared machine);
+  in 70 first calls on this loaded machine without 0005 (the on-match request for it was lost to
+  Fast DDS's nack suppression). Every first call of 37 new clients must answer within 2.5 s, so
+  one heartbeat wait fails the test (it can, not must: without 0005 it failed 1 run in 4 here);
 - 0002: the default skirt's markers (147 KB) overflowed the 208 KB receive buffer: 13-24 Hz.
 Bounds are functional and generous (the machine is shared); the rates themselves are measured by
 tests/python/measure_delivery.py (README "Delivered rate to rclpy").
