@@ -174,6 +174,18 @@ fn bad_parameters_and_arguments_are_one_line_errors() {
         &["--ros-args", "-p", "cloth.mass:=-1.0"],
         "mass",
     );
+    // A fixed substep over FB Euler's bound (146 µs on the default skirt) is refused with the
+    // bound in the reason; an implicit integrator carries it.
+    let e = fails(
+        &input,
+        &dir,
+        &["--ros-args", "-p", "sim.dt:=0.001"],
+        "fb_euler's stability bound",
+    );
+    assert!(
+        e.contains("1.46") || e.contains("1.45") || e.contains("1.47"),
+        "{e}"
+    );
     for args in [
         vec![input.to_str().unwrap()],
         vec![input.to_str().unwrap(), "--out", "x.mcap", "--bogus"],

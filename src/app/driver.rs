@@ -104,6 +104,8 @@ pub struct Driver {
     topology_changed: bool,
     stats: DriverStats,
     last_reject: Option<RejectReason>,
+    /// Why the fixed `sim.dt` is unstable under the current parameters (warned once).
+    dt_problem: Option<String>,
 }
 
 fn check_rate(r: f64) -> Result<(), DriverError> {
@@ -134,6 +136,11 @@ impl Driver {
             topology_changed: true,
             stats: DriverStats::default(),
             last_reject: None,
+            dt_problem: None,
+        })
+        .map(|mut d| {
+            d.check_fixed_dt();
+            d
         })
     }
 
@@ -226,7 +233,25 @@ impl Driver {
         }
         self.filter.set_params(config.filter.clone())?;
         self.config = config;
+        self.check_fixed_dt();
         Ok(rebuild)
+    }
+
+    /// Why the fixed `sim.dt` cannot be carried under the current parameters, if it cannot
+    /// (a stiffness, mass or garment change after it was set).
+    pub fn fixed_dt_problem(&self) -> Option<&str> {
+        self.dt_problem.as_deref()
+    }
+
+    /// Warn once when the parameters in force make the fixed substep unstable.
+    fn check_fixed_dt(&mut self) {
+        let problem = crate::sim::stability::check_fixed_dt(&self.config.garment, &self.config.sim)
+            .err()
+            .map(|e| format!("the parameters in force make the fixed substep unstable: {e}"));
+        if let (Some(p), None) = (&problem, &self.dt_problem) {
+            log::warn!("{p}");
+        }
+        self.dt_problem = problem;
     }
 
     /// Feed one sample; every frame it completes is passed to `emit`. Returns the filter's verdict.

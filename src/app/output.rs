@@ -230,6 +230,17 @@ impl OutputBuilder {
                 level = DiagnosticStatus::WARN;
                 message = format!("{} non-finite states rolled back", st.non_finite_events);
             }
+            if let Some(p) = driver.fixed_dt_problem() {
+                values.push(KeyValue::new("fixed_dt_unstable", "true"));
+                level = DiagnosticStatus::WARN;
+                message = p.to_string();
+            }
+            if driver.config().sim.integrator == crate::sim::Integrator::FastImplicit {
+                let fs = sim.solver_stats();
+                values.push(KeyValue::new("solver_iterations", fs.iterations));
+                values.push(KeyValue::new("solver_factorizations", fs.factorizations));
+                values.push(KeyValue::new("solver_fallbacks", fs.fallbacks));
+            }
         } else {
             level = DiagnosticStatus::WARN;
             message = "waiting for a usable skeleton".into();

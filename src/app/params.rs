@@ -165,7 +165,8 @@ pub fn specs() -> Vec<ParameterSpec> {
             "integrator",
             sim.integrator.name(),
             "Time integrator: fb_euler (symplectic Euler, default), euler (explicit, the \
-             unstable baseline), rk4 (Runge-Kutta 4), implicit_euler (Baraff-Witkin)",
+             unstable baseline), rk4 (Runge-Kutta 4), implicit_euler (Baraff-Witkin), \
+             fast_implicit (local/global backward Euler, one substep per frame)",
         )
         .choices(&integrators),
         s(
@@ -177,7 +178,9 @@ pub fn specs() -> Vec<ParameterSpec> {
         s(
             "sim.dt",
             dec(sim.dt),
-            "Substep [s]; 0 = chosen each frame from the stability bound times sim.safety",
+            "Substep [s]; 0 = chosen each frame from the stability bound times sim.safety \
+             (fast_implicit: one per 1/60 s, up to 4 for fast limbs); a fixed value above an \
+             explicit integrator's bound is refused",
         )
         .float_range(0.0, 0.05, 0.0),
         s(
@@ -526,9 +529,22 @@ pub fn store() -> Result<ParameterStore, ParameterError> {
     Ok(ParameterStore::new(specs())?.with_validator(validate))
 }
 
-/// The store's validator: the proposed values as a whole must make a [`NodeConfig`].
-pub fn validate(values: &ParameterValues, _changed: &[&str]) -> Result<(), String> {
-    node_config(values).map(drop)
+/// The store's validator: the proposed values as a whole must make a [`NodeConfig`], and a
+/// fixed `sim.dt` being set (or an integrator being chosen for it) must be one the integrator
+/// can carry on this garment and material. A later change of stiffness, mass or garment that
+/// makes the fixed substep unstable is accepted; the driver warns and diagnostics say so.
+pub fn validate(values: &ParameterValues, changed: &[&str]) -> Result<(), String> {
+    let config = node_config(values)?;
+    if changed.iter().any(|c| *c == "sim.dt" || *c == "integrator") {
+        check_fixed_dt(&config.driver)?;
+    }
+    Ok(())
+}
+
+/// A fixed `sim.dt` the integrator cannot carry on this garment and material is refused, with
+/// the bound in the reason.
+pub fn check_fixed_dt(config: &DriverConfig) -> Result<(), String> {
+    crate::sim::stability::check_fixed_dt(&config.garment, &config.sim).map_err(|e| e.to_string())
 }
 
 fn f64_of(v: &ParameterValues, name: &str) -> Result<f64, String> {
@@ -964,6 +980,53 @@ mod tests {
         assert_eq!(c.driver.filter.min_confidence, 0.6);
         assert_eq!(c.demo.dancer.tempo_bpm, 100.0);
         assert_eq!(c.skeleton.source, SkeletonSource::Topic);
+    }
+
+    #[test]
+    fn a_fixed_dt_over_the_bound_is_refused_and_a_later_stiffening_warns() {
+        let mut s = store().unwrap();
+        // The default skirt's FB Euler bound is 146 µs.
+        let e = s.set("sim.dt", 0.001.into()).unwrap_err();
+        assert!(e.contains("fb_euler's stability bound 1.4"), "{e}");
+        assert_eq!(
+            s.values().f64("sim.dt"),
+            Some(0.0),
+            "a refused set changes nothing"
+        );
+        s.set("sim.dt", 1e-4.into()).unwrap();
+        // RK4's bound is longer (2.785 instead of 2), explicit Euler runs at FB Euler's.
+        s.set("sim.dt", 1.8e-4.into()).unwrap_err();
+        s.set_all(vec![
+            ("integrator".into(), "rk4".into()),
+            ("sim.dt".into(), 1.8e-4.into()),
+        ])
+        .unwrap();
+        // The implicit schemes carry any substep; leaving them with that substep is refused.
+        s.set_all(vec![
+            ("integrator".into(), "fast_implicit".into()),
+            ("sim.dt".into(), 0.02.into()),
+        ])
+        .unwrap();
+        s.set("integrator", "implicit_euler".into()).unwrap();
+        let e = s.set("integrator", "fb_euler".into()).unwrap_err();
+        assert!(e.contains("sim.dt = 0.02"), "{e}");
+        s.set_all(vec![
+            ("integrator".into(), "fb_euler".into()),
+            ("sim.dt".into(), 1e-4.into()),
+        ])
+        .unwrap();
+        let d = Driver::new(node_config(s.values()).unwrap().driver).unwrap();
+        assert_eq!(d.fixed_dt_problem(), None);
+        // Four times stiffer halves the bound: accepted (not a sim.dt change), but reported.
+        s.set("cloth.stretch_stiffness", 8000.0.into()).unwrap();
+        let d = Driver::new(node_config(s.values()).unwrap().driver).unwrap();
+        let p = d
+            .fixed_dt_problem()
+            .expect("the driver reports the unstable substep");
+        assert!(
+            p.contains("sim.dt = 0.0001") && p.contains("stability bound"),
+            "{p}"
+        );
     }
 
     #[test]

@@ -7,12 +7,14 @@
 //! - [`contact`]: particle–capsule distance, normal and the penalty force law;
 //! - [`params`]: all parameters, with units, defaults and validation;
 //! - [`stability`]: stability bounds and the automatic substep;
-//! - [`world`]: the [`Simulation`] and its integrators; [`implicit`]: backward Euler.
+//! - [`world`]: the [`Simulation`] and its integrators; [`implicit`]: backward Euler (Newton +
+//!   CG); [`fast_implicit`]: backward Euler by local/global iterations on a prefactored system.
 //!
 //! All state is `f32` ([`Real`]) in structure-of-arrays form; a step allocates nothing.
 
 pub mod body;
 pub mod contact;
+pub mod fast_implicit;
 pub mod garment;
 pub mod implicit;
 pub mod material;

@@ -17,15 +17,19 @@ pub enum Integrator {
     /// Backward Euler in the Baraff–Witkin form: one Newton step per substep, solved by
     /// conjugate gradients. Unconditionally stable, dissipative.
     ImplicitEuler,
+    /// Backward Euler by local/global iterations on a prefactored sparse system (Liu et al.
+    /// 2013, Chebyshev-accelerated): one substep per frame, contacts projected in the solve.
+    FastImplicit,
 }
 
 impl Integrator {
     /// All integrators.
-    pub const ALL: [Integrator; 4] = [
+    pub const ALL: [Integrator; 5] = [
         Integrator::Euler,
         Integrator::FbEuler,
         Integrator::Rk4,
         Integrator::ImplicitEuler,
+        Integrator::FastImplicit,
     ];
 
     /// Parameter name (`fb_euler`).
@@ -35,12 +39,18 @@ impl Integrator {
             Integrator::FbEuler => "fb_euler",
             Integrator::Rk4 => "rk4",
             Integrator::ImplicitEuler => "implicit_euler",
+            Integrator::FastImplicit => "fast_implicit",
         }
     }
 
     /// Parse a parameter value.
     pub fn from_name(s: &str) -> Option<Integrator> {
         Integrator::ALL.iter().copied().find(|i| i.name() == s)
+    }
+
+    /// True for the schemes that are stable at any substep.
+    pub const fn is_implicit(self) -> bool {
+        matches!(self, Integrator::ImplicitEuler | Integrator::FastImplicit)
     }
 
     /// Force evaluations per substep (for cost accounting).

@@ -11,7 +11,7 @@
 //! shear and bending: see `shared/notes/cloth.md`) and the tightest particle sets the bound. The
 //! exact `λmax` of the actual system is available by power iteration ([`lambda_max`]).
 
-use crate::sim::garment::Cloth;
+use crate::sim::garment::{Cloth, GarmentSpec};
 use crate::sim::params::{Integrator, SimParams};
 use crate::sim::springs::Springs;
 use crate::sim::Real;
@@ -53,7 +53,80 @@ impl Bound {
             }
             Integrator::Rk4 => self.dt_rk4,
             Integrator::ImplicitEuler => IMPLICIT_AUTO_DT.max(self.dt_fb_euler),
+            Integrator::FastImplicit => crate::sim::fast_implicit::AUTO_DT,
         }
+    }
+
+    /// The largest fixed substep `integrator` can carry, or `None` when any substep is stable
+    /// (the implicit schemes). Explicit Euler, unstable at any dt without damping, is allowed
+    /// up to the substep it runs at automatically (FB Euler's bound), as the paper's baseline.
+    pub fn fixed_dt_limit(&self, integrator: Integrator) -> Option<Real> {
+        if integrator.is_implicit() {
+            None
+        } else {
+            Some(self.dt_for(integrator))
+        }
+    }
+}
+
+/// A fixed substep the integrator cannot carry.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "sim.dt = {dt} s is above {integrator}'s stability bound {limit:.4e} s for this garment and \
+     material (the stiffest particle's ω·dt limit); set sim.dt ≤ {limit:.4e}, 0 (automatic), or \
+     an implicit integrator (fast_implicit, implicit_euler)"
+)]
+pub struct UnstableDt {
+    /// Integrator name.
+    pub integrator: &'static str,
+    /// The fixed substep, s.
+    pub dt: Real,
+    /// The largest stable substep, s.
+    pub limit: Real,
+}
+
+/// Check a fixed `sim.dt` against the bound of `integrator` on `cloth` with these masses.
+pub fn check_dt(bound: &Bound, p: &SimParams) -> Result<(), UnstableDt> {
+    if p.dt <= 0.0 {
+        return Ok(());
+    }
+    match bound.fixed_dt_limit(p.integrator) {
+        Some(limit) if p.dt > limit => Err(UnstableDt {
+            integrator: p.integrator.name(),
+            dt: p.dt,
+            limit,
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// The bound of a garment under parameters, as a [`Simulation`](crate::sim::Simulation) of it
+/// computes it (masses by area, no mass scaling). `None` for a garment that cannot be built.
+pub fn garment_bound(garment: &GarmentSpec, p: &SimParams) -> Option<Bound> {
+    let mut cloth = Cloth::build(garment).ok()?;
+    let total = cloth.total_area().max(1e-12);
+    let n = cloth.len();
+    let mut mass = vec![0.0; n];
+    let mut contact_damping = vec![0.0; n];
+    for i in 0..n {
+        let m = p.cloth.mass * cloth.area[i] / total;
+        mass[i] = if cloth.pinned[i] { 0.0 } else { m };
+        contact_damping[i] = 2.0 * p.collision.damping * (p.collision.stiffness * m).sqrt();
+    }
+    let c = &p.cloth;
+    cloth.springs.set_stiffness(
+        [c.stretch_stiffness, c.shear_stiffness, c.bend_stiffness],
+        c.damping,
+        &mass,
+    );
+    Some(per_particle_bound(&cloth, &mass, &contact_damping, p))
+}
+
+/// A fixed `sim.dt` of `p` that the garment cannot carry under its integrator.
+pub fn check_fixed_dt(garment: &GarmentSpec, p: &SimParams) -> Result<(), UnstableDt> {
+    match garment_bound(garment, p) {
+        Some(b) => check_dt(&b, p),
+        None => Ok(()),
     }
 }
 

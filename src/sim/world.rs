@@ -20,7 +20,7 @@ use crate::sim::params::{Integrator, ParamError, SimParams};
 use crate::sim::springs::{
     accumulate_list_forces, add_assign, family_forces_range, sub_assign, ForceView, StateView,
 };
-use crate::sim::{implicit, stability, Real};
+use crate::sim::{fast_implicit, implicit, stability, Real};
 use crate::skeleton::Pose;
 
 /// Particles per broad-phase tile (consecutive indices: neighbouring particles of a row).
@@ -197,7 +197,7 @@ pub struct Simulation {
     pub(crate) inv_mass: Vec<Real>,
     contact_damping: Vec<Real>,
     m_over_dt: Vec<Real>,
-    penetration: Vec<Real>,
+    pub(crate) penetration: Vec<Real>,
     pin_idx: Vec<usize>,
     pin_local: Vec<[Real; 3]>,
     pin_from: Vec<[Real; 3]>,
@@ -211,6 +211,7 @@ pub struct Simulation {
     tile_aabb: Vec<([Real; 3], [Real; 3])>,
     fam_scratch: Vec<[Vec<Real>; 3]>,
     pub(crate) implicit: implicit::Workspace,
+    pub(crate) fast: fast_implicit::FastImplicit,
     pose: Pose,
     target: Pose,
     time: f64,
@@ -305,6 +306,7 @@ impl Simulation {
             tile_aabb: vec![([0.0; 3], [0.0; 3]); n.div_ceil(TILE)],
             fam_scratch: Vec::new(),
             implicit: implicit::Workspace::new(n),
+            fast: fast_implicit::FastImplicit::default(),
             cloth,
             body,
             obstacles: Vec::new(),
@@ -496,6 +498,7 @@ impl Simulation {
             &self.params,
         );
         self.dt_stable = self.bound.dt_for(self.params.integrator) * self.params.safety;
+        self.prepare_fast_implicit();
         fill_capsules(
             &self.body,
             &self.obstacles,
@@ -503,6 +506,31 @@ impl Simulation {
             self.params.collision.radius_scale,
             &mut self.caps_next,
         );
+    }
+
+    /// The fast implicit solver's topology (built when the integrator is chosen or the capsule
+    /// count changes) and a refactorization on the next step. A failed analysis is kept in the
+    /// solver, which then falls back to `implicit_euler`.
+    fn prepare_fast_implicit(&mut self) {
+        if self.params.integrator != Integrator::FastImplicit {
+            return;
+        }
+        let nc = self.caps_next.len();
+        if !self.fast.is_built_for(self.cloth.len(), nc) {
+            self.fast.build_or_fail(&self.cloth, nc);
+        }
+        self.fast.invalidate();
+    }
+
+    /// The fixed `sim.dt` this simulation runs at when its integrator cannot carry it (a
+    /// stiffness, mass or garment change after the substep was set).
+    pub fn fixed_dt_problem(&self) -> Option<stability::UnstableDt> {
+        stability::check_dt(&self.bound, &self.params).err()
+    }
+
+    /// The fast implicit solver's counters.
+    pub fn solver_stats(&self) -> fast_implicit::SolverStats {
+        self.fast.stats
     }
 
     /// Put the cloth back on the body at `pose`: rest shape in the anchor frame, at rest, pushed
@@ -607,7 +635,14 @@ impl Simulation {
         self.penetration.iter_mut().for_each(|p| *p = 0.0);
 
         let dt = self.substep_dt() as f64;
-        let mut n = if frame_dt > 0.0 {
+        let mut n = if self.params.integrator == Integrator::FastImplicit && self.params.dt == 0.0 {
+            fast_implicit::substeps_for(
+                frame_dt,
+                &self.caps_prev,
+                &self.caps_next,
+                &self.cap_active,
+            )
+        } else if frame_dt > 0.0 {
             (frame_dt / dt).ceil() as usize
         } else {
             0
@@ -1029,6 +1064,12 @@ impl Simulation {
                 self.place_pins(t0, h, dtau);
                 implicit::step(self, h, time0 + h as f64);
                 self.place_pins(t1, h, dtau);
+            }
+            Integrator::FastImplicit => {
+                // Pins and capsules at the end of the substep: the solve is for that time.
+                self.place_capsules(t1, h, dtau);
+                self.place_pins(t1, h, dtau);
+                fast_implicit::step(self, h, time0 + h as f64);
             }
         }
     }

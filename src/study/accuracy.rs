@@ -184,6 +184,7 @@ pub fn sheet(
         // `MAX_IMPLICIT_SUBSTEPS` (its substep costs ~200× an explicit one here).
         let list = match integ {
             Integrator::ImplicitEuler => doubling(1, MAX_IMPLICIT_SUBSTEPS.min(n_bound)),
+            Integrator::FastImplicit => doubling(1, 16),
             _ => around_bound(n_bound, 8, MAX_EXPLICIT_SUBSTEPS),
         };
         for n in list {
@@ -349,6 +350,7 @@ pub fn skirt(runs: &mut Vec<Run>, log: &mut dyn FnMut(&str)) -> Result<Reference
         // Budget: backward Euler up to 16 substeps per frame, RK4 up to 2× below the bound.
         let list = match integ {
             Integrator::ImplicitEuler => doubling(1, 16),
+            Integrator::FastImplicit => doubling(1, 8),
             Integrator::Euler => around_bound(n_bound, 8, usize::MAX)[1..].to_vec(),
             Integrator::Rk4 => around_bound(n_bound, 2, usize::MAX),
             // (8× is the reference itself.)

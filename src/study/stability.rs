@@ -266,6 +266,7 @@ pub fn bounds(log: &mut dyn FnMut(&str)) -> Result<Vec<BoundRow>, StudyError> {
                 Integrator::Rk4,
                 Integrator::Euler,
                 Integrator::ImplicitEuler,
+                Integrator::FastImplicit,
             ],
         };
         for &integ in integrators {
@@ -276,11 +277,13 @@ pub fn bounds(log: &mut dyn FnMut(&str)) -> Result<Vec<BoundRow>, StudyError> {
                 (Integrator::FbEuler, _) => 2.0 / w,
                 (Integrator::Rk4, _) => 8f64.sqrt() / w,
                 (Integrator::Euler, _) => 0.0,
-                (Integrator::ImplicitEuler, _) => f64::INFINITY,
+                (Integrator::ImplicitEuler | Integrator::FastImplicit, _) => f64::INFINITY,
             };
             let measured = match integ {
                 Integrator::Euler => bisect(system, integ, 1e-3 / w, 4.0 / w)?,
-                Integrator::ImplicitEuler => bisect(system, integ, 1.0 / w, 0.05)?,
+                Integrator::ImplicitEuler | Integrator::FastImplicit => {
+                    bisect(system, integ, 1.0 / w, 0.05)?
+                }
                 _ => bisect(system, integ, 0.5 / w, 4.0 / w)?,
             };
             let rel = if theory > 0.0 && theory.is_finite() {

@@ -1,0 +1,562 @@
+//! `fast_implicit`: backward Euler for mass-spring cloth by the local/global method of Liu et
+//! al. 2013 ("Fast Simulation of Mass-Spring Systems", SIGGRAPH Asia), with Chebyshev
+//! acceleration (Wang 2015, "A Chebyshev Semi-Iterative Approach for Accelerating Projective and
+//! Position-based Dynamics").
+//!
+//! A step minimises `½‖x − y‖²_M / h² + Σ_s ½ k_s (|x_i − x_j| − L_s)²` (plus the dashpots and
+//! drag below), `y = x_n + h v_n + h² M⁻¹ f_ext`. Each spring's energy is written
+//! `min_{|d|=L} ½ k ‖x_i − x_j − d‖²`, so alternating
+//! - **local**: `d_s = L_s (x_i − x_j)/|x_i − x_j|` (closed form, per spring), and
+//! - **global**: `(M + h C + h D + h² L) x = M y + h C x_n + h D x_n + h² J d` (+ pinned terms),
+//!
+//! descends the energy monotonically. The matrix does not change between steps: it is factored
+//! once (faer's sparse Cholesky, AMD ordering) per parameter or substep change, and every
+//! iteration is one forward and back substitution with three right-hand sides.
+//!
+//! What is inside the solve:
+//! - **pins**: pinned particles are not unknowns; their end-of-step places enter the right-hand
+//!   side through their springs (a moving waist pulls the cloth within the same solve);
+//! - **drag** (`cloth.air_drag`, `C`) and **spring dashpots** (`cloth.damping`, `D`, isotropic:
+//!   the relative velocity of the two ends is damped in every direction, not only along the
+//!   spring, so the matrix stays constant) are implicit, in the matrix;
+//! - **gravity and wind** are external forces in `y`, wind at the end of the step;
+//! - **contacts** are hard: after every global step each particle near a capsule (candidates
+//!   found once per step) is projected out to the capsule's surface plus `collision.thickness`,
+//!   so the next local step sees the corrected shape; after the last iteration Coulomb friction
+//!   removes tangential slip relative to the moving capsule, up to `μ` times the last normal
+//!   correction (position-based friction, Macklin et al. 2014). The penalty stiffness
+//!   `collision.stiffness` is not used: contact is a constraint here.
+//!
+//! Backward Euler damps: a mode of angular frequency ω loses a factor `1/√(1+(ωh)²)` of its
+//! amplitude per step (measured and documented in benches/results/README.md).
+//!
+//! Deterministic (serial, fixed order), allocation-free in a step (buffers are sized when the
+//! topology or the capsule count changes), and it never panics: a factorization failure is a
+//! typed [`SolverError`] and the simulation falls back to `implicit_euler` for that substep.
+
+// Index loops over parallel SoA arrays read clearer than zipped iterators here.
+#![allow(clippy::needless_range_loop)]
+
+use faer::dyn_stack::{GlobalPodBuffer, PodStack, StackReq};
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRegularization, SymbolicCholesky,
+    SymbolicCholeskyRaw, SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Parallelism, Side};
+
+use crate::sim::contact::Capsule;
+use crate::sim::garment::Cloth;
+use crate::sim::params::SimParams;
+use crate::sim::Real;
+
+/// Substep when `sim.dt = 0`: one per 60 Hz frame.
+pub const AUTO_DT: Real = 1.0 / 60.0;
+/// Most substeps per frame the automatic choice takes for fast body motion.
+pub const MAX_MOTION_SUBSTEPS: usize = 4;
+/// Largest capsule travel per substep, as a fraction of its smaller radius, before the
+/// automatic choice splits the frame (a limb moving more than its radius per step could push
+/// the cloth out on the wrong side).
+pub const MOTION_FRACTION: Real = 1.0;
+/// Local/global iterations per substep (at most).
+pub const ITERATIONS: usize = 8;
+/// Stop iterating when no particle moved more than this in the last iteration, m.
+pub const TOLERANCE: Real = 2e-5;
+/// A substep whose last iteration still moved a particle further than this is not trusted and
+/// is redone by `implicit_euler`, m.
+pub const UNSETTLED: Real = 5e-3;
+/// Chebyshev spectral-radius estimate ρ (0 = no acceleration).
+pub const CHEBYSHEV_RHO: Real = 0.8;
+/// Plain iterations before Chebyshev starts.
+pub const CHEBYSHEV_DELAY: usize = 2;
+
+const NONE: u32 = u32::MAX;
+
+/// Why the solver could not be used.
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
+pub enum SolverError {
+    /// The system matrix is not positive definite (a free particle without mass).
+    #[error(
+        "fast_implicit: the system matrix is not positive definite (a free particle without mass?)"
+    )]
+    NotPositiveDefinite,
+    /// The sparse analysis failed (size overflow or out of memory).
+    #[error("fast_implicit: sparse Cholesky analysis failed: {0}")]
+    Analysis(String),
+}
+
+/// What the solver did, summed since the simulation was built.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolverStats {
+    /// Numeric factorizations.
+    pub factorizations: u64,
+    /// Local/global iterations.
+    pub iterations: u64,
+    /// Substeps solved.
+    pub solves: u64,
+    /// Substeps that fell back to `implicit_euler`.
+    pub fallbacks: u64,
+    /// Largest particle move in the last iteration of the last substep, m.
+    pub last_update: Real,
+    /// Particle–capsule candidate pairs in the last substep.
+    pub last_pairs: usize,
+}
+
+/// A candidate contact: particle `i` against capsule `c`, linearised at the start of the step
+/// as the half-space `n·x ≥ offset` (the capsule's tangent plane at the particle's nearest
+/// surface point, moved out by the skin). A plane cannot be crossed, so a large iteration
+/// step cannot carry a particle through to the far side of a thin limb.
+#[derive(Clone, Copy, Debug)]
+struct Pair {
+    i: u32,
+    c: u32,
+    n: [Real; 3],
+    offset: Real,
+    /// Axis parameter of the nearest point (friction: the capsule's velocity there).
+    s: Real,
+}
+
+/// The sparse factor and its workspace.
+struct Factor {
+    symbolic: SymbolicCholesky<u32>,
+    l_values: Vec<Real>,
+    stack: GlobalPodBuffer,
+    /// Fill-reducing ordering: position k of the factor is free slot `perm[k]`.
+    perm: Vec<u32>,
+    /// Right-hand side in factor order, x y z interleaved (padded to 4 for SIMD).
+    work: Vec<[Real; 4]>,
+}
+
+impl Factor {
+    /// Solve `L Lᵀ x = b` for the three coordinates at once, in place in `b` (free-slot order).
+    /// One pass over the factor serves all three: each index load feeds three multiply-adds.
+    fn solve3(&mut self, b: [&mut [Real]; 3]) {
+        let SymbolicCholeskyRaw::Simplicial(sym) = self.symbolic.raw() else {
+            return;
+        };
+        let (cp, ri, lv) = (sym.col_ptrs(), sym.row_indices(), &self.l_values[..]);
+        let w = &mut self.work[..];
+        let n = w.len();
+        for k in 0..n {
+            let f = self.perm[k] as usize;
+            w[k] = [b[0][f], b[1][f], b[2][f], 0.0];
+        }
+        // L y = b, column by column.
+        for j in 0..n {
+            let (s, e) = (cp[j] as usize, cp[j + 1] as usize);
+            let inv = 1.0 / lv[s];
+            let wj = [w[j][0] * inv, w[j][1] * inv, w[j][2] * inv, 0.0];
+            w[j] = wj;
+            for p in s + 1..e {
+                let (r, l) = (ri[p] as usize, lv[p]);
+                let t = &mut w[r];
+                for a in 0..4 {
+                    t[a] -= l * wj[a];
+                }
+            }
+        }
+        // Lᵀ x = y, columns in reverse.
+        for j in (0..n).rev() {
+            let (s, e) = (cp[j] as usize, cp[j + 1] as usize);
+            let mut acc = w[j];
+            for p in s + 1..e {
+                let (r, l) = (ri[p] as usize, lv[p]);
+                let t = w[r];
+                for a in 0..4 {
+                    acc[a] -= l * t[a];
+                }
+            }
+            let inv = 1.0 / lv[s];
+            w[j] = [acc[0] * inv, acc[1] * inv, acc[2] * inv, 0.0];
+        }
+        let [bx, by, bz] = b;
+        for k in 0..n {
+            let f = self.perm[k] as usize;
+            bx[f] = w[k][0];
+            by[f] = w[k][1];
+            bz[f] = w[k][2];
+        }
+    }
+}
+
+/// The fast implicit solver's topology, factor and buffers.
+#[derive(Default)]
+pub struct FastImplicit {
+    /// Free slot → particle.
+    free: Vec<u32>,
+    /// Particle → free slot (or NONE).
+    slot: Vec<u32>,
+    /// Springs (particle indices), rest length, stiffness and dashpot (k > 0 or c > 0 only).
+    si: Vec<u32>,
+    sj: Vec<u32>,
+    rest: Vec<Real>,
+    k: Vec<Real>,
+    c: Vec<Real>,
+    /// Lower-triangular CSC of the system over free slots.
+    col_ptr: Vec<u32>,
+    row_idx: Vec<u32>,
+    a_values: Vec<Real>,
+    diag_pos: Vec<u32>,
+    /// Value slot of each spring's off-diagonal entry (NONE unless both ends are free).
+    spring_pos: Vec<u32>,
+    factor: Option<Factor>,
+    /// Substep the factor was made for (0 = none); `dirty` forces a refactorization.
+    factored_h: Real,
+    dirty: bool,
+    failed: Option<SolverError>,
+    /// Per particle: start-of-step positions, iterate, previous iterate, the one before.
+    xn: [Vec<Real>; 3],
+    x: [Vec<Real>; 3],
+    prev: [Vec<Real>; 3],
+    prev2: [Vec<Real>; 3],
+    /// Last normal correction of each particle (friction budget), m.
+    push: Vec<Real>,
+    /// Contact normal per particle at the last projection.
+    normal: [Vec<Real>; 3],
+    /// Capsule index and axis parameter of each particle's last contact.
+    touch: Vec<(u32, Real)>,
+    /// Per free slot: the constant part of the right-hand side.
+    rhs0: [Vec<Real>; 3],
+    /// Per free slot: the right-hand side, then the solution.
+    rhs: [Vec<Real>; 3],
+    /// Candidate contacts of this step.
+    pairs: Vec<Pair>,
+    /// Counters.
+    pub stats: SolverStats,
+}
+
+fn v3(n: usize) -> [Vec<Real>; 3] {
+    [vec![0.0; n], vec![0.0; n], vec![0.0; n]]
+}
+
+impl FastImplicit {
+    /// Build topology, pattern and symbolic analysis for a cloth and a capsule count. Allocates;
+    /// call when the garment or the body changes.
+    pub fn build(&mut self, cloth: &Cloth, capsules: usize) -> Result<(), SolverError> {
+        let n = cloth.len();
+        self.slot = vec![NONE; n];
+        self.free.clear();
+        for i in 0..n {
+            if !cloth.pinned[i] {
+                self.slot[i] = self.free.len() as u32;
+                self.free.push(i as u32);
+            }
+        }
+        self.collect_springs(cloth);
+        self.build_pattern();
+        let nf = self.free.len();
+        for b in [
+            &mut self.xn,
+            &mut self.x,
+            &mut self.prev,
+            &mut self.prev2,
+            &mut self.normal,
+        ] {
+            *b = v3(n);
+        }
+        self.push = vec![0.0; n];
+        self.touch = vec![(NONE, 0.0); n];
+        self.rhs0 = v3(nf);
+        self.rhs = v3(nf);
+        self.pairs = Vec::with_capacity(n * capsules);
+        self.factor = None;
+        self.failed = None;
+        self.dirty = true;
+        self.factored_h = 0.0;
+        if nf > 0 {
+            self.factor = Some(self.analyse()?);
+        }
+        Ok(())
+    }
+
+    /// [`build`](Self::build), keeping a failure for the step to fall back on.
+    pub fn build_or_fail(&mut self, cloth: &Cloth, capsules: usize) {
+        if let Err(e) = self.build(cloth, capsules) {
+            self.factor = None;
+            self.failed = Some(e);
+        }
+    }
+
+    /// The error that stops the solver, if any (it then falls back to `implicit_euler`).
+    pub fn failure(&self) -> Option<&SolverError> {
+        self.failed.as_ref()
+    }
+
+    /// True once [`build`](Self::build) has run for a cloth of `n` particles.
+    pub fn is_built_for(&self, n: usize, capsules: usize) -> bool {
+        self.slot.len() == n && self.pairs.capacity() >= n * capsules && n > 0
+    }
+
+    /// Parameters or masses changed: refactor before the next step.
+    pub fn invalidate(&mut self) {
+        self.dirty = true;
+    }
+
+    fn collect_springs(&mut self, cloth: &Cloth) {
+        let (si, sj, rest) = (&mut self.si, &mut self.sj, &mut self.rest);
+        si.clear();
+        sj.clear();
+        rest.clear();
+        let sp = &cloth.springs;
+        for f in &sp.families {
+            for p in 0..f.len() {
+                if f.factor[p] > 0.0 {
+                    si.push(p as u32);
+                    sj.push((p + f.offset) as u32);
+                    rest.push(f.rest[p]);
+                }
+            }
+        }
+        for s in 0..sp.list.i.len() {
+            if sp.list.factor[s] > 0.0 {
+                si.push(sp.list.i[s]);
+                sj.push(sp.list.j[s]);
+                rest.push(sp.list.rest[s]);
+            }
+        }
+        self.k = vec![0.0; si.len()];
+        self.c = vec![0.0; si.len()];
+    }
+
+    /// Lower CSC pattern over free slots: the diagonal and one entry per free–free pair.
+    fn build_pattern(&mut self) {
+        let nf = self.free.len();
+        let mut cols: Vec<Vec<u32>> = (0..nf as u32).map(|c| vec![c]).collect();
+        for s in 0..self.si.len() {
+            let (a, b) = (
+                self.slot[self.si[s] as usize],
+                self.slot[self.sj[s] as usize],
+            );
+            if a != NONE && b != NONE && a != b {
+                let (lo, hi) = (a.min(b), a.max(b));
+                cols[lo as usize].push(hi);
+            }
+        }
+        self.col_ptr = Vec::with_capacity(nf + 1);
+        self.row_idx.clear();
+        self.col_ptr.push(0);
+        for col in &mut cols {
+            col.sort_unstable();
+            col.dedup();
+            self.row_idx.extend_from_slice(col);
+            self.col_ptr.push(self.row_idx.len() as u32);
+        }
+        self.a_values = vec![0.0; self.row_idx.len()];
+        self.diag_pos = (0..nf).map(|c| self.col_ptr[c]).collect();
+        let find = |lo: u32, hi: u32, col_ptr: &[u32], row_idx: &[u32]| -> u32 {
+            let (s, e) = (
+                col_ptr[lo as usize] as usize,
+                col_ptr[lo as usize + 1] as usize,
+            );
+            let k = row_idx[s..e]
+                .binary_search(&hi)
+                .expect("pattern holds every pair");
+            (s + k) as u32
+        };
+        self.spring_pos = (0..self.si.len())
+            .map(|s| {
+                let (a, b) = (
+                    self.slot[self.si[s] as usize],
+                    self.slot[self.sj[s] as usize],
+                );
+                if a != NONE && b != NONE && a != b {
+                    find(a.min(b), a.max(b), &self.col_ptr, &self.row_idx)
+                } else {
+                    NONE
+                }
+            })
+            .collect();
+    }
+
+    /// The pattern as faer's view (built sorted and in bounds by `build_pattern`).
+    fn pattern(&self) -> SymbolicSparseColMatRef<'_, u32> {
+        let nf = self.free.len();
+        SymbolicSparseColMatRef::new_checked(nf, nf, &self.col_ptr, None, &self.row_idx)
+    }
+
+    fn analyse(&self) -> Result<Factor, SolverError> {
+        let err = |e: &dyn std::fmt::Debug| SolverError::Analysis(format!("{e:?}"));
+        // Simplicial: its column-by-column factor is what `Factor::solve3` substitutes with
+        // the three coordinates interleaved (measured faster than faer's supernodal solve up to
+        // 16k particles, see benches/results/README.md).
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+            ..Default::default()
+        };
+        let symbolic = factorize_symbolic_cholesky(
+            self.pattern(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            params,
+        )
+        .map_err(|e| err(&e))?;
+        let req = StackReq::try_any_of([
+            symbolic
+                .factorize_numeric_llt_req::<Real>(Parallelism::None)
+                .map_err(|e| err(&e))?,
+            symbolic
+                .solve_in_place_req::<Real>(3)
+                .map_err(|e| err(&e))?,
+        ])
+        .map_err(|e| err(&e))?;
+        let l_values = vec![0.0; symbolic.len_values()];
+        let nf = self.free.len();
+        let (fwd, _) = symbolic
+            .perm()
+            .map(|p| p.arrays())
+            .ok_or_else(|| SolverError::Analysis("no fill-reducing ordering".into()))?;
+        let perm: Vec<u32> = fwd.to_vec();
+        let diagonal_first = match symbolic.raw() {
+            SymbolicCholeskyRaw::Simplicial(sym) => {
+                let (cp, ri) = (sym.col_ptrs(), sym.row_indices());
+                (0..nf).all(|j| cp[j] < cp[j + 1] && ri[cp[j] as usize] as usize == j)
+            }
+            SymbolicCholeskyRaw::Supernodal(_) => false,
+        };
+        if !diagonal_first {
+            return Err(SolverError::Analysis(
+                "the factor is not simplicial with the diagonal first".into(),
+            ));
+        }
+        Ok(Factor {
+            symbolic,
+            l_values,
+            stack: GlobalPodBuffer::try_new(req).map_err(|e| err(&e))?,
+            perm,
+            work: vec![[0.0; 4]; nf],
+        })
+    }
+
+    /// Matrix values for substep `h` and factorization (no allocation).
+    fn refactor(
+        &mut self,
+        cloth: &Cloth,
+        mass: &[Real],
+        p: &SimParams,
+        h: Real,
+    ) -> Result<(), SolverError> {
+        self.load_stiffness(cloth);
+        self.a_values.iter_mut().for_each(|v| *v = 0.0);
+        for (f, &i) in self.free.iter().enumerate() {
+            let i = i as usize;
+            self.a_values[self.diag_pos[f] as usize] =
+                mass[i] + h * p.cloth.air_drag * cloth.area[i];
+        }
+        for s in 0..self.si.len() {
+            let w = h * self.c[s] + h * h * self.k[s];
+            for end in [self.si[s], self.sj[s]] {
+                let f = self.slot[end as usize];
+                if f != NONE {
+                    self.a_values[self.diag_pos[f as usize] as usize] += w;
+                }
+            }
+            if self.spring_pos[s] != NONE {
+                self.a_values[self.spring_pos[s] as usize] -= w;
+            }
+        }
+        let nf = self.free.len();
+        let Some(fac) = self.factor.as_mut() else {
+            return Ok(());
+        };
+        let a = SparseColMatRef::<'_, u32, Real>::new(
+            SymbolicSparseColMatRef::new_checked(nf, nf, &self.col_ptr, None, &self.row_idx),
+            &self.a_values,
+        );
+        let stack = PodStack::new(&mut fac.stack);
+        fac.symbolic
+            .factorize_numeric_llt::<Real>(
+                &mut fac.l_values,
+                a,
+                Side::Lower,
+                LltRegularization::default(),
+                Parallelism::None,
+                stack,
+            )
+            .map_err(|_| SolverError::NotPositiveDefinite)?;
+        self.factored_h = h;
+        self.dirty = false;
+        self.stats.factorizations += 1;
+        Ok(())
+    }
+
+    /// Spring constants and dashpots of the current parameters, in solver order.
+    fn load_stiffness(&mut self, cloth: &Cloth) {
+        let sp = &cloth.springs;
+        let mut s = 0;
+        for f in &sp.families {
+            for p in 0..f.len() {
+                if f.factor[p] > 0.0 {
+                    self.k[s] = f.k[p];
+                    self.c[s] = f.c[p];
+                    s += 1;
+                }
+            }
+        }
+        for q in 0..sp.list.i.len() {
+            if sp.list.factor[q] > 0.0 {
+                self.k[s] = sp.list.k[q];
+                self.c[s] = sp.list.c[q];
+                s += 1;
+            }
+        }
+    }
+
+    /// Make sure the factor matches substep `h` and the parameters.
+    pub(crate) fn ensure_factor(
+        &mut self,
+        cloth: &Cloth,
+        mass: &[Real],
+        p: &SimParams,
+        h: Real,
+    ) -> Result<(), SolverError> {
+        if self.factor.is_none() {
+            let e = self.failed.clone();
+            return Err(e.unwrap_or_else(|| SolverError::Analysis("not built".into())));
+        }
+        if let Some(e) = &self.failed {
+            if !self.dirty {
+                return Err(e.clone());
+            }
+        }
+        if self.dirty || self.factored_h != h {
+            match self.refactor(cloth, mass, p, h) {
+                Ok(()) => self.failed = None,
+                Err(e) => {
+                    self.failed = Some(e.clone());
+                    self.dirty = false;
+                    return Err(e);
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Substeps the automatic choice takes for a frame: one per [`AUTO_DT`] of frame time, and
+/// more (at most [`MAX_MOTION_SUBSTEPS`]) when an active capsule travels further than
+/// [`MOTION_FRACTION`] of its radius in one substep.
+pub fn substeps_for(frame_dt: f64, prev: &[Capsule], next: &[Capsule], active: &[bool]) -> usize {
+    if frame_dt <= 0.0 {
+        return 0;
+    }
+    let by_time = ((frame_dt / AUTO_DT as f64) - 1e-3).ceil().max(1.0) as usize;
+    let mut by_motion = 1usize;
+    for c in 0..next.len().min(prev.len()) {
+        if !active.get(c).copied().unwrap_or(true) {
+            continue;
+        }
+        let (p, q) = (prev[c], next[c]);
+        let d = |u: [Real; 3], v: [Real; 3]| {
+            ((u[0] - v[0]).powi(2) + (u[1] - v[1]).powi(2) + (u[2] - v[2]).powi(2)).sqrt()
+        };
+        let travel = d(p.a, q.a).max(d(p.b, q.b));
+        let r = q.ra.min(q.rb).max(1e-3);
+        let need = (travel / (MOTION_FRACTION * r)).ceil() as usize;
+        by_motion = by_motion.max(need.min(MAX_MOTION_SUBSTEPS));
+    }
+    by_time.max(by_motion)
+}
+
+mod step;
+pub(crate) use step::step;
