@@ -27,8 +27,12 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// The counter is global: the tests of this file take turns.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn stepping_allocates_nothing_for_any_integrator() {
+    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for integrator in cloth_sim::sim::Integrator::ALL {
         let params = SimParams {
             integrator,
@@ -56,4 +60,45 @@ fn stepping_allocates_nothing_for_any_integrator() {
         );
         let _ = Integrator::FbEuler;
     }
+}
+
+#[test]
+fn fast_implicit_refactors_without_allocating() {
+    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // A changing frame length refactors the system matrix every frame (numeric only).
+    let params = SimParams {
+        integrator: Integrator::FastImplicit,
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(
+        &GarmentSpec::Skirt(SkirtSpec::default()),
+        BodyModel::default_adult(),
+        params,
+        &common::swaying(0.0),
+    )
+    .unwrap();
+    let mut t = 0.0;
+    let frames: Vec<f64> = (0..20)
+        .map(|k| if k % 2 == 0 { 1.0 / 60.0 } else { 1.0 / 50.0 })
+        .collect();
+    let poses: Vec<_> = frames
+        .iter()
+        .map(|d| {
+            t += d;
+            common::swaying(t)
+        })
+        .collect();
+    sim.step_frame(&poses[0], frames[0]).unwrap();
+    let f0 = sim.solver_stats().factorizations;
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for (p, d) in poses[1..].iter().zip(&frames[1..]) {
+        sim.step_frame(p, *d).unwrap();
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert_eq!(
+        sim.solver_stats().factorizations - f0,
+        19,
+        "one refactorization per frame"
+    );
+    assert_eq!(after - before, 0, "allocated {} times", after - before);
 }
