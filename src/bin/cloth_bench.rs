@@ -55,6 +55,25 @@ enum Command {
         #[arg(long, default_value = "benches/results")]
         out: PathBuf,
     },
+    /// The dancing skirt: milliseconds per 60 Hz frame against particle count for FB Euler and
+    /// fast_implicit (median and spread of repeats), solver counters, SVG plot.
+    Skirt {
+        /// Skirt sizes as COLUMNSxROWS.
+        #[arg(long, value_delimiter = ',', default_value = "48x20,64x32,96x40,128x64,128x128")]
+        sizes: Vec<String>,
+        /// Integrators.
+        #[arg(long, value_delimiter = ',', default_value = "fb_euler,fast_implicit")]
+        integrators: Vec<String>,
+        /// Simulated seconds per repeat (FB Euler runs are capped at 40 frames above 4k particles).
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+        /// Repeats per point.
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Output directory.
+        #[arg(long, default_value = "benches/results")]
+        out: PathBuf,
+    },
     /// Skirt scene: all capsules vs culled, broad phase on/off, fixed vs automatic substeps.
     Culling {
         /// Output directory.
@@ -125,6 +144,13 @@ fn run(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+        Command::Skirt {
+            sizes,
+            integrators,
+            seconds,
+            repeats,
+            out,
+        } => skirt_bench(&sizes, &integrators, seconds, repeats, &out),
         Command::Culling { out } => {
             let c0 = study::output::cpu_seconds();
             let text = study::culling::run(&out, &mut |m| eprintln!("{m}"))?;
@@ -205,5 +231,151 @@ fn throughput(
             integ.name()
         );
     }
+    Ok(())
+}
+
+/// One skirt measurement: CPU ms per frame of each repeat and the last run's counters.
+struct SkirtPoint {
+    integrator: String,
+    particles: usize,
+    frames: usize,
+    ms: Vec<f64>,
+    substeps_per_frame: f64,
+    iterations_per_substep: f64,
+    fallbacks: u64,
+    max_penetration: f64,
+    rollbacks: u64,
+}
+
+fn skirt_point(
+    columns: usize,
+    rows: usize,
+    integ: Integrator,
+    seconds: f64,
+    repeats: usize,
+) -> Result<SkirtPoint> {
+    use cloth_sim::sim::{BodyModel, GarmentSpec, SimParams, Simulation, SkirtSpec};
+    use cloth_sim::skeleton::demo::HulaDancer;
+    let dancer = HulaDancer::default();
+    let frame = 1.0 / 60.0;
+    let start = study::scenes::SKIRT_START;
+    let mut frames = (seconds / frame).round() as usize;
+    if integ == Integrator::FbEuler && columns * rows > 4096 {
+        frames = frames.min(40);
+    }
+    let poses: Vec<_> = (1..=frames)
+        .map(|f| dancer.pose_at(start + f as f64 * frame))
+        .collect();
+    let mut point = SkirtPoint {
+        integrator: integ.name().into(),
+        particles: columns * rows,
+        frames,
+        ms: vec![],
+        substeps_per_frame: 0.0,
+        iterations_per_substep: 0.0,
+        fallbacks: 0,
+        max_penetration: 0.0,
+        rollbacks: 0,
+    };
+    for _ in 0..repeats {
+        let spec = GarmentSpec::Skirt(SkirtSpec {
+            columns,
+            rows,
+            ..Default::default()
+        });
+        let params = SimParams {
+            integrator: integ,
+            ..Default::default()
+        };
+        let mut sim =
+            Simulation::new(&spec, BodyModel::default_adult(), params, &dancer.pose_at(start))?;
+        let mut pen: f64 = 0.0;
+        let c0 = study::output::cpu_seconds();
+        for p in &poses {
+            pen = pen.max(sim.step_frame(p, frame)?.max_penetration as f64);
+        }
+        let cpu = study::output::cpu_seconds() - c0;
+        point.ms.push(cpu * 1e3 / frames as f64);
+        let st = sim.stats();
+        let fs = sim.solver_stats();
+        point.substeps_per_frame = st.substeps as f64 / frames as f64;
+        point.iterations_per_substep = fs.iterations as f64 / fs.solves.max(1) as f64;
+        point.fallbacks = fs.fallbacks;
+        point.max_penetration = pen;
+        point.rollbacks = st.non_finite_events;
+    }
+    point.ms.sort_by(f64::total_cmp);
+    Ok(point)
+}
+
+fn skirt_bench(
+    sizes: &[String],
+    integrators: &[String],
+    seconds: f64,
+    repeats: usize,
+    out: &std::path::Path,
+) -> Result<()> {
+    let mut table = study::output::Table::new(&[
+        "integrator",
+        "particles",
+        "frames",
+        "ms/frame median",
+        "min",
+        "max",
+        "substeps/frame",
+        "iterations/substep",
+        "fallbacks",
+        "max penetration m",
+        "rollbacks",
+    ]);
+    let mut series: Vec<study::output::Series> = vec![];
+    for name in integrators {
+        let Some(integ) = Integrator::from_name(name) else {
+            bail!("--integrators {name}: not an integrator");
+        };
+        let mut pts = vec![];
+        for size in sizes {
+            let Some((c, r)) = size.split_once('x') else {
+                bail!("--sizes {size}: expected COLUMNSxROWS");
+            };
+            let (c, r): (usize, usize) = (c.parse()?, r.parse()?);
+            let p = skirt_point(c, r, integ, seconds, repeats.max(1))?;
+            let med = p.ms[p.ms.len() / 2];
+            eprintln!("{} {}: {med:.3} ms/frame", p.integrator, p.particles);
+            table.push(vec![
+                p.integrator.clone(),
+                p.particles.to_string(),
+                p.frames.to_string(),
+                format!("{med:.3}"),
+                format!("{:.3}", p.ms[0]),
+                format!("{:.3}", p.ms[p.ms.len() - 1]),
+                format!("{:.1}", p.substeps_per_frame),
+                format!("{:.2}", p.iterations_per_substep),
+                p.fallbacks.to_string(),
+                format!("{:.2e}", p.max_penetration),
+                p.rollbacks.to_string(),
+            ]);
+            pts.push((p.particles as f64, med));
+        }
+        series.push(study::output::Series {
+            name: name.clone(),
+            points: pts,
+            points_only: false,
+        });
+    }
+    series.push(study::output::Series {
+        name: "60 Hz real time (16.7 ms)".into(),
+        points: vec![(900.0, 1000.0 / 60.0), (17000.0, 1000.0 / 60.0)],
+        points_only: false,
+    });
+    study::output::write_text(&out.join("skirt_scaling.csv"), &table.csv())?;
+    study::output::plot_loglog(
+        &out.join("skirt_scaling.svg"),
+        "Dancing skirt: CPU ms per 60 Hz frame vs particles",
+        "particles",
+        "CPU ms per frame (median)",
+        &series,
+    )?;
+    print!("{}", table.markdown());
     Ok(())
 }
