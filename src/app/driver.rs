@@ -139,7 +139,9 @@ impl Driver {
             dt_problem: None,
         })
         .map(|mut d| {
-            d.check_fixed_dt();
+            // Recorded, not logged: start-up refuses such a substep, and the validator builds
+            // drivers to check proposals.
+            d.dt_problem = d.fixed_dt_check();
             d
         })
     }
@@ -243,11 +245,15 @@ impl Driver {
         self.dt_problem.as_deref()
     }
 
+    fn fixed_dt_check(&self) -> Option<String> {
+        crate::sim::stability::check_fixed_dt(&self.config.garment, &self.config.sim)
+            .err()
+            .map(|e| format!("the parameters in force make the fixed substep unstable: {e}"))
+    }
+
     /// Warn once when the parameters in force make the fixed substep unstable.
     fn check_fixed_dt(&mut self) {
-        let problem = crate::sim::stability::check_fixed_dt(&self.config.garment, &self.config.sim)
-            .err()
-            .map(|e| format!("the parameters in force make the fixed substep unstable: {e}"));
+        let problem = self.fixed_dt_check();
         if let (Some(p), None) = (&problem, &self.dt_problem) {
             log::warn!("{p}");
         }

@@ -59,7 +59,11 @@ enum Command {
     /// fast_implicit (median and spread of repeats), solver counters, SVG plot.
     Skirt {
         /// Skirt sizes as COLUMNSxROWS.
-        #[arg(long, value_delimiter = ',', default_value = "48x20,64x32,96x40,128x64,128x128")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "48x20,64x32,96x40,128x64,128x128"
+        )]
         sizes: Vec<String>,
         /// Integrators.
         #[arg(long, value_delimiter = ',', default_value = "fb_euler,fast_implicit")]
@@ -287,8 +291,12 @@ fn skirt_point(
             integrator: integ,
             ..Default::default()
         };
-        let mut sim =
-            Simulation::new(&spec, BodyModel::default_adult(), params, &dancer.pose_at(start))?;
+        let mut sim = Simulation::new(
+            &spec,
+            BodyModel::default_adult(),
+            params,
+            &dancer.pose_at(start),
+        )?;
         let mut pen: f64 = 0.0;
         let c0 = study::output::cpu_seconds();
         for p in &poses {
