@@ -117,6 +117,8 @@ pub struct Driver {
     fit_scale: Real,
     penetration: PenetrationStats,
     smoother: OneEuro,
+    /// Why the fixed `sim.dt` is unstable under the current parameters (warned once).
+    dt_problem: Option<String>,
 }
 
 /// A fitted scale this close to the current one (or to 1) keeps the body as it is: joint
@@ -197,7 +199,14 @@ impl Driver {
             fit_scale: 1.0,
             penetration: PenetrationStats::default(),
             smoother: OneEuro::new(config.smoothing.unwrap_or_default()),
+            dt_problem: None,
             config,
+        })
+        .map(|mut d| {
+            // Recorded, not logged: start-up refuses such a substep, and the validator builds
+            // drivers to check proposals.
+            d.dt_problem = d.fixed_dt_check();
+            d
         })
     }
 
@@ -302,7 +311,29 @@ impl Driver {
             self.smoother = OneEuro::new(config.smoothing.unwrap_or_default());
         }
         self.config = config;
+        self.check_fixed_dt();
         Ok(rebuild)
+    }
+
+    /// Why the fixed `sim.dt` cannot be carried under the current parameters, if it cannot
+    /// (a stiffness, mass or garment change after it was set).
+    pub fn fixed_dt_problem(&self) -> Option<&str> {
+        self.dt_problem.as_deref()
+    }
+
+    fn fixed_dt_check(&self) -> Option<String> {
+        crate::sim::stability::check_fixed_dt(&self.config.garment, &self.config.sim)
+            .err()
+            .map(|e| format!("the parameters in force make the fixed substep unstable: {e}"))
+    }
+
+    /// Warn once when the parameters in force make the fixed substep unstable.
+    fn check_fixed_dt(&mut self) {
+        let problem = self.fixed_dt_check();
+        if let (Some(p), None) = (&problem, &self.dt_problem) {
+            log::warn!("{p}");
+        }
+        self.dt_problem = problem;
     }
 
     /// Feed one sample; every frame it completes is passed to `emit`. Returns the filter's verdict.

@@ -10,12 +10,14 @@
 //! - [`params`]: all parameters, with units, defaults and validation;
 //! - [`self_contact`]: particle–particle contact between layers and leaves (spatial hash);
 //! - [`stability`]: stability bounds and the automatic substep;
-//! - [`world`]: the [`Simulation`] and its integrators; [`implicit`]: backward Euler.
+//! - [`world`]: the [`Simulation`] and its integrators; [`implicit`]: backward Euler (Newton +
+//!   CG); [`fast_implicit`]: backward Euler by local/global iterations on a prefactored system.
 //!
 //! All state is `f32` ([`Real`]) in structure-of-arrays form; a step allocates nothing.
 
 pub mod body;
 pub mod contact;
+pub mod fast_implicit;
 mod forces;
 pub mod garment;
 pub mod implicit;
