@@ -17,7 +17,6 @@ use cloth_sim::ros::dds::qos;
 use cloth_sim::ros::msgs::sensor_msgs::PointCloud2;
 use node_support::{next, NodeProcess, Peer};
 
-
 /// Local (address, port) of every UDP socket held by process `pid`.
 fn udp_sockets(pid: u32) -> Vec<(IpAddr, u16)> {
     let mut inodes = HashSet::new();

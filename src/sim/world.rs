@@ -16,10 +16,10 @@ use crate::sim::contact::{Capsule, CapsuleFrame, ContactLaw};
 use crate::sim::forces::{self, CapsuleSet};
 use crate::sim::garment::{Anchor, Cloth, GarmentError, GarmentSpec};
 use crate::sim::params::{Integrator, ParamError, SimParams};
+use crate::sim::self_contact::{SelfContact, SelfContactLaw};
 use crate::sim::simd::Isa;
 use crate::sim::springs::{SpringFamily, SpringList, StateView};
 use crate::sim::{fast_implicit, implicit, projection, stability, Real};
-use crate::sim::self_contact::{SelfContact, SelfContactLaw};
 use crate::skeleton::Pose;
 
 /// Particles per broad-phase tile (consecutive indices: neighbouring particles of a row).
