@@ -656,9 +656,13 @@ mod tests {
         let dancer = HulaDancer::default();
         feed(&mut d, &dancer, 60.0, 1.5);
         let pose = d.last_pose().unwrap().clone();
-        // The reference: a cloth built fresh on the same pose (as the first sample places it).
+        // The reference: a cloth built fresh on the same pose (as the first sample places it,
+        // with the garment and body fitted to the performer as the driver fits them).
         let cfg = d.config().clone();
-        let fresh = Simulation::new(&cfg.garment, cfg.body.clone(), cfg.sim, &pose).unwrap();
+        let scale = d.fit_scale();
+        let body = cfg.body.fitted(scale);
+        let garment = fitted_garment(&cfg, &body, &pose, scale);
+        let fresh = Simulation::new(&garment, body, cfg.sim, &pose).unwrap();
         let want = positions(&fresh);
         let far = |a: &[[f64; 3]]| {
             a.iter()
