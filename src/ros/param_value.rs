@@ -50,9 +50,6 @@ pub enum ValueError {
         /// Type of the offending element.
         other: &'static str,
     },
-    /// An empty array, whose element type cannot be known.
-    #[error("empty array: its element type cannot be told")]
-    EmptyArray,
     /// An array inside an array, or a map where a value was expected.
     #[error("{0} is not a parameter value")]
     Unsupported(&'static str),
@@ -98,12 +95,29 @@ fn scalar(v: &Value) -> Result<ParameterValue, ValueError> {
 }
 
 impl ParameterValue {
+    /// True for an array of any type with no element.
+    pub fn is_empty_array(&self) -> bool {
+        match self {
+            ParameterValue::ByteArray(a) => a.is_empty(),
+            ParameterValue::BoolArray(a) => a.is_empty(),
+            ParameterValue::IntegerArray(a) => a.is_empty(),
+            ParameterValue::DoubleArray(a) => a.is_empty(),
+            ParameterValue::StringArray(a) => a.is_empty(),
+            _ => false,
+        }
+    }
+
     /// Types a parsed YAML node as rcl does.
     pub fn from_yaml(v: &Value) -> Result<Self, ValueError> {
         let Value::Sequence(items) = v else {
             return scalar(v);
         };
-        let first = items.first().ok_or(ValueError::EmptyArray)?;
+        // `[]` (what `ros2 param dump` writes for an empty array) has no element type; it is
+        // typed as an empty string array here and takes the declared array type when set
+        // (`ParamSpec::check`).
+        let Some(first) = items.first() else {
+            return Ok(ParameterValue::StringArray(Vec::new()));
+        };
         let values = items.iter().map(scalar).collect::<Result<Vec<_>, _>>()?;
         let kind = |p: &ParameterValue| match p {
             ParameterValue::Bool(_) => Scalar::Bool,
@@ -308,7 +322,7 @@ mod tests {
                 other: "double"
             })
         );
-        assert_eq!(P::from_yaml_str("[]"), Err(ValueError::EmptyArray));
+        assert_eq!(P::from_yaml_str("[]"), Ok(P::StringArray(vec![])));
         assert_eq!(
             P::from_yaml_str("[[1]]"),
             Err(ValueError::Unsupported("a nested array"))

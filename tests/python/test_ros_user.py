@@ -26,7 +26,13 @@ pytestmark = pytest.mark.usefixtures("ros_env")
 
 
 def node_services(peer: Peer, name: str, ns: str) -> dict:
-    return dict(peer.node.get_service_names_and_types_by_node(name, ns))
+    """The node's services as rclpy's graph shows them ({} while the node is not discovered)."""
+    try:
+        return dict(peer.node.get_service_names_and_types_by_node(name, ns))
+    except Exception as e:  # rclpy's NodeNameNonExistentError, raised before discovery
+        if "nonexistent node" in str(e):
+            return {}
+        raise
 
 
 def test_service_names_follow_remaps():

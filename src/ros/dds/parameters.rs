@@ -424,6 +424,23 @@ impl ParameterSpec {
                     format!("parameter '{name}': an integer element has no exact double value")
                 })?)
             }
+            // An empty array carries no element type (`[]` in YAML): it is an empty array of
+            // whatever array type the parameter has.
+            (ParameterKind::BoolArray, v) if v.is_empty_array() => {
+                ParameterValue::BoolArray(vec![])
+            }
+            (ParameterKind::IntegerArray, v) if v.is_empty_array() => {
+                ParameterValue::IntegerArray(vec![])
+            }
+            (ParameterKind::DoubleArray, v) if v.is_empty_array() => {
+                ParameterValue::DoubleArray(vec![])
+            }
+            (ParameterKind::StringArray, v) if v.is_empty_array() => {
+                ParameterValue::StringArray(vec![])
+            }
+            (ParameterKind::ByteArray, v) if v.is_empty_array() => {
+                ParameterValue::ByteArray(vec![])
+            }
             (_, value) => value,
         };
         if value.kind() != self.kind {
@@ -1114,6 +1131,19 @@ mod tests {
 
     fn store() -> ParameterStore {
         ParameterStore::new(specs()).unwrap()
+    }
+
+    #[test]
+    fn an_empty_array_takes_the_declared_array_type() {
+        let gravity = ParameterSpec::new("sim.gravity", vec![0.0, 0.0, -9.81], "Gravity");
+        let empty = ParameterValue::from_yaml_str("[]").unwrap();
+        assert_eq!(
+            gravity.check(empty.clone()),
+            Ok(ParameterValue::DoubleArray(vec![]))
+        );
+        // Only an array parameter takes it.
+        let rate = ParameterSpec::new("sim.rate_hz", 60.0, "Rate");
+        assert!(rate.check(empty).is_err());
     }
 
     #[test]
