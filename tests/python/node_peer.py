@@ -51,7 +51,7 @@ def wait_for(pred, timeout: float, what: str, poll: float = 0.02):
         if v:
             return v
         if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {timeout:.1f} s waiting for {what}")
+            pytest.fail(f"timed out after {timeout:.1f} s waiting for {what() if callable(what) else what}")
         time.sleep(poll)
 
 
@@ -110,10 +110,10 @@ class NodeProc:
 class Peer:
     """One rclpy context in the module's domain, its executor spinning in a thread."""
 
-    def __init__(self):
+    def __init__(self, dom: int | None = None, name: str | None = None):
         self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=domain())
-        self.node = rclpy.create_node(f"pytest_peer_p{os.getpid()}", context=self.ctx)
+        rclpy.init(context=self.ctx, domain_id=domain() if dom is None else dom)
+        self.node = rclpy.create_node(name or f"pytest_peer_p{os.getpid()}", context=self.ctx)
         # One thread: every callback here only appends to a deque, and a Python thread pool costs
         # more per message than the callbacks themselves (it made 60 Hz arrive as 10-28 Hz).
         self.executor = SingleThreadedExecutor(context=self.ctx)

@@ -16,6 +16,9 @@ from pathlib import Path
 
 import pytest
 
+import node_peer
+from node_peer import wait_for  # noqa: F401 (re-exported for the test modules)
+
 REPO = Path(__file__).resolve().parents[2]
 NODE = Path(os.environ.get("CLOTH_NODE", REPO / "target" / "release" / "cloth_node"))
 READY_TIMEOUT = 20.0
@@ -26,18 +29,6 @@ def domain(_test: int = 0) -> int:
     module (tests/python/domains.py) and sets ROS_DOMAIN_ID meanwhile; tests of one module run
     one after another, each with its own node and peer."""
     return int(os.environ["ROS_DOMAIN_ID"])
-
-
-def wait_for(pred, timeout: float, what: str, poll: float = 0.02):
-    """pred()'s first truthy value within timeout seconds, else a failure naming what was awaited."""
-    deadline = time.monotonic() + timeout
-    while True:
-        v = pred()
-        if v:
-            return v
-        if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {timeout:.1f} s waiting for {what() if callable(what) else what}")
-        time.sleep(poll)
 
 
 def loopback_env(dom: int) -> dict[str, str]:
@@ -94,47 +85,12 @@ class NodeProc:
             self.proc.wait(timeout=5)
 
 
-class Peer:
-    """One rclpy context in domain `dom`, its executor spinning in a thread."""
+class Peer(node_peer.Peer):
+    """node_peer's rclpy peer (one context, its executor in a thread, retried service calls), in
+    domain `dom`, with the parameter helper these tests share."""
 
     def __init__(self, dom: int, name: str = "pytest_peer"):
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=dom)
-        self.node = rclpy.create_node(name, context=self.ctx)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
-        self.clients = {}
-
-    def close(self):
-        import rclpy
-
-        self.executor.shutdown(timeout_sec=2)
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.ctx)
-
-    def call(self, srv_type, name: str, request, timeout: float = 10.0):
-        """The response of one service call, retried until timeout (discovery can lose early requests)."""
-        key = (srv_type, name)
-        if key not in self.clients:
-            self.clients[key] = self.node.create_client(srv_type, name)
-        client = self.clients[key]
-        deadline = time.monotonic() + timeout
-        if not client.wait_for_service(timeout_sec=timeout):
-            pytest.fail(f"service {name} ({srv_type.__name__}) not available after {timeout} s")
-        while time.monotonic() < deadline:
-            done = threading.Event()
-            fut = client.call_async(request)
-            fut.add_done_callback(lambda _f: done.set())
-            if done.wait(min(2.0, max(0.1, deadline - time.monotonic()))) and fut.result() is not None:
-                return fut.result()
-            client.remove_pending_request(fut)
-        pytest.fail(f"service {name} did not answer within {timeout} s")
+        super().__init__(dom, name)
 
     def all_parameters(self, node_fqn: str) -> dict:
         """Every parameter of node_fqn as name -> Python value (list_parameters, then get_parameters)."""
