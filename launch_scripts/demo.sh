@@ -11,7 +11,8 @@
 # domain so the demo does not meet other ROS graphs), CLOTH_SIM_NS (node namespace, default
 # /demo). The node is stopped (SIGINT) when the visualiser exits or on Ctrl-C.
 set -euo pipefail
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+ROOT="$CLOTH_SIM_ROOT"
 cd "$ROOT"
 
 VIS_ARGS=()
@@ -24,40 +25,16 @@ while [[ $# -gt 0 ]]; do
     esac
 done
 
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-73}"
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_LOCALHOST_ONLY=1
+cs_loopback 73
 NS="${CLOTH_SIM_NS:-/demo}"
-NODE="$ROOT/target/release/cloth_node"
-
-# Build when the binary is missing or any source is newer than it.
-if [[ ! -x "$NODE" ]] || [[ -n "$(find src msg patches Cargo.toml Cargo.lock -newer "$NODE" -print -quit 2>/dev/null)" ]]; then
-    echo "[demo] building cloth_node (launch_scripts/build.sh: patched rustdds)"
-    bash "$ROOT/launch_scripts/build.sh"
-fi
-if [[ ! -x "$ROOT/.venv/bin/python" || ! -f "$ROOT/build/python_interfaces/interfaces.stamp" ]]; then
-    echo "[demo] setting up the Python side (launch_scripts/setup_python.sh)"
-    bash "$ROOT/launch_scripts/setup_python.sh"
-fi
-# shellcheck source=env.sh
-source "$ROOT/launch_scripts/env.sh"
-
-NODE_PID=""
-cleanup() {
-    if [[ -n "$NODE_PID" ]] && kill -0 "$NODE_PID" 2>/dev/null; then
-        kill -INT "$NODE_PID" 2>/dev/null || true
-        for _ in $(seq 1 30); do kill -0 "$NODE_PID" 2>/dev/null || break; sleep 0.1; done
-        kill -KILL "$NODE_PID" 2>/dev/null || true
-    fi
-}
-trap cleanup EXIT
-trap 'exit 130' INT TERM
+cs_ensure_node
+cs_python_env
+cs_node_trap
 
 echo "[demo] cloth_node in $NS on ROS_DOMAIN_ID=$ROS_DOMAIN_ID (loopback only)"
-"$NODE" --ros-args -r "__ns:=$NS" --params-file "$ROOT/config/cloth_sim.demo.yaml" "${NODE_ARGS[@]}" &
-NODE_PID=$!
+cs_node_start -r "__ns:=$NS" --params-file "$ROOT/config/cloth_sim.demo.yaml" "${NODE_ARGS[@]}"
 sleep 0.5
-kill -0 "$NODE_PID" 2>/dev/null || { wait "$NODE_PID" || true; echo "[demo] cloth_node did not start" >&2; exit 1; }
+kill -0 "$CS_NODE_PID" 2>/dev/null || { wait "$CS_NODE_PID" || true; echo "[demo] cloth_node did not start" >&2; exit 1; }
 
 echo "[demo] visualiser (close the window or Ctrl-C to stop)"
 # The demo prefixes its /tf frames with the namespace (demo/pelvis), so two dancers do not clash.

@@ -8,37 +8,22 @@
 # OUT_DIR/ti_leaf.png. `--costumes-only` makes only those.
 # Environment: ROS_DOMAIN_ID (default 74); DDS stays on loopback.
 set -euo pipefail
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+ROOT="$CLOTH_SIM_ROOT"
 cd "$ROOT"
 COSTUMES_ONLY=0
 if [[ "${1:-}" == "--costumes-only" ]]; then COSTUMES_ONLY=1; shift; fi
 OUT="${1:-$ROOT/launch_scripts/pictures}"
 mkdir -p "$OUT"
 
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-74}"
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_LOCALHOST_ONLY=1
+cs_loopback 74
 export MPLBACKEND=Agg
 NS=/pictures
-NODE="$ROOT/target/release/cloth_node"
-
-if [[ ! -x "$NODE" ]] || [[ -n "$(find src msg patches Cargo.toml Cargo.lock -newer "$NODE" -print -quit 2>/dev/null)" ]]; then
-    bash "$ROOT/launch_scripts/build.sh"
-fi
+cs_ensure_node
 bash "$ROOT/launch_scripts/setup_python.sh" >/dev/null
-# shellcheck source=env.sh
-source "$ROOT/launch_scripts/env.sh"
-
-NODE_PID=""
-cleanup() {
-    if [[ -n "$NODE_PID" ]] && kill -0 "$NODE_PID" 2>/dev/null; then
-        kill -INT "$NODE_PID" 2>/dev/null || true
-        for _ in $(seq 1 30); do kill -0 "$NODE_PID" 2>/dev/null || break; sleep 0.1; done
-        kill -KILL "$NODE_PID" 2>/dev/null || true
-    fi
-}
-trap cleanup EXIT
-trap 'exit 130' INT TERM
+cs_python_env
+cs_node_trap
+CS_NODE_LOG=/dev/null
 
 # A view framed on the dancer; the same for every picture.
 VIEW=(--ns "$NS" --joint-prefix "${NS#/}/" --bounds=-0.55,0.55,-0.55,0.55,0.0,1.65 --elev 10 --azim -65)
@@ -46,12 +31,10 @@ VIEW=(--ns "$NS" --joint-prefix "${NS#/}/" --bounds=-0.55,0.55,-0.55,0.55,0.0,1.
 # costume NAME PARAMS...: a snapshot of the node in one garment after 3 s of dance.
 costume() {
     local name="$1"; shift
-    "$NODE" --ros-args -r "__ns:=$NS" --params-file "$ROOT/config/cloth_sim.demo.yaml" "$@" 2>/dev/null &
-    NODE_PID=$!
+    cs_node_start -r "__ns:=$NS" --params-file "$ROOT/config/cloth_sim.demo.yaml" "$@"
     "$CLOTH_SIM_PYTHON" launch_scripts/visualise.py "${VIEW[@]}" --snapshot "$OUT/$name.png" --frames 180 \
         --width 480 --height 480 --timeout 60
-    cleanup
-    NODE_PID=""
+    cs_node_stop
 }
 if (( COSTUMES_ONLY )); then
     costume pau -p garment.type:=pau -p cloth.material:=cotton
@@ -59,8 +42,7 @@ if (( COSTUMES_ONLY )); then
     exit 0
 fi
 
-"$NODE" --ros-args -r "__ns:=$NS" --params-file "$ROOT/config/cloth_sim.demo.yaml" 2>/dev/null &
-NODE_PID=$!
+cs_node_start -r "__ns:=$NS" --params-file "$ROOT/config/cloth_sim.demo.yaml"
 # The first seconds: the skirt falls from its rest shape onto the hips; let the dance get going.
 "$CLOTH_SIM_PYTHON" launch_scripts/visualise.py "${VIEW[@]}" --snapshot "$OUT/skirt.png" --frames 240 \
     --width 640 --height 640 --timeout 30
@@ -74,7 +56,6 @@ if (( total > 1048576 )); then
     echo "make_pictures: the pictures are larger than 1 MB together; use a smaller --width/--fps" >&2
     exit 1
 fi
-cleanup
-NODE_PID=""
+cs_node_stop
 costume pau -p garment.type:=pau -p cloth.material:=cotton
 costume ti_leaf -p garment.type:=ti_leaf -p cloth.material:=cotton

@@ -4,11 +4,10 @@
 # ROS layer, node and replay against real peers), then the rclpy/pytest suite. DDS stays on loopback.
 # Usage: bash launch_scripts/run_tests.sh   (ROS_DOMAIN_ID, default 77, is the first of the CLOTH_SIM_DOMAIN_COUNT=16 domains the tests lease one each)
 set -euo pipefail
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+ROOT="$CLOTH_SIM_ROOT"
 cd "$ROOT"
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_LOCALHOST_ONLY=1
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-77}"
+cs_loopback 77
 
 step() { printf '\n== %s\n' "$*"; }
 

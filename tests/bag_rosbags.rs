@@ -9,28 +9,12 @@ mod support;
 
 use std::fs;
 use std::path::Path;
-use std::process::Command;
 
 use cloth_sim::bag::{
     cdr, BagReader, BagWriter, Compression, QosProfile, StorageKind, TopicSpec, WriterOptions,
 };
 use serde::{Deserialize, Serialize};
-use support::{python, root, scratch};
-
-fn run_json(py: &Path, script: &str, arg: &Path) -> serde_json::Value {
-    let out = Command::new(py)
-        .arg(root().join("tests/python").join(script))
-        .arg(arg)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{script} {} failed:\n{}",
-        arg.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
+use support::{python, python_json as run_json, root, scratch};
 
 // Wire mirrors of the few message types used here (field order is the .msg order).
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]

@@ -51,24 +51,7 @@ fn parameters_are_listed_described_refused_and_applied_live() {
             depth: 0,
         },
     );
-    for name in [
-        "integrator",
-        "sim.rate_hz",
-        "sim.dt",
-        "cloth.stretch_stiffness",
-        "cloth.shear_stiffness",
-        "cloth.bend_stiffness",
-        "cloth.mass",
-        "cloth.damping",
-        "collision.stiffness",
-        "collision.damping",
-        "collision.friction",
-        "skeleton.source",
-        "skeleton.fixed_frame",
-        "skeleton.frame_prefix",
-        "skeleton.frame_suffix",
-        "skeleton.preset",
-    ] {
+    for name in cloth_sim::app::params::INTERFACE_PARAMETERS {
         assert!(
             listed.result.names.iter().any(|n| n == name),
             "{name} not listed"

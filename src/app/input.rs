@@ -325,32 +325,13 @@ pub fn skeleton_sample(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros::msgs::geometry_msgs::{Point, Transform, TransformStamped, Vector3};
+    use crate::ros::msgs::geometry_msgs::{Point, TransformStamped};
     use crate::ros::msgs::std_msgs::Header;
     use crate::skeleton::demo::HulaDancer;
     use crate::skeleton::Joint;
 
     fn tf(parent: &str, child: &str, ns: i64, xyz: [f64; 3]) -> TransformStamped {
-        TransformStamped {
-            header: Header {
-                stamp: Time::from_nanos(ns),
-                frame_id: parent.into(),
-            },
-            child_frame_id: child.into(),
-            transform: Transform {
-                translation: Vector3 {
-                    x: xyz[0],
-                    y: xyz[1],
-                    z: xyz[2],
-                },
-                rotation: crate::ros::msgs::geometry_msgs::Quaternion {
-                    x: 0.0,
-                    y: 0.0,
-                    z: 0.0,
-                    w: 1.0,
-                },
-            },
-        }
+        TransformStamped::translation(parent, child, Time::from_nanos(ns), xyz)
     }
 
     fn dancer_tf(t: f64, ns: i64) -> TFMessage {

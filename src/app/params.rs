@@ -30,6 +30,26 @@ use crate::skeleton::demo::{HulaDancer, HulaDancerParams};
 use crate::skeleton::filter::FilterParams;
 use crate::skeleton::naming::{FrameNaming, NamingError, Preset};
 
+/// The parameters INTERFACE.md promises every user and test (a subset of [`specs`]).
+pub const INTERFACE_PARAMETERS: [&str; 16] = [
+    "integrator",
+    "sim.rate_hz",
+    "sim.dt",
+    "cloth.stretch_stiffness",
+    "cloth.shear_stiffness",
+    "cloth.bend_stiffness",
+    "cloth.mass",
+    "cloth.damping",
+    "collision.stiffness",
+    "collision.damping",
+    "collision.friction",
+    "skeleton.source",
+    "skeleton.fixed_frame",
+    "skeleton.frame_prefix",
+    "skeleton.frame_suffix",
+    "skeleton.preset",
+];
+
 /// Value of `cloth.material` that applies no preset.
 pub const CUSTOM_MATERIAL: &str = "custom";
 
@@ -155,7 +175,48 @@ const DEMO_NAMES: [(&str, &str); 11] = [
 ];
 
 /// Every declared parameter of the node, defaults from the engine's own defaults.
+/// What a row of [`specs`] allows besides its type.
+enum Allowed<'a> {
+    /// Any value of the type.
+    Any,
+    /// A double in `[from, to]`, continuous.
+    Floats(f64, f64),
+    /// A double in `[from, to]` with a further constraint in words.
+    FloatsAnd(f64, f64, &'a str),
+    /// An integer in `[from, to]`.
+    Ints(i64, i64),
+    /// One of these strings.
+    OneOf(&'a [&'a str]),
+    /// A constraint in words only (checked in [`node_config`]).
+    Said(&'a str),
+    /// Any value, set at start-up only (not over the services).
+    StartUpOnly,
+}
+
+/// One row of the table: the spec of `name`.
+fn row(
+    name: &str,
+    default: impl Into<ParameterValue>,
+    allowed: Allowed,
+    description: &str,
+) -> ParameterSpec {
+    let spec = ParameterSpec::new(name, default, description);
+    match allowed {
+        Allowed::Any => spec,
+        Allowed::Floats(from, to) => spec.float_range(from, to, 0.0),
+        Allowed::FloatsAnd(from, to, text) => spec.float_range(from, to, 0.0).constraints(text),
+        Allowed::Ints(from, to) => spec.integer_range(from, to, 1),
+        Allowed::OneOf(choices) => spec.choices(choices),
+        Allowed::Said(text) => spec.constraints(text),
+        Allowed::StartUpOnly => spec.read_only(),
+    }
+}
+
+/// Every declared parameter of the node, defaults from the engine's own defaults: one row a
+/// parameter (name, default, what is allowed, description with the unit).
+#[rustfmt::skip]
 pub fn specs() -> Vec<ParameterSpec> {
+    use Allowed::*;
     let sim = SimParams::default();
     let cloth = ClothParams::default();
     let col = CollisionParams::default();
@@ -172,490 +233,201 @@ pub fn specs() -> Vec<ParameterSpec> {
     materials.extend(Material::names());
     let presets: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
     let sources: Vec<&str> = SkeletonSource::ALL.iter().map(|s| s.name()).collect();
-    fn s(name: &str, default: impl Into<ParameterValue>, description: &str) -> ParameterSpec {
-        ParameterSpec::new(name, default, description)
-    }
     vec![
         // Time integration.
-        s(
-            "integrator",
-            sim.integrator.name(),
-            "Time integrator: fb_euler (symplectic Euler, default), euler (explicit, the \
-             unstable baseline), rk4 (Runge-Kutta 4), implicit_euler (Baraff-Witkin), \
-             fast_implicit (local/global backward Euler, one substep per frame)",
-        )
-        .choices(&integrators),
-        s(
-            "sim.rate_hz",
-            driver.rate_hz,
-            "Frames simulated and published per second of skeleton time [Hz]",
-        )
-        .float_range(1.0, 1000.0, 0.0),
-        s(
-            "sim.dt",
-            dec(sim.dt),
+        row("integrator", sim.integrator.name(), OneOf(&integrators),
+            "Time integrator: fb_euler (symplectic Euler, default), euler (explicit, the unstable \
+             baseline), rk4 (Runge-Kutta 4), implicit_euler (Baraff-Witkin), fast_implicit \
+             (local/global backward Euler, one substep per frame)"),
+        row("sim.rate_hz", driver.rate_hz, Floats(1.0, 1000.0),
+            "Frames simulated and published per second of skeleton time [Hz]"),
+        row("sim.dt", dec(sim.dt), Floats(0.0, 0.05),
             "Substep [s]; 0 = chosen each frame from the stability bound times sim.safety \
              (fast_implicit: one per 1/60 s, up to 4 for fast limbs); a fixed value above an \
-             explicit integrator's bound is refused",
-        )
-        .float_range(0.0, 0.05, 0.0),
-        s(
-            "sim.safety",
-            dec(sim.safety),
-            "Fraction of the stability bound used when sim.dt = 0 (0, 1]",
-        )
-        .float_range(0.0, 1.0, 0.0)
-        .constraints("greater than 0"),
-        s(
-            "sim.max_substeps",
-            sim.max_substeps as i64,
-            "Largest number of substeps in one frame (a guard for huge frame gaps)",
-        )
-        .integer_range(1, 100_000, 1),
-        s(
-            "sim.gravity",
-            sim.gravity.iter().map(|&g| dec(g)).collect::<Vec<f64>>(),
-            "Gravity (x, y, z) in skeleton.fixed_frame [m/s^2]",
-        )
-        .constraints("three components, each in [-100, 100]"),
-        s(
-            "sim.threads",
-            sim.threads as i64,
+             explicit integrator's bound is refused"),
+        row("sim.safety", dec(sim.safety), FloatsAnd(0.0, 1.0, "greater than 0"),
+            "Fraction of the stability bound used when sim.dt = 0 (0, 1]"),
+        row("sim.max_substeps", sim.max_substeps as i64, Ints(1, 100_000),
+            "Largest number of substeps in one frame (a guard for huge frame gaps)"),
+        row("sim.gravity", sim.gravity.iter().map(|&g| dec(g)).collect::<Vec<f64>>(),
+            Said("three components, each in [-100, 100]"),
+            "Gravity (x, y, z) in skeleton.fixed_frame [m/s^2]"),
+        row("sim.threads", sim.threads as i64, Ints(0, 64),
             "Most worker threads of the force evaluation (0 = from the particle count, 1 = none; \
-             each thread gets at least 4096 particles; results are bit-identical for every count)",
-        )
-        .integer_range(0, 64, 1),
-        s(
-            "sim.cull_capsules",
-            sim.cull_capsules,
-            "Leave out body capsules that cannot reach the garment this frame (speed only)",
-        ),
-        s(
-            "sim.broad_phase",
-            sim.broad_phase,
-            "Test particle-capsule pairs only where their bounding boxes meet (speed only)",
-        ),
+             each thread gets at least 4096 particles; results are bit-identical for every count)"),
+        row("sim.cull_capsules", sim.cull_capsules, Any,
+            "Leave out body capsules that cannot reach the garment this frame (speed only)"),
+        row("sim.broad_phase", sim.broad_phase, Any,
+            "Test particle-capsule pairs only where their bounding boxes meet (speed only)"),
         // Cloth.
-        s(
-            "cloth.material",
-            CUSTOM_MATERIAL,
+        row("cloth.material", CUSTOM_MATERIAL, OneOf(&materials),
             "Fabric preset: setting it writes the fabric's stretch, shear and bend stiffness and \
-             its mass for the garment's area into cloth.*; custom = keep cloth.* as they are",
-        )
-        .choices(&materials),
-        s(
-            "cloth.stretch_stiffness",
-            dec(cloth.stretch_stiffness),
-            "Tensile stiffness per unit width [N/m] (warp and weft springs)",
-        )
-        .float_range(0.0, 1e6, 0.0),
-        s(
-            "cloth.shear_stiffness",
-            dec(cloth.shear_stiffness),
-            "Shear stiffness per unit width [N/m] (diagonal springs)",
-        )
-        .float_range(0.0, 1e6, 0.0),
-        s(
-            "cloth.bend_stiffness",
-            dec(cloth.bend_stiffness),
-            "Bending stiffness per unit width [N/m] (two-apart springs)",
-        )
-        .float_range(0.0, 1e6, 0.0),
-        s(
-            "cloth.mass",
-            dec(cloth.mass),
-            "Total mass of the garment [kg], spread over the particles by area",
-        )
-        .float_range(0.0, 100.0, 0.0)
-        .constraints("greater than 0"),
-        s(
-            "cloth.damping",
-            dec(cloth.damping),
-            "Damping ratio of every spring's dashpot (0 = none, 1 = critical)",
-        )
-        .float_range(0.0, 2.0, 0.0),
-        s(
-            "cloth.air_drag",
-            dec(cloth.air_drag),
-            "Linear air drag per unit area [N*s/m^3]",
-        )
-        .float_range(0.0, 100.0, 0.0),
-        s(
-            "cloth.self_collision",
-            cloth.self_collision.name(),
+             its mass for the garment's area into cloth.*; custom = keep cloth.* as they are"),
+        row("cloth.stretch_stiffness", dec(cloth.stretch_stiffness), Floats(0.0, 1e6),
+            "Tensile stiffness per unit width [N/m] (warp and weft springs)"),
+        row("cloth.shear_stiffness", dec(cloth.shear_stiffness), Floats(0.0, 1e6),
+            "Shear stiffness per unit width [N/m] (diagonal springs)"),
+        row("cloth.bend_stiffness", dec(cloth.bend_stiffness), Floats(0.0, 1e6),
+            "Bending stiffness per unit width [N/m] (two-apart springs)"),
+        row("cloth.mass", dec(cloth.mass), FloatsAnd(0.0, 100.0, "greater than 0"),
+            "Total mass of the garment [kg], spread over the particles by area"),
+        row("cloth.damping", dec(cloth.damping), Floats(0.0, 2.0),
+            "Damping ratio of every spring's dashpot (0 = none, 1 = critical)"),
+        row("cloth.air_drag", dec(cloth.air_drag), Floats(0.0, 100.0),
+            "Linear air drag per unit area [N*s/m^3]"),
+        row("cloth.self_collision", cloth.self_collision.name(), OneOf(&self_choices),
             "Particle-particle contact between the garment's layers and leaves: auto (on for a \
-             layered pau and ti leaves, off for a single tube), on, off",
-        )
-        .choices(&self_choices),
-        s(
-            "cloth.self_distance",
-            dec(cloth.self_distance),
+             layered pau and ti leaves, off for a single tube), on, off"),
+        row("cloth.self_distance", dec(cloth.self_distance), Floats(0.001, 0.1),
             "Distance the cloth keeps between its own layers when self-collision is on [m]; at \
-             most garment.layer_spacing",
-        )
-        .float_range(0.001, 0.1, 0.0),
+             most garment.layer_spacing"),
         // Contact.
-        s(
-            "collision.stiffness",
-            dec(col.stiffness),
-            "Penalty stiffness of the body contact, per particle [N/m]",
-        )
-        .float_range(0.0, 1e7, 0.0),
-        s(
-            "collision.damping",
-            dec(col.damping),
-            "Normal damping ratio of the contact (relative to 2*sqrt(k*m))",
-        )
-        .float_range(0.0, 2.0, 0.0),
-        s(
-            "collision.friction",
-            dec(col.friction),
-            "Coulomb friction coefficient between cloth and body",
-        )
-        .float_range(0.0, 2.0, 0.0),
-        s(
-            "collision.thickness",
-            dec(col.thickness),
-            "Particle radius: half the cloth's thickness plus a skin [m]",
-        )
-        .float_range(0.0, 0.1, 0.0),
-        s(
-            "collision.projection",
-            // On for the node (real mocap needs it); the engine's own default is off.
-            true,
-            "After each substep move cloth deeper than half of collision.thickness back out of \
-             the body (trunk and legs win when an arm pinches it)",
-        ),
+        row("collision.stiffness", dec(col.stiffness), Floats(0.0, 1e7),
+            "Penalty stiffness of the body contact, per particle [N/m]"),
+        row("collision.damping", dec(col.damping), Floats(0.0, 2.0),
+            "Normal damping ratio of the contact (relative to 2*sqrt(k*m))"),
+        row("collision.friction", dec(col.friction), Floats(0.0, 2.0),
+            "Coulomb friction coefficient between cloth and body"),
+        row("collision.thickness", dec(col.thickness), Floats(0.0, 0.1),
+            "Particle radius: half the cloth's thickness plus a skin [m]"),
+        // On for the node (real mocap needs it); the engine's own default is off.
+        row("collision.projection", true, Any,
+            "After each substep move cloth deeper than half of collision.thickness back out of the \
+             body (trunk and legs win when an arm pinches it)"),
         // Body.
-        s(
-            "body.radius_scale",
-            dec(col.radius_scale),
-            "Scale of every body capsule radius",
-        )
-        .float_range(0.1, 3.0, 0.0),
-        s(
-            "body.fit",
-            if driver.fit { "auto" } else { "off" },
-            "auto: the capsule radii and the garment's waist follow the performer's size \
-             (height from the leg length on the first pose, reference 1.65 m); off: as in \
-             body.file",
-        )
-        .choices(&["auto", "off"]),
-        s(
-            "body.file",
-            "",
-            "Body model JSON (bones as capsules between joints, see config/body_adult.json); \
-             empty = the shipped adult",
-        ),
+        row("body.radius_scale", dec(col.radius_scale), Floats(0.1, 3.0),
+            "Scale of every body capsule radius"),
+        row("body.fit", if driver.fit { "auto" } else { "off" }, OneOf(&["auto", "off"]),
+            "auto: the capsule radii and the garment's waist follow the performer's size (height \
+             from the leg length on the first pose, reference 1.65 m); off: as in body.file"),
+        row("body.file", "", Any,
+            "Body model JSON (bones as capsules between joints, see config/body_adult.json); empty \
+             = the shipped adult"),
         // Garment (a change rebuilds the cloth on the current pose).
-        s(
-            "garment.type",
-            "skirt",
+        row("garment.type", "skirt", OneOf(&GARMENT_TYPES),
             "Garment: skirt (a tube), pau (gathered, garment.fullness, 1-3 garment.layers), \
-             ti_leaf (garment.strips leaves from a band) (a change rebuilds the cloth)",
-        )
-        .choices(&GARMENT_TYPES),
-        s(
-            "garment.fullness",
-            dec(pau.fullness),
-            "pau: fabric width over the waist circumference (gathered onto the waist)",
-        )
-        .float_range(1.0, 6.0, 0.0),
-        s(
-            "garment.layers",
-            pau.layers as i64,
-            "pau: layers of fabric, inner to outer",
-        )
-        .integer_range(1, 3, 1),
-        s(
-            "garment.layer_spacing",
-            dec(pau.layer_spacing),
-            "pau: radial distance between neighbouring layers [m]",
-        )
-        .float_range(0.005, 0.2, 0.0),
-        s(
-            "garment.strips",
-            leaf.strips as i64,
-            "ti_leaf: leaves around the band (they must fit side by side on the waist)",
-        )
-        .integer_range(1, 512, 1),
-        s(
-            "garment.strip_width",
-            dec(leaf.strip_width),
-            "ti_leaf: width of one leaf [m]",
-        )
-        .float_range(0.005, 0.5, 0.0),
-        s(
-            "garment.texture",
-            "",
-            "Print on the mesh's vertex colours: a PNG file, hula (the built-in print), none \
-             (one colour); empty = the garment's own (hula for pau, none otherwise)",
-        ),
-        s(
-            "garment.columns",
-            skirt.columns as i64,
-            "Skirt particles around the waist (a change rebuilds the cloth)",
-        )
-        .integer_range(3, 1024, 1),
-        s(
-            "garment.rows",
-            skirt.rows as i64,
-            "Skirt rows from waist to hem, waist ring included (a change rebuilds the cloth)",
-        )
-        .integer_range(2, 1024, 1),
-        s(
-            "garment.waist_radius",
-            dec(skirt.waist_radius),
-            "Waist radius [m] (a change rebuilds the cloth)",
-        )
-        .float_range(0.01, 1.0, 0.0),
-        s(
-            "garment.hem_radius",
-            dec(skirt.hem_radius),
-            "Hem radius [m], larger than the waist flares (a change rebuilds the cloth)",
-        )
-        .float_range(0.01, 2.0, 0.0)
-        .constraints("|hem_radius - waist_radius| < length"),
-        s(
-            "garment.length",
-            dec(skirt.length),
-            "Length from waist to hem along the cloth [m] (a change rebuilds the cloth)",
-        )
-        .float_range(0.02, 2.0, 0.0),
-        s(
-            "garment.waist_height",
-            dec(skirt.waist_height),
-            "Height of the waist ring above the pelvis joint [m] (a change rebuilds the cloth)",
-        )
-        .float_range(-0.5, 0.5, 0.0),
+             ti_leaf (garment.strips leaves from a band) (a change rebuilds the cloth)"),
+        row("garment.fullness", dec(pau.fullness), Floats(1.0, 6.0),
+            "pau: fabric width over the waist circumference (gathered onto the waist)"),
+        row("garment.layers", pau.layers as i64, Ints(1, 3),
+            "pau: layers of fabric, inner to outer"),
+        row("garment.layer_spacing", dec(pau.layer_spacing), Floats(0.005, 0.2),
+            "pau: radial distance between neighbouring layers [m]"),
+        row("garment.strips", leaf.strips as i64, Ints(1, 512),
+            "ti_leaf: leaves around the band (they must fit side by side on the waist)"),
+        row("garment.strip_width", dec(leaf.strip_width), Floats(0.005, 0.5),
+            "ti_leaf: width of one leaf [m]"),
+        row("garment.texture", "", Any,
+            "Print on the mesh's vertex colours: a PNG file, hula (the built-in print), none (one \
+             colour); empty = the garment's own (hula for pau, none otherwise)"),
+        row("garment.columns", skirt.columns as i64, Ints(3, 1024),
+            "Skirt particles around the waist (a change rebuilds the cloth)"),
+        row("garment.rows", skirt.rows as i64, Ints(2, 1024),
+            "Skirt rows from waist to hem, waist ring included (a change rebuilds the cloth)"),
+        row("garment.waist_radius", dec(skirt.waist_radius), Floats(0.01, 1.0),
+            "Waist radius [m] (a change rebuilds the cloth)"),
+        row("garment.hem_radius", dec(skirt.hem_radius),
+            FloatsAnd(0.01, 2.0, "|hem_radius - waist_radius| < length"),
+            "Hem radius [m], larger than the waist flares (a change rebuilds the cloth)"),
+        row("garment.length", dec(skirt.length), Floats(0.02, 2.0),
+            "Length from waist to hem along the cloth [m] (a change rebuilds the cloth)"),
+        row("garment.waist_height", dec(skirt.waist_height), Floats(-0.5, 0.5),
+            "Height of the waist ring above the pelvis joint [m] (a change rebuilds the cloth)"),
         // Wind (the paper's eq. 1).
-        s(
-            "wind.strength",
-            dec(wind.strength),
-            "Wind pressure amplitude [N/m^2] (0 = no wind)",
-        )
-        .float_range(0.0, 1000.0, 0.0),
-        s(
-            "wind.direction",
-            dec(wind.direction),
-            "Wind direction in the horizontal plane, from +x [rad]",
-        )
-        .float_range(-100.0, 100.0, 0.0),
-        s("wind.frequency", dec(wind.frequency), "Gust frequency [Hz]")
-            .float_range(0.0, 100.0, 0.0),
-        s("wind.phase", dec(wind.phase), "Gust phase at t = 0 [rad]")
-            .float_range(-100.0, 100.0, 0.0),
+        row("wind.strength", dec(wind.strength), Floats(0.0, 1000.0),
+            "Wind pressure amplitude [N/m^2] (0 = no wind)"),
+        row("wind.direction", dec(wind.direction), Floats(-100.0, 100.0),
+            "Wind direction in the horizontal plane, from +x [rad]"),
+        row("wind.frequency", dec(wind.frequency), Floats(0.0, 100.0), "Gust frequency [Hz]"),
+        row("wind.phase", dec(wind.phase), Floats(-100.0, 100.0), "Gust phase at t = 0 [rad]"),
         // Skeleton input.
-        s(
-            "skeleton.source",
-            SkeletonSource::Demo.name(),
+        row("skeleton.source", SkeletonSource::Demo.name(), OneOf(&sources),
             "Skeleton input: demo (built-in hula dancer, also on /tf), tf (/tf and /tf_static), \
-             topic (cloth_sim/msg/Skeleton on skeleton.topic), bvh (skeleton.bvh_file in a \
-             loop at its frame rate, also on /tf)",
-        )
-        .choices(&sources),
-        s(
-            "skeleton.bvh_file",
-            "",
-            "BVH file for skeleton.source = bvh (joints named by skeleton.preset; auto or a \
-             preset the file lacks: the preset whose names it has)",
-        ),
-        s(
-            "skeleton.bvh_units",
-            "auto",
-            "Length unit of skeleton.bvh_file: auto (the rest skeleton closest to 1.7 m tall), \
-             m, cm, inch, cmu (1/0.45 inch)",
-        )
-        .choices(&["auto", "m", "cm", "inch", "cmu"]),
-        s(
-            "skeleton.bvh_up",
-            "y",
-            "Up axis of skeleton.bvh_file: y (Y up, Z forward) or z (Z up, Y forward)",
-        )
-        .choices(&["y", "z"]),
-        s(
-            "skeleton.fixed_frame",
-            "world",
-            "Frame the joints are composed into and the outputs are stamped in",
-        )
-        .constraints("a tf2 frame name: not empty, no whitespace, no leading '/'"),
-        s(
-            "skeleton.frame_prefix",
-            "",
-            "Prefix of every joint frame name on /tf (also of the demo's published frames)",
-        ),
-        s(
-            "skeleton.frame_suffix",
-            "",
-            "Suffix of every joint frame name on /tf (also of the demo's published frames)",
-        ),
-        s(
-            "skeleton.preset",
-            Preset::Canonical.name(),
-            "Joint frame naming: canonical (the joint names), ros4hri (REP-155 body_<id> \
-             tree, needs skeleton.body_id), bvh (CMU-style), mixamo, daz (Daz/Poser), xsens \
-             (Xsens MVN), optitrack (OptiTrack Motive), vrm (Unity/VRM humanoid), custom \
-             (skeleton.joint_map), auto (the preset whose frames are on /tf or in the file)",
-        )
-        .choices(&presets),
-        s(
-            "skeleton.smoothing",
-            false,
+             topic (cloth_sim/msg/Skeleton on skeleton.topic), bvh (skeleton.bvh_file in a loop at \
+             its frame rate, also on /tf)"),
+        row("skeleton.bvh_file", "", Any,
+            "BVH file for skeleton.source = bvh (joints named by skeleton.preset; auto or a preset \
+             the file lacks: the preset whose names it has)"),
+        row("skeleton.bvh_units", "auto", OneOf(&["auto", "m", "cm", "inch", "cmu"]),
+            "Length unit of skeleton.bvh_file: auto (the rest skeleton closest to 1.7 m tall), m, \
+             cm, inch, cmu (1/0.45 inch)"),
+        row("skeleton.bvh_up", "y", OneOf(&["y", "z"]),
+            "Up axis of skeleton.bvh_file: y (Y up, Z forward) or z (Z up, Y forward)"),
+        row("skeleton.fixed_frame", "world",
+            Said("a tf2 frame name: not empty, no whitespace, no leading '/'"),
+            "Frame the joints are composed into and the outputs are stamped in"),
+        row("skeleton.frame_prefix", "", Any,
+            "Prefix of every joint frame name on /tf (also of the demo's published frames)"),
+        row("skeleton.frame_suffix", "", Any,
+            "Suffix of every joint frame name on /tf (also of the demo's published frames)"),
+        row("skeleton.preset", Preset::Canonical.name(), OneOf(&presets),
+            "Joint frame naming: canonical (the joint names), ros4hri (REP-155 body_<id> tree, \
+             needs skeleton.body_id), bvh (CMU-style), mixamo, daz (Daz/Poser), xsens (Xsens MVN), \
+             optitrack (OptiTrack Motive), vrm (Unity/VRM humanoid), custom (skeleton.joint_map), \
+             auto (the preset whose frames are on /tf or in the file)"),
+        row("skeleton.smoothing", false, Any,
             "One-euro filter on the joints (Casiez 2012) against pose-estimator jitter: cut-off \
-             skeleton.smoothing_min_cutoff + skeleton.smoothing_beta * speed",
-        ),
-        s(
-            "skeleton.smoothing_min_cutoff",
-            1.0,
-            "Cut-off of a still joint for skeleton.smoothing [Hz]",
-        )
-        .float_range(0.01, 100.0, 0.0),
-        s(
-            "skeleton.smoothing_beta",
-            0.5,
-            "Cut-off increase per unit joint speed for skeleton.smoothing [Hz per m/s]",
-        )
-        .float_range(0.0, 100.0, 0.0),
-        s(
-            "skeleton.joint_map",
-            Vec::<String>::new(),
+             skeleton.smoothing_min_cutoff + skeleton.smoothing_beta * speed"),
+        row("skeleton.smoothing_min_cutoff", 1.0, Floats(0.01, 100.0),
+            "Cut-off of a still joint for skeleton.smoothing [Hz]"),
+        row("skeleton.smoothing_beta", 0.5, Floats(0.0, 100.0),
+            "Cut-off increase per unit joint speed for skeleton.smoothing [Hz per m/s]"),
+        row("skeleton.joint_map", Vec::<String>::new(), Any,
             "For skeleton.preset = custom: one `joint:frame` entry per joint (canonical joint \
-             names, e.g. pelvis:hip, left_knee:lShin); the essential joints (pelvis, hips, \
-             knees, ankles) are required",
-        ),
-        s(
-            "skeleton.body_id",
-            "",
-            "ROS4HRI body id that suffixes every frame (l_hip_<id>); used by preset ros4hri",
-        ),
-        s(
-            "skeleton.topic",
-            "skeleton",
-            "Topic of cloth_sim/msg/Skeleton for skeleton.source = topic",
-        )
-        .read_only(),
-        s(
-            "skeleton.min_confidence",
-            dec(filter.min_confidence),
-            "Joints with a lower confidence are held at their last good value",
-        )
-        .float_range(0.0, 1.0, 0.0),
-        s(
-            "skeleton.max_coordinate",
-            dec(filter.max_coordinate_m),
-            "A joint coordinate larger than this in magnitude is absurd and held [m]",
-        )
-        .float_range(1.0, 1e6, 0.0),
-        s(
-            "skeleton.max_joint_speed",
-            dec(filter.max_joint_speed_mps),
-            "A joint moving faster than this since its last good value is held [m/s]",
-        )
-        .float_range(1.0, 1000.0, 0.0),
-        s(
-            "skeleton.teleport_distance",
-            dec(filter.teleport_distance_m),
-            "The body moving more than this at once (and faster than skeleton.teleport_speed) \
-             is a teleport [m]",
-        )
-        .float_range(0.05, 100.0, 0.0),
-        s(
-            "skeleton.teleport_speed",
-            dec(filter.teleport_speed_mps),
-            "Speed above which a jump of skeleton.teleport_distance is a teleport [m/s]",
-        )
-        .float_range(0.1, 1000.0, 0.0),
-        s(
-            "skeleton.teleport_confirm_samples",
-            filter.teleport_confirm_samples as i64,
-            "Consecutive samples that confirm a teleport (the cloth is then put on the new \
-             place); fewer are rejected",
-        )
-        .integer_range(1, 100, 1),
-        s(
-            "skeleton.loop_backward",
-            filter.loop_backward_s,
-            "A stamp this much earlier than the last is a loop (bag restarting): reset [s]",
-        )
-        .float_range(0.001, 1e6, 0.0),
-        s(
-            "skeleton.max_gap",
-            filter.max_gap_s,
-            "A forward gap in the stamps longer than this resets the cloth onto the body [s]",
-        )
-        .float_range(0.01, 1e6, 0.0),
-        s(
-            "skeleton.max_hold",
-            filter.max_hold_s,
-            "An invalid joint is held at its last good value at most this long [s]",
-        )
-        .float_range(0.0, 60.0, 0.0),
-        s(
-            "skeleton.log_interval",
-            filter.log_interval_s,
-            "Shortest interval between two input-rejection log lines [s]",
-        )
-        .float_range(0.0, 3600.0, 0.0),
+             names, e.g. pelvis:hip, left_knee:lShin); the essential joints (pelvis, hips, knees, \
+             ankles) are required"),
+        row("skeleton.body_id", "", Any,
+            "ROS4HRI body id that suffixes every frame (l_hip_<id>); used by preset ros4hri"),
+        row("skeleton.topic", "skeleton", StartUpOnly,
+            "Topic of cloth_sim/msg/Skeleton for skeleton.source = topic"),
+        row("skeleton.min_confidence", dec(filter.min_confidence), Floats(0.0, 1.0),
+            "Joints with a lower confidence are held at their last good value"),
+        row("skeleton.max_coordinate", dec(filter.max_coordinate_m), Floats(1.0, 1e6),
+            "A joint coordinate larger than this in magnitude is absurd and held [m]"),
+        row("skeleton.max_joint_speed", dec(filter.max_joint_speed_mps), Floats(1.0, 1000.0),
+            "A joint moving faster than this since its last good value is held [m/s]"),
+        row("skeleton.teleport_distance", dec(filter.teleport_distance_m), Floats(0.05, 100.0),
+            "The body moving more than this at once (and faster than skeleton.teleport_speed) is a \
+             teleport [m]"),
+        row("skeleton.teleport_speed", dec(filter.teleport_speed_mps), Floats(0.1, 1000.0),
+            "Speed above which a jump of skeleton.teleport_distance is a teleport [m/s]"),
+        row("skeleton.teleport_confirm_samples", filter.teleport_confirm_samples as i64,
+            Ints(1, 100),
+            "Consecutive samples that confirm a teleport (the cloth is then put on the new place); \
+             fewer are rejected"),
+        row("skeleton.loop_backward", filter.loop_backward_s, Floats(0.001, 1e6),
+            "A stamp this much earlier than the last is a loop (bag restarting): reset [s]"),
+        row("skeleton.max_gap", filter.max_gap_s, Floats(0.01, 1e6),
+            "A forward gap in the stamps longer than this resets the cloth onto the body [s]"),
+        row("skeleton.max_hold", filter.max_hold_s, Floats(0.0, 60.0),
+            "An invalid joint is held at its last good value at most this long [s]"),
+        row("skeleton.log_interval", filter.log_interval_s, Floats(0.0, 3600.0),
+            "Shortest interval between two input-rejection log lines [s]"),
         // Demo dancer.
-        s(
-            "demo.publish_tf",
-            true,
-            "Publish the demo dancer's joint frames on /tf under skeleton.fixed_frame",
-        ),
-        s("demo.height", demo.height_m, "Dancer's standing height [m]").float_range(1.0, 2.2, 0.0),
-        s("demo.tempo_bpm", demo.tempo_bpm, "Dance tempo [beats/min]")
-            .float_range(40.0, 160.0, 0.0),
-        s(
-            "demo.crouch",
-            demo.crouch_m,
-            "Pelvis lowered by the bent-knee stance [m]",
-        )
-        .float_range(0.0, 0.15, 0.0),
-        s("demo.step", demo.step_m, "Length of a kaholo side step [m]").float_range(0.0, 0.35, 0.0),
-        s("demo.sway", demo.sway_m, "Extra hip sway in kaholo [m]").float_range(0.0, 0.08, 0.0),
-        s(
-            "demo.ami_radius",
-            demo.ami_radius_m,
-            "Radius of the 'ami hip circle [m]",
-        )
-        .float_range(0.0, 0.1, 0.0),
-        s(
-            "demo.uwehe_heel",
-            demo.uwehe_heel_deg,
-            "Heel lift in 'uwehe [deg]",
-        )
-        .float_range(0.0, 50.0, 0.0),
-        s(
-            "demo.intro_beats",
-            demo.intro_beats,
-            "Beats blending the rest pose into the dance [beats]",
-        )
-        .float_range(0.0, 32.0, 0.0),
-        s(
-            "demo.origin_x",
-            demo.origin_xy_m[0],
-            "Where the dancer stands, x in skeleton.fixed_frame [m]",
-        )
-        .float_range(-1e4, 1e4, 0.0),
-        s(
-            "demo.origin_y",
-            demo.origin_xy_m[1],
-            "Where the dancer stands, y in skeleton.fixed_frame [m]",
-        )
-        .float_range(-1e4, 1e4, 0.0),
-        s(
-            "demo.yaw",
-            demo.yaw_rad,
-            "Which way the dancer faces, about +z from +x [rad]",
-        )
-        .float_range(-100.0, 100.0, 0.0),
+        row("demo.publish_tf", true, Any,
+            "Publish the demo dancer's joint frames on /tf under skeleton.fixed_frame"),
+        row("demo.height", demo.height_m, Floats(1.0, 2.2), "Dancer's standing height [m]"),
+        row("demo.tempo_bpm", demo.tempo_bpm, Floats(40.0, 160.0), "Dance tempo [beats/min]"),
+        row("demo.crouch", demo.crouch_m, Floats(0.0, 0.15),
+            "Pelvis lowered by the bent-knee stance [m]"),
+        row("demo.step", demo.step_m, Floats(0.0, 0.35), "Length of a kaholo side step [m]"),
+        row("demo.sway", demo.sway_m, Floats(0.0, 0.08), "Extra hip sway in kaholo [m]"),
+        row("demo.ami_radius", demo.ami_radius_m, Floats(0.0, 0.1),
+            "Radius of the 'ami hip circle [m]"),
+        row("demo.uwehe_heel", demo.uwehe_heel_deg, Floats(0.0, 50.0), "Heel lift in 'uwehe [deg]"),
+        row("demo.intro_beats", demo.intro_beats, Floats(0.0, 32.0),
+            "Beats blending the rest pose into the dance [beats]"),
+        row("demo.origin_x", demo.origin_xy_m[0], Floats(-1e4, 1e4),
+            "Where the dancer stands, x in skeleton.fixed_frame [m]"),
+        row("demo.origin_y", demo.origin_xy_m[1], Floats(-1e4, 1e4),
+            "Where the dancer stands, y in skeleton.fixed_frame [m]"),
+        row("demo.yaw", demo.yaw_rad, Floats(-100.0, 100.0),
+            "Which way the dancer faces, about +z from +x [rad]"),
         // Time.
-        s(
-            "use_sim_time",
-            false,
+        row("use_sim_time", false, Any,
             "Take 'now' (demo clock, settling when input stops) from /clock \
-             (rosgraph_msgs/msg/Clock) instead of the system clock",
-        ),
+             (rosgraph_msgs/msg/Clock) instead of the system clock"),
+
     ]
 }
 
@@ -1199,24 +971,7 @@ mod tests {
     #[test]
     fn interface_names_are_declared() {
         let names: Vec<String> = specs().into_iter().map(|s| s.name).collect();
-        for n in [
-            "integrator",
-            "sim.rate_hz",
-            "sim.dt",
-            "cloth.stretch_stiffness",
-            "cloth.shear_stiffness",
-            "cloth.bend_stiffness",
-            "cloth.mass",
-            "cloth.damping",
-            "collision.stiffness",
-            "collision.damping",
-            "collision.friction",
-            "skeleton.source",
-            "skeleton.fixed_frame",
-            "skeleton.frame_prefix",
-            "skeleton.frame_suffix",
-            "skeleton.preset",
-        ] {
+        for n in INTERFACE_PARAMETERS {
             assert!(names.iter().any(|x| x == n), "{n} not declared");
         }
         for spec in specs() {

@@ -73,26 +73,7 @@ pub fn listing(dir: &Path) -> Vec<String> {
 }
 
 fn transform(parent: &str, child: &str, ns: i64, p: [f32; 3]) -> TransformStamped {
-    TransformStamped {
-        header: Header {
-            stamp: Time::from_nanos(ns),
-            frame_id: parent.into(),
-        },
-        child_frame_id: child.into(),
-        transform: Transform {
-            translation: Vector3 {
-                x: p[0] as f64,
-                y: p[1] as f64,
-                z: p[2] as f64,
-            },
-            rotation: Quaternion {
-                x: 0.0,
-                y: 0.0,
-                z: 0.0,
-                w: 1.0,
-            },
-        },
-    }
+    TransformStamped::translation(parent, child, Time::from_nanos(ns), p.map(f64::from))
 }
 
 /// The demo dancer on `/tf` (canonical frames under `world`), `rate` Hz for `seconds`,
@@ -151,16 +132,5 @@ pub fn dancer_bag(path: &Path, rate: f64, seconds: f64) -> PathBuf {
 
 /// `tests/python/rosbags_read_check.py BAG` as JSON.
 pub fn rosbags_read(py: &Path, bag: &Path) -> serde_json::Value {
-    let out = Command::new(py)
-        .arg(root().join("tests/python/rosbags_read_check.py"))
-        .arg(bag)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "rosbags_read_check.py {} failed:\n{}",
-        bag.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    crate::support::python_json(py, "rosbags_read_check.py", bag)
 }

@@ -96,3 +96,20 @@ pub fn python() -> Option<PathBuf> {
          or set {ALLOW_NO_PYTHON}=1 to skip it"
     );
 }
+
+/// `py tests/python/SCRIPT ARG`'s stdout as JSON; the test fails with the script's stderr when
+/// it exits non-zero.
+pub fn python_json(py: &Path, script: &str, arg: &Path) -> serde_json::Value {
+    let out = Command::new(py)
+        .arg(root().join("tests/python").join(script))
+        .arg(arg)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{script} {} failed:\n{}",
+        arg.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}

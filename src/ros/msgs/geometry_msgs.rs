@@ -115,3 +115,29 @@ ros_message!(
     "geometry_msgs/msg/TransformStamped",
     "std_msgs/Header header\nstring child_frame_id\nTransform transform\n"
 );
+
+impl TransformStamped {
+    /// A pure translation `xyz` (m) of `child` in `parent`, stamped `stamp`.
+    pub fn translation(
+        parent: &str,
+        child: &str,
+        stamp: super::builtin_interfaces::Time,
+        xyz: [f64; 3],
+    ) -> Self {
+        TransformStamped {
+            header: Header {
+                stamp,
+                frame_id: parent.into(),
+            },
+            child_frame_id: child.into(),
+            transform: Transform {
+                translation: Vector3 {
+                    x: xyz[0],
+                    y: xyz[1],
+                    z: xyz[2],
+                },
+                rotation: Quaternion::IDENTITY,
+            },
+        }
+    }
+}
