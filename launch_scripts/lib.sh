@@ -59,3 +59,22 @@ cs_node_trap() {
     trap cs_node_stop EXIT
     trap 'exit 130' INT TERM
 }
+
+# cs_busy_start N SECONDS: N shell busy loops (one core each), each ended by `timeout` after
+# SECONDS at the latest; their pids in CS_BUSY_PIDS. cs_busy_stop ends them now (by pid).
+CS_BUSY_PIDS=()
+cs_busy_start() {
+    local k
+    for ((k = 0; k < $1; k++)); do
+        timeout "$2" sh -c 'while :; do :; done' &
+        CS_BUSY_PIDS+=("$!")
+    done
+}
+cs_busy_stop() {
+    local pid
+    for pid in "${CS_BUSY_PIDS[@]}"; do
+        kill "$pid" 2>/dev/null || true
+        wait "$pid" 2>/dev/null || true
+    done
+    CS_BUSY_PIDS=()
+}

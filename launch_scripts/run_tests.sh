@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # run_tests.sh: every test of cloth_sim in one command, on a fresh machine too: the Python side
 # (real rclpy wheels, rosidl-built tf2_msgs and cloth_sim msgs, rosbags), the Rust tests (engine,
-# ROS layer, node and replay against real peers), then the rclpy/pytest suite. DDS stays on loopback.
+# ROS layer, node and replay against real peers), then the rclpy/pytest suite, and its node tests
+# once more beside two bounded busy loops (a loaded machine). DDS stays on loopback.
 # Usage: bash launch_scripts/run_tests.sh   (ROS_DOMAIN_ID, default 77, is the first of the CLOTH_SIM_DOMAIN_COUNT=16 domains the tests lease one each)
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
@@ -30,3 +31,18 @@ CLOTH_SIM_PYTHON="$ROOT/.venv/bin/python" bash launch_scripts/cargo_patched.sh t
 
 step "Python tests (rclpy against the node, visualiser, fixtures)"
 bash tests/python/run_python_tests.sh
+
+# Issue 13, item 4b: the tests must hold on a loaded machine. The rclpy tests of the node
+# (test_node_rclpy.py: rates, time windows, TF and topic input, services) run again with two busy
+# loops beside them, one per core of a 2-core CI machine, each ended by `timeout` at the latest.
+# Only that module: it is the one whose waits depend on the node keeping pace (the failure seen
+# while the machine compiled was there), and the whole suite twice would cost CI ~10 more minutes.
+step "Python node tests again, beside two busy loops (loaded machine)"
+BUSY_S="${CLOTH_SIM_BUSY_SECONDS:-900}"
+cs_busy_start 2 "$BUSY_S"
+trap cs_busy_stop EXIT
+rc=0
+(source launch_scripts/env.sh && MPLBACKEND=Agg "$CLOTH_SIM_PYTHON" -m pytest tests/python/test_node_rclpy.py -q) \
+    || rc=$?
+cs_busy_stop
+exit "$rc"
