@@ -166,42 +166,7 @@ impl OutputBuilder {
         }
         // The mesh.
         let i = next(m);
-        {
-            let mk = &mut m[i];
-            mk.header = header.clone();
-            mk.ns = "cloth".into();
-            mk.id = 0;
-            mk.type_ = Marker::TRIANGLE_LIST;
-            mk.action = Marker::ADD;
-            mk.pose = Pose {
-                position: Point::default(),
-                orientation: Quaternion::default(),
-            };
-            mk.scale = Vector3 {
-                x: 1.0,
-                y: 1.0,
-                z: 1.0,
-            };
-            mk.color = CLOTH_COLOR;
-            mk.frame_locked = false;
-            mk.colors.clear();
-            let s = sim.state();
-            mk.points.clear();
-            let colors = &self.particle_colors;
-            for t in &sim.cloth().triangles {
-                for &v in t {
-                    let v = v as usize;
-                    mk.points.push(Point {
-                        x: s.x[v] as f64,
-                        y: s.y[v] as f64,
-                        z: s.z[v] as f64,
-                    });
-                    if let Some(c) = colors.get(v) {
-                        mk.colors.push(*c);
-                    }
-                }
-            }
-        }
+        fill_mesh(&mut m[i], &header, sim, &self.particle_colors);
         // The body.
         let active = sim.active_capsules();
         for (c, cap) in sim.capsules().iter().enumerate() {
@@ -248,69 +213,9 @@ impl OutputBuilder {
             driver.config().sim.integrator.name(),
         ));
         if let Some(sim) = driver.sim() {
-            let st = sim.stats();
-            let e = sim.energy();
-            values.push(KeyValue::new("particles", sim.particle_count()));
-            values.push(KeyValue::new("springs", sim.cloth().springs.count()));
-            values.push(KeyValue::new("capsules", r.capsules_total));
-            values.push(KeyValue::new("capsules_active", r.capsules_active));
-            values.push(KeyValue::new("pair_tests", r.pairs_tested));
-            values.push(KeyValue::new("pairs_culled", r.pairs_culled));
-            values.push(KeyValue::new(
-                "max_penetration_m",
-                format!("{:.5}", r.max_penetration),
-            ));
-            let pen = driver.penetration().summary();
-            values.push(KeyValue::new(
-                "penetration_p50_m",
-                format!("{:.5}", pen.p50_m),
-            ));
-            values.push(KeyValue::new(
-                "penetration_p99_m",
-                format!("{:.5}", pen.p99_m),
-            ));
-            values.push(KeyValue::new(
-                "penetration_max_m",
-                format!("{:.5}", pen.max_m),
-            ));
-            values.push(KeyValue::new(
-                "particle_frames_over_5mm",
-                pen.particle_frames_over_5mm,
-            ));
-            values.push(KeyValue::new("projected", r.projected));
-            values.push(KeyValue::new("pinched", r.pinched));
-            values.push(KeyValue::new(
-                "body_fit_scale",
-                format!("{:.3}", driver.fit_scale()),
-            ));
-            values.push(KeyValue::new("energy_j", format!("{:.6}", e.total())));
-            values.push(KeyValue::new(
-                "kinetic_energy_j",
-                format!("{:.6}", e.kinetic),
-            ));
-            values.push(KeyValue::new("non_finite_events", st.non_finite_events));
-            values.push(KeyValue::new("resets", st.resets));
-            values.push(KeyValue::new(
-                "stability_dt_s",
-                format!(
-                    "{:.3e}",
-                    sim.stability().dt_for(driver.config().sim.integrator)
-                ),
-            ));
-            if st.non_finite_events > 0 {
+            if let Some(warning) = sim_values(&mut values, driver, sim, r) {
                 level = DiagnosticStatus::WARN;
-                message = format!("{} non-finite states rolled back", st.non_finite_events);
-            }
-            if let Some(p) = driver.fixed_dt_problem() {
-                values.push(KeyValue::new("fixed_dt_unstable", "true"));
-                level = DiagnosticStatus::WARN;
-                message = p.to_string();
-            }
-            if driver.config().sim.integrator == crate::sim::Integrator::FastImplicit {
-                let fs = sim.solver_stats();
-                values.push(KeyValue::new("solver_iterations", fs.iterations));
-                values.push(KeyValue::new("solver_factorizations", fs.factorizations));
-                values.push(KeyValue::new("solver_fallbacks", fs.fallbacks));
+                message = warning;
             }
         } else {
             level = DiagnosticStatus::WARN;
@@ -338,6 +243,120 @@ impl OutputBuilder {
                 hardware_id: "cloth_sim".into(),
                 values,
             }],
+        }
+    }
+}
+
+/// The simulation's figures of a frame into `values`; a warning for the status message when
+/// the state was rolled back or a fixed substep is unstable.
+fn sim_values(
+    values: &mut Vec<KeyValue>,
+    driver: &Driver,
+    sim: &Simulation,
+    r: &crate::sim::world::FrameReport,
+) -> Option<String> {
+    let st = sim.stats();
+    let e = sim.energy();
+    values.push(KeyValue::new("particles", sim.particle_count()));
+    values.push(KeyValue::new("springs", sim.cloth().springs.count()));
+    values.push(KeyValue::new("capsules", r.capsules_total));
+    values.push(KeyValue::new("capsules_active", r.capsules_active));
+    values.push(KeyValue::new("pair_tests", r.pairs_tested));
+    values.push(KeyValue::new("pairs_culled", r.pairs_culled));
+    values.push(KeyValue::new(
+        "max_penetration_m",
+        format!("{:.5}", r.max_penetration),
+    ));
+    let pen = driver.penetration().summary();
+    values.push(KeyValue::new(
+        "penetration_p50_m",
+        format!("{:.5}", pen.p50_m),
+    ));
+    values.push(KeyValue::new(
+        "penetration_p99_m",
+        format!("{:.5}", pen.p99_m),
+    ));
+    values.push(KeyValue::new(
+        "penetration_max_m",
+        format!("{:.5}", pen.max_m),
+    ));
+    values.push(KeyValue::new(
+        "particle_frames_over_5mm",
+        pen.particle_frames_over_5mm,
+    ));
+    values.push(KeyValue::new("projected", r.projected));
+    values.push(KeyValue::new("pinched", r.pinched));
+    values.push(KeyValue::new(
+        "body_fit_scale",
+        format!("{:.3}", driver.fit_scale()),
+    ));
+    values.push(KeyValue::new("energy_j", format!("{:.6}", e.total())));
+    values.push(KeyValue::new(
+        "kinetic_energy_j",
+        format!("{:.6}", e.kinetic),
+    ));
+    values.push(KeyValue::new("non_finite_events", st.non_finite_events));
+    values.push(KeyValue::new("resets", st.resets));
+    values.push(KeyValue::new(
+        "stability_dt_s",
+        format!(
+            "{:.3e}",
+            sim.stability().dt_for(driver.config().sim.integrator)
+        ),
+    ));
+    let mut warning = None;
+    if st.non_finite_events > 0 {
+        warning = Some(format!(
+            "{} non-finite states rolled back",
+            st.non_finite_events
+        ));
+    }
+    if let Some(p) = driver.fixed_dt_problem() {
+        values.push(KeyValue::new("fixed_dt_unstable", "true"));
+        warning = Some(p.to_string());
+    }
+    if driver.config().sim.integrator == crate::sim::Integrator::FastImplicit {
+        let fs = sim.solver_stats();
+        values.push(KeyValue::new("solver_iterations", fs.iterations));
+        values.push(KeyValue::new("solver_factorizations", fs.factorizations));
+        values.push(KeyValue::new("solver_fallbacks", fs.fallbacks));
+    }
+    warning
+}
+
+/// Fills `mk` with the `cloth` TRIANGLE_LIST mesh of `sim`, per-vertex `colors` where there are
+/// any (buffers reused).
+fn fill_mesh(mk: &mut Marker, header: &Header, sim: &Simulation, colors: &[ColorRGBA]) {
+    mk.header = header.clone();
+    mk.ns = "cloth".into();
+    mk.id = 0;
+    mk.type_ = Marker::TRIANGLE_LIST;
+    mk.action = Marker::ADD;
+    mk.pose = Pose {
+        position: Point::default(),
+        orientation: Quaternion::default(),
+    };
+    mk.scale = Vector3 {
+        x: 1.0,
+        y: 1.0,
+        z: 1.0,
+    };
+    mk.color = CLOTH_COLOR;
+    mk.frame_locked = false;
+    mk.colors.clear();
+    let s = sim.state();
+    mk.points.clear();
+    for t in &sim.cloth().triangles {
+        for &v in t {
+            let v = v as usize;
+            mk.points.push(Point {
+                x: s.x[v] as f64,
+                y: s.y[v] as f64,
+                z: s.z[v] as f64,
+            });
+            if let Some(c) = colors.get(v) {
+                mk.colors.push(*c);
+            }
         }
     }
 }

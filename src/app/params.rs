@@ -631,8 +631,8 @@ fn check_frame(name: &str, value: &str) -> Result<(), String> {
     Ok(())
 }
 
-/// The engine and input settings of a full set of values, checked as the driver checks them.
-pub fn driver_config(v: &ParameterValues) -> Result<DriverConfig, String> {
+/// The simulation parameters of the values, checked by the engine.
+fn sim_params_of(v: &ParameterValues) -> Result<SimParams, String> {
     let integrator_name = str_of(v, "integrator")?;
     let integrator = Integrator::from_name(integrator_name).ok_or_else(|| {
         let names: Vec<&str> = Integrator::ALL.iter().map(|i| i.name()).collect();
@@ -694,6 +694,11 @@ pub fn driver_config(v: &ParameterValues) -> Result<DriverConfig, String> {
     };
     // The engine's check names the parameter and its range in our names.
     sim.validate().map_err(|e| e.to_string())?;
+    Ok(sim)
+}
+
+/// The input filter's thresholds of the values, checked by the filter.
+fn filter_of(v: &ParameterValues) -> Result<FilterParams, String> {
     let confirm = i64_of(v, "skeleton.teleport_confirm_samples")?;
     let filter = FilterParams {
         min_confidence: f32_of(v, "skeleton.min_confidence")?,
@@ -716,6 +721,13 @@ pub fn driver_config(v: &ParameterValues) -> Result<DriverConfig, String> {
             e.max
         )
     })?;
+    Ok(filter)
+}
+
+/// The engine and input settings of a full set of values, checked as the driver checks them.
+pub fn driver_config(v: &ParameterValues) -> Result<DriverConfig, String> {
+    let sim = sim_params_of(v)?;
+    let filter = filter_of(v)?;
     let config = DriverConfig {
         sim,
         garment: garment_of(v)?,

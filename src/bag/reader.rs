@@ -347,15 +347,24 @@ fn read_metadata_yaml(dir: &Path) -> Result<Metadata, BagError> {
             what: format!("rosbag2 {compression} compression; decompress the bag first"),
         });
     }
+    let files = metadata_files(dir, info).map_err(bad)?;
+    let topics = metadata_topics(info).map_err(bad)?;
+    Ok(Metadata {
+        storage,
+        files,
+        topics,
+    })
+}
+
+/// The storage files `relative_file_paths` lists, each checked to exist.
+fn metadata_files(dir: &Path, info: &serde_norway::Value) -> Result<Vec<PathBuf>, String> {
     let rel = info
         .get("relative_file_paths")
         .and_then(|v| v.as_sequence())
-        .ok_or_else(|| bad("no relative_file_paths list".into()))?;
+        .ok_or("no relative_file_paths list")?;
     let mut files = Vec::new();
     for r in rel {
-        let r = r
-            .as_str()
-            .ok_or_else(|| bad("relative_file_paths holds a non-string".into()))?;
+        let r = r.as_str().ok_or("relative_file_paths holds a non-string")?;
         let in_dir = dir.join(r);
         // Early rosbag2 versions stored paths relative to the bag's parent folder.
         let in_parent = dir.parent().map(|p| p.join(r));
@@ -364,23 +373,28 @@ fn read_metadata_yaml(dir: &Path) -> Result<Metadata, BagError> {
         } else if let Some(p) = in_parent.filter(|p| p.is_file()) {
             p
         } else {
-            return Err(bad(format!("listed storage file '{r}' does not exist")));
+            return Err(format!("listed storage file '{r}' does not exist"));
         };
         files.push(file);
     }
     if files.is_empty() {
-        return Err(bad("relative_file_paths is empty".into()));
+        return Err("relative_file_paths is empty".into());
     }
 
+    Ok(files)
+}
+
+/// The topics `topics_with_message_count` lists (none when it is absent).
+fn metadata_topics(info: &serde_norway::Value) -> Result<Vec<TopicInfo>, String> {
     let mut topics = Vec::new();
     if let Some(list) = info
         .get("topics_with_message_count")
         .and_then(|v| v.as_sequence())
     {
         for entry in list {
-            let tm = entry.get("topic_metadata").ok_or_else(|| {
-                bad("topics_with_message_count entry without topic_metadata".into())
-            })?;
+            let tm = entry
+                .get("topic_metadata")
+                .ok_or("topics_with_message_count entry without topic_metadata")?;
             let s = |key: &str| {
                 tm.get(key)
                     .and_then(|v| v.as_str())
@@ -389,7 +403,7 @@ fn read_metadata_yaml(dir: &Path) -> Result<Metadata, BagError> {
             };
             let name = s("name");
             if name.is_empty() {
-                return Err(bad("topic_metadata without name".into()));
+                return Err("topic_metadata without name".into());
             }
             // Up to version 8 the QoS list is a YAML string; version 9 nests it as YAML.
             let qos = match tm.get("offered_qos_profiles") {
@@ -410,11 +424,7 @@ fn read_metadata_yaml(dir: &Path) -> Result<Metadata, BagError> {
             });
         }
     }
-    Ok(Metadata {
-        storage,
-        files,
-        topics,
-    })
+    Ok(topics)
 }
 
 /// What one storage file holds.
@@ -474,6 +484,72 @@ impl McapScan {
             _ => {}
         }
         Ok(())
+    }
+
+    /// The topics (channels with their schemas) and messages of a scanned file.
+    fn into_contents(self, path: &Path) -> Result<FileContents, BagError> {
+        let mut topics = Vec::new();
+        let mut by_channel: HashMap<u16, (String, String)> = HashMap::new();
+        for c in self.channels.values() {
+            let (type_name, enc, def) = if c.schema_id == 0 {
+                (String::new(), None, None)
+            } else {
+                let Some((name, enc, data)) = self.schemas.get(&c.schema_id) else {
+                    return Err(corrupted(
+                        path,
+                        format!(
+                            "channel '{}' refers to missing schema {}",
+                            c.topic, c.schema_id
+                        ),
+                    ));
+                };
+                (
+                    name.clone(),
+                    Some(enc.clone()),
+                    Some(String::from_utf8_lossy(data).into_owned()),
+                )
+            };
+            by_channel.insert(c.id, (c.topic.clone(), type_name.clone()));
+            let hash = c
+                .metadata
+                .get("topic_type_hash")
+                .filter(|h| !h.is_empty())
+                .cloned();
+            merge_topic(
+                &mut topics,
+                TopicInfo {
+                    name: c.topic.clone(),
+                    type_name,
+                    serialization_format: c.message_encoding.clone(),
+                    offered_qos_profiles: c
+                        .metadata
+                        .get("offered_qos_profiles")
+                        .cloned()
+                        .unwrap_or_default(),
+                    type_hash: hash,
+                    definition_encoding: enc,
+                    definition: def,
+                    message_count: 0,
+                },
+            );
+        }
+        let mut messages = Vec::with_capacity(self.messages.len());
+        for (cid, log, publish, data) in self.messages {
+            let Some((topic, type_name)) = by_channel.get(&cid) else {
+                return Err(corrupted(
+                    path,
+                    format!("message on undefined channel {cid}"),
+                ));
+            };
+            messages.push(BagMessage {
+                topic: topic.clone(),
+                type_name: type_name.clone(),
+                log_time_ns: log,
+                publish_time_ns: Some(publish),
+                data,
+            });
+        }
+        Ok(FileContents { topics, messages })
     }
 }
 
@@ -595,102 +671,13 @@ fn read_mcap(path: &Path) -> Result<FileContents, BagError> {
         return Err(corrupted(path, "no DataEnd record (file cut short?)"));
     }
 
-    let mut topics = Vec::new();
-    let mut by_channel: HashMap<u16, (String, String)> = HashMap::new();
-    for c in scan.channels.values() {
-        let (type_name, enc, def) = if c.schema_id == 0 {
-            (String::new(), None, None)
-        } else {
-            let Some((name, enc, data)) = scan.schemas.get(&c.schema_id) else {
-                return Err(corrupted(
-                    path,
-                    format!(
-                        "channel '{}' refers to missing schema {}",
-                        c.topic, c.schema_id
-                    ),
-                ));
-            };
-            (
-                name.clone(),
-                Some(enc.clone()),
-                Some(String::from_utf8_lossy(data).into_owned()),
-            )
-        };
-        by_channel.insert(c.id, (c.topic.clone(), type_name.clone()));
-        let hash = c
-            .metadata
-            .get("topic_type_hash")
-            .filter(|h| !h.is_empty())
-            .cloned();
-        merge_topic(
-            &mut topics,
-            TopicInfo {
-                name: c.topic.clone(),
-                type_name,
-                serialization_format: c.message_encoding.clone(),
-                offered_qos_profiles: c
-                    .metadata
-                    .get("offered_qos_profiles")
-                    .cloned()
-                    .unwrap_or_default(),
-                type_hash: hash,
-                definition_encoding: enc,
-                definition: def,
-                message_count: 0,
-            },
-        );
-    }
-    let mut messages = Vec::with_capacity(scan.messages.len());
-    for (cid, log, publish, data) in scan.messages {
-        let Some((topic, type_name)) = by_channel.get(&cid) else {
-            return Err(corrupted(
-                path,
-                format!("message on undefined channel {cid}"),
-            ));
-        };
-        messages.push(BagMessage {
-            topic: topic.clone(),
-            type_name: type_name.clone(),
-            log_time_ns: log,
-            publish_time_ns: Some(publish),
-            data,
-        });
-    }
-    Ok(FileContents { topics, messages })
+    scan.into_contents(path)
 }
 
 fn read_sqlite(path: &Path) -> Result<FileContents, BagError> {
-    use rusqlite::{Connection, OpenFlags};
-    // Sniff first: sqlite would happily treat an empty file as an empty database.
-    if sniff_storage(path)? != StorageKind::Sqlite3 {
-        return Err(BagError::NotABag {
-            path: path.to_path_buf(),
-            reason: "not an sqlite3 file".into(),
-        });
-    }
+    let conn = open_sqlite(path)?;
     let db_err = |e: rusqlite::Error| corrupted(path, e.to_string());
-    let conn = Connection::open_with_flags(
-        path,
-        OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
-    )
-    .map_err(db_err)?;
-    let check: String = conn
-        .query_row("PRAGMA quick_check", [], |r| r.get(0))
-        .map_err(db_err)?;
-    if check != "ok" {
-        return Err(corrupted(path, format!("sqlite quick_check: {check}")));
-    }
-    let columns = |table: &str| -> Result<Vec<String>, BagError> {
-        let mut st = conn
-            .prepare(&format!("PRAGMA table_info({table})"))
-            .map_err(db_err)?;
-        let names = st
-            .query_map([], |r| r.get::<_, String>(1))
-            .map_err(db_err)?
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(db_err)?;
-        Ok(names)
-    };
+    let columns = |table: &str| sqlite_columns(&conn, table).map_err(db_err);
     let topic_cols = columns("topics")?;
     let message_cols = columns("messages")?;
     for (table, cols, need) in [
@@ -712,6 +699,82 @@ fn read_sqlite(path: &Path) -> Result<FileContents, BagError> {
             });
         }
     }
+    let definitions = if columns("message_definitions")?.is_empty() {
+        HashMap::new()
+    } else {
+        sqlite_definitions(&conn).map_err(db_err)?
+    };
+    let (topics, by_id) = sqlite_topics(&conn, &topic_cols, &definitions).map_err(db_err)?;
+    let messages = sqlite_messages(&conn, &by_id, path)?;
+    Ok(FileContents { topics, messages })
+}
+
+/// The bag file opened read-only, after a sniff (sqlite would happily treat an empty file as an
+/// empty database) and sqlite's own quick check.
+fn open_sqlite(path: &Path) -> Result<rusqlite::Connection, BagError> {
+    use rusqlite::{Connection, OpenFlags};
+    if sniff_storage(path)? != StorageKind::Sqlite3 {
+        return Err(BagError::NotABag {
+            path: path.to_path_buf(),
+            reason: "not an sqlite3 file".into(),
+        });
+    }
+    let db_err = |e: rusqlite::Error| corrupted(path, e.to_string());
+    let conn = Connection::open_with_flags(
+        path,
+        OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+    )
+    .map_err(db_err)?;
+    let check: String = conn
+        .query_row("PRAGMA quick_check", [], |r| r.get(0))
+        .map_err(db_err)?;
+    if check != "ok" {
+        return Err(corrupted(path, format!("sqlite quick_check: {check}")));
+    }
+    Ok(conn)
+}
+
+/// The column names of `table` (none when there is no such table).
+fn sqlite_columns(conn: &rusqlite::Connection, table: &str) -> rusqlite::Result<Vec<String>> {
+    let mut st = conn.prepare(&format!("PRAGMA table_info({table})"))?;
+    let names = st
+        .query_map([], |r| r.get::<_, String>(1))?
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(names)
+}
+
+/// `message_definitions`: type name -> (encoding, definition).
+fn sqlite_definitions(
+    conn: &rusqlite::Connection,
+) -> rusqlite::Result<HashMap<String, (String, String)>> {
+    let mut definitions = HashMap::new();
+    let mut st = conn.prepare(
+        "SELECT topic_type, encoding, encoded_message_definition FROM message_definitions",
+    )?;
+    let rows = st.query_map([], |r| {
+        Ok((
+            r.get::<_, String>(0)?,
+            r.get::<_, String>(1)?,
+            r.get::<_, String>(2)?,
+        ))
+    })?;
+    for row in rows {
+        let (t, enc, def) = row?;
+        definitions.insert(t, (enc, def));
+    }
+    Ok(definitions)
+}
+
+/// Topic id -> (topic name, type name).
+type TopicIds = HashMap<i64, (String, String)>;
+
+/// The `topics` table (with the optional columns of newer rosbag2 versions where there are
+/// any), and the topic of each id.
+fn sqlite_topics(
+    conn: &rusqlite::Connection,
+    topic_cols: &[String],
+    definitions: &HashMap<String, (String, String)>,
+) -> rusqlite::Result<(Vec<TopicInfo>, TopicIds)> {
     let has = |c: &str| topic_cols.iter().any(|x| x == c);
     let qos_col = if has("offered_qos_profiles") {
         "offered_qos_profiles"
@@ -723,67 +786,51 @@ fn read_sqlite(path: &Path) -> Result<FileContents, BagError> {
     } else {
         "''"
     };
-
-    let mut definitions: HashMap<String, (String, String)> = HashMap::new();
-    if !columns("message_definitions")?.is_empty() {
-        let mut st = conn
-            .prepare(
-                "SELECT topic_type, encoding, encoded_message_definition FROM message_definitions",
-            )
-            .map_err(db_err)?;
-        let rows = st
-            .query_map([], |r| {
-                Ok((
-                    r.get::<_, String>(0)?,
-                    r.get::<_, String>(1)?,
-                    r.get::<_, String>(2)?,
-                ))
-            })
-            .map_err(db_err)?;
-        for row in rows {
-            let (t, enc, def) = row.map_err(db_err)?;
-            definitions.insert(t, (enc, def));
-        }
-    }
-
     let mut topics = Vec::new();
-    let mut by_id: HashMap<i64, (String, String)> = HashMap::new();
-    {
-        let sql = format!(
-            "SELECT id, name, type, serialization_format, {qos_col}, {hash_col} FROM topics ORDER BY id"
+    let mut by_id = TopicIds::new();
+    let sql = format!(
+        "SELECT id, name, type, serialization_format, {qos_col}, {hash_col} FROM topics ORDER BY id"
+    );
+    let mut st = conn.prepare(&sql)?;
+    let rows = st.query_map([], |r| {
+        Ok((
+            r.get::<_, i64>(0)?,
+            r.get::<_, String>(1)?,
+            r.get::<_, String>(2)?,
+            r.get::<_, String>(3)?,
+            r.get::<_, Option<String>>(4)?.unwrap_or_default(),
+            r.get::<_, Option<String>>(5)?.unwrap_or_default(),
+        ))
+    })?;
+    for row in rows {
+        let (id, name, type_name, fmt, qos, hash) = row?;
+        let def = definitions.get(&type_name).filter(|(_, d)| !d.is_empty());
+        by_id.insert(id, (name.clone(), type_name.clone()));
+        merge_topic(
+            &mut topics,
+            TopicInfo {
+                name,
+                type_name,
+                serialization_format: fmt,
+                offered_qos_profiles: qos,
+                type_hash: (!hash.is_empty()).then_some(hash),
+                definition_encoding: def.map(|(e, _)| e.clone()),
+                definition: def.map(|(_, d)| d.clone()),
+                message_count: 0,
+            },
         );
-        let mut st = conn.prepare(&sql).map_err(db_err)?;
-        let rows = st
-            .query_map([], |r| {
-                Ok((
-                    r.get::<_, i64>(0)?,
-                    r.get::<_, String>(1)?,
-                    r.get::<_, String>(2)?,
-                    r.get::<_, String>(3)?,
-                    r.get::<_, Option<String>>(4)?.unwrap_or_default(),
-                    r.get::<_, Option<String>>(5)?.unwrap_or_default(),
-                ))
-            })
-            .map_err(db_err)?;
-        for row in rows {
-            let (id, name, type_name, fmt, qos, hash) = row.map_err(db_err)?;
-            let def = definitions.get(&type_name).filter(|(_, d)| !d.is_empty());
-            by_id.insert(id, (name.clone(), type_name.clone()));
-            merge_topic(
-                &mut topics,
-                TopicInfo {
-                    name,
-                    type_name,
-                    serialization_format: fmt,
-                    offered_qos_profiles: qos,
-                    type_hash: (!hash.is_empty()).then_some(hash),
-                    definition_encoding: def.map(|(e, _)| e.clone()),
-                    definition: def.map(|(_, d)| d.clone()),
-                    message_count: 0,
-                },
-            );
-        }
     }
+    Ok((topics, by_id))
+}
+
+/// The `messages` table in log-time order; a message of an unknown topic or with a negative
+/// stamp is an error.
+fn sqlite_messages(
+    conn: &rusqlite::Connection,
+    by_id: &TopicIds,
+    path: &Path,
+) -> Result<Vec<BagMessage>, BagError> {
+    let db_err = |e: rusqlite::Error| corrupted(path, e.to_string());
     let mut messages = Vec::new();
     let mut st = conn
         .prepare("SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id")
@@ -815,5 +862,5 @@ fn read_sqlite(path: &Path) -> Result<FileContents, BagError> {
             data,
         });
     }
-    Ok(FileContents { topics, messages })
+    Ok(messages)
 }

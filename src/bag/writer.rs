@@ -293,6 +293,32 @@ fn replaceable_folder(dir: &Path) -> bool {
             .unwrap_or(false)
 }
 
+/// An existing `out` may be replaced only when it is of the kind written (an `.mcap` file, or
+/// a rosbag2 folder) and `overwrite` is on.
+fn check_replaceable(out: &Path, is_file_output: bool, overwrite: bool) -> Result<(), BagError> {
+    if out.exists() {
+        let ok = if is_file_output {
+            out.is_file()
+        } else {
+            out.is_dir() && replaceable_folder(out)
+        };
+        if !ok {
+            return Err(unwritable(
+                out,
+                if is_file_output {
+                    "exists and is not a file"
+                } else {
+                    "exists and is not a rosbag2 folder (no metadata.yaml)"
+                },
+            ));
+        }
+        if !overwrite {
+            return Err(unwritable(out, "exists (overwrite is off)"));
+        }
+    }
+    Ok(())
+}
+
 impl BagWriter {
     /// Creates the temporary output beside `output`; fails at once if it cannot be written.
     pub fn create(output: impl AsRef<Path>, options: WriterOptions) -> Result<Self, BagError> {
@@ -314,26 +340,7 @@ impl BagWriter {
             ));
         }
         let is_file_output = out.extension().is_some_and(|e| e == "mcap");
-        if out.exists() {
-            let ok = if is_file_output {
-                out.is_file()
-            } else {
-                out.is_dir() && replaceable_folder(&out)
-            };
-            if !ok {
-                return Err(unwritable(
-                    &out,
-                    if is_file_output {
-                        "exists and is not a file"
-                    } else {
-                        "exists and is not a rosbag2 folder (no metadata.yaml)"
-                    },
-                ));
-            }
-            if !options.overwrite {
-                return Err(unwritable(&out, "exists (overwrite is off)"));
-            }
-        }
+        check_replaceable(&out, is_file_output, options.overwrite)?;
         // The pid keeps two concurrent runs on the same target apart.
         let tmp_name = format!(".{name}.tmp-{}", std::process::id());
         let (tmp_file, layout) = if is_file_output {
