@@ -242,26 +242,17 @@ impl<'a, I: Iterator<Item = (usize, Vec<&'a str>)>> HierarchyParser<'a, I> {
             }
         }
     }
-}
 
-impl Bvh {
-    /// Parse a BVH file's text.
-    pub fn parse(text: &str) -> Result<Bvh, BvhError> {
-        let mut p = HierarchyParser {
-            it: lines(text).peekable(),
-            joints: Vec::new(),
-            end_sites: Vec::new(),
-            channels: 0,
-            last_line: 0,
-        };
-        let (n, w) = p.next("HIERARCHY")?;
+    /// `HIERARCHY`, the joint tree, up to `MOTION`.
+    fn hierarchy(&mut self) -> Result<(), BvhError> {
+        let (n, w) = self.next("HIERARCHY")?;
         if w != ["HIERARCHY"] {
             return err(n, format!("expected `HIERARCHY`, found `{}`", w.join(" ")));
         }
         loop {
-            let (n, w) = p.next("ROOT or MOTION")?;
+            let (n, w) = self.next("ROOT or MOTION")?;
             match w[0] {
-                "ROOT" if w.len() == 2 => p.joint(w[1], None)?,
+                "ROOT" if w.len() == 2 => self.joint(w[1], None)?,
                 "MOTION" if w.len() == 1 => break,
                 _ => {
                     return err(
@@ -271,10 +262,15 @@ impl Bvh {
                 }
             }
         }
-        if p.joints.is_empty() {
-            return err(p.last_line, "MOTION before any ROOT joint");
+        if self.joints.is_empty() {
+            return err(self.last_line, "MOTION before any ROOT joint");
         }
-        let (n, w) = p.next("Frames:")?;
+        Ok(())
+    }
+
+    /// `Frames: N` and `Frame Time: s`: the line of the latter, N and s.
+    fn motion_header(&mut self) -> Result<(usize, usize, f64), BvhError> {
+        let (n, w) = self.next("Frames:")?;
         let frames: usize = match (w.as_slice(), w.get(1).map(|s| s.parse::<usize>())) {
             (["Frames:", _], Some(Ok(f))) if f > 0 => f,
             _ => {
@@ -284,7 +280,7 @@ impl Bvh {
                 )
             }
         };
-        let (n, w) = p.next("Frame Time:")?;
+        let (n, w) = self.next("Frame Time:")?;
         let frame_time = match w.as_slice() {
             ["Frame", "Time:", t] => number(n, t, "frame time")?,
             _ => {
@@ -297,7 +293,12 @@ impl Bvh {
         if !(frame_time > 1e-5 && frame_time < 10.0) {
             return err(n, format!("frame time {frame_time} s is not in (1e-5, 10)"));
         }
-        let channels = p.channels;
+        Ok((n, frames, frame_time))
+    }
+
+    /// `frames` lines of one value per channel, and nothing after them (`n`: the line before).
+    fn motion(&mut self, n: usize, frames: usize) -> Result<Vec<f64>, BvhError> {
+        let channels = self.channels;
         if frames.saturating_mul(channels.max(1)) > 50_000_000 {
             return err(
                 n,
@@ -306,13 +307,13 @@ impl Bvh {
         }
         let mut values = Vec::with_capacity(frames * channels);
         for k in 0..frames {
-            let Some((n, w)) = p.it.next() else {
+            let Some((n, w)) = self.it.next() else {
                 return err(
-                    p.last_line + 1,
+                    self.last_line + 1,
                     format!("motion truncated: {k} of {frames} frames"),
                 );
             };
-            p.last_line = n;
+            self.last_line = n;
             if w.len() != channels {
                 return err(
                     n,
@@ -323,12 +324,30 @@ impl Bvh {
                 values.push(number(n, word, &format!("frame {k} value {}", c + 1))?);
             }
         }
-        if let Some((n, w)) = p.it.next() {
+        if let Some((n, w)) = self.it.next() {
             return err(
                 n,
                 format!("more motion than the {frames} frames declared: `{}`", w[0]),
             );
         }
+        Ok(values)
+    }
+}
+
+impl Bvh {
+    /// Parse a BVH file's text.
+    pub fn parse(text: &str) -> Result<Bvh, BvhError> {
+        let mut p = HierarchyParser {
+            it: lines(text).peekable(),
+            joints: Vec::new(),
+            end_sites: Vec::new(),
+            channels: 0,
+            last_line: 0,
+        };
+        p.hierarchy()?;
+        let (n, frames, frame_time) = p.motion_header()?;
+        let channels = p.channels;
+        let values = p.motion(n, frames)?;
         Ok(Bvh {
             joints: p.joints,
             end_sites: p.end_sites,

@@ -488,11 +488,56 @@ impl HulaDancer {
     /// and four back. Feet move only within the segment (cycles in `[0, beats)`).
     fn kaholo(&self, u: f64, seg: &Segment) -> (Body, FeetDisp) {
         let s = self.prop.height / 1.65;
-        let step = self.params.step_m;
         let d = seg.side; // +1: first travel to the left (+y)
         let cycles = (seg.beats / 8.0).floor() as i32;
         // Lead foot of the first half: the one on the side of travel.
         let lead = if d > 0.0 { LEFT } else { RIGHT };
+        let feet = self.kaholo_feet(u, d, cycles, lead);
+        // Weight on the right foot at the end of each count (see module docs): the moving foot
+        // is always the unweighted one. Travelling right first (d < 0): R step → on R, L close →
+        // on L, R step → on R, L tap → stays R; then mirrored. Outside the segment: both feet.
+        let right_first = [1.0, 0.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0];
+        let mut keys = vec![0.5];
+        let before = if d < 0.0 { 0.0 } else { 1.0 };
+        keys.push(before);
+        for _ in 0..cycles {
+            for v in right_first {
+                keys.push(if d < 0.0 { v } else { 1.0 - v });
+            }
+        }
+        keys.push(0.5);
+        let w_r = catmull_rom(&keys, u + 1.0);
+        let fl = feet[LEFT][1];
+        let fr = feet[RIGHT][1];
+        let sway = self.params.sway_m;
+        // Hips over the weighted foot, pushed a little beyond it.
+        let pelvis_y = w_r * fr + (1.0 - w_r) * fl + sway * (1.0 - 2.0 * w_r);
+        let feet_mid = 0.5 * (fl + fr);
+
+        // Arms point to the side of travel.
+        let (a, wl, wr) = self.kaholo_arms(u, d, cycles);
+
+        let mut body = self.stance_body();
+        body.pelvis[1] += pelvis_y;
+        // A slight dip on every count.
+        body.pelvis[2] -= 0.012 * s * (std::f64::consts::PI * u).sin().powi(2);
+        // The weighted hip rides higher (roll < 0 lifts the right hip).
+        body.pelvis_rpy[0] = -0.06 * (2.0 * w_r - 1.0);
+        body.pelvis_rpy[2] = 0.05 * (2.0 * w_r - 1.0);
+        // Upper body stays centred over the feet while the hips sway.
+        body.chest_shift[1] = -0.7 * (pelvis_y - feet_mid);
+        body.chest_yaw = 0.10 * a;
+        body.head_yaw = 0.30 * a;
+        body.head_pitch = 0.05;
+        body.wrist = [wl, wr];
+        (body, feet)
+    }
+
+    /// Kāholo's feet: the displacement of each foot at `u` (see [`Self::kaholo`]); `lead` steps
+    /// out first, towards `d`.
+    fn kaholo_feet(&self, u: f64, d: f64, cycles: i32, lead: usize) -> FeetDisp {
+        let s = self.prop.height / 1.65;
+        let step = self.params.step_m;
         let trail = 1 - lead;
         let mut feet: FeetDisp = [[0.0; 3]; 2];
         let lift = 0.03 * s;
@@ -515,28 +560,13 @@ impl HulaDancer {
                 }
             }
         }
-        // Weight on the right foot at the end of each count (see module docs): the moving foot
-        // is always the unweighted one. Travelling right first (d < 0): R step → on R, L close →
-        // on L, R step → on R, L tap → stays R; then mirrored. Outside the segment: both feet.
-        let right_first = [1.0, 0.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0];
-        let mut keys = vec![0.5];
-        let before = if d < 0.0 { 0.0 } else { 1.0 };
-        keys.push(before);
-        for _ in 0..cycles {
-            for v in right_first {
-                keys.push(if d < 0.0 { v } else { 1.0 - v });
-            }
-        }
-        keys.push(0.5);
-        let w_r = catmull_rom(&keys, u + 1.0);
-        let fl = feet[LEFT][1];
-        let fr = feet[RIGHT][1];
-        let sway = self.params.sway_m;
-        // Hips over the weighted foot, pushed a little beyond it.
-        let pelvis_y = w_r * fr + (1.0 - w_r) * fl + sway * (1.0 - 2.0 * w_r);
-        let feet_mid = 0.5 * (fl + fr);
+        feet
+    }
 
-        // Arms point to the side of travel: keys +1 (left) / -1 (right) per beat.
+    /// Kāholo's arms: where they point (+1 left, -1 right) and the two wrist targets.
+    fn kaholo_arms(&self, u: f64, d: f64, cycles: i32) -> (f64, [f64; 3], [f64; 3]) {
+        let s = self.prop.height / 1.65;
+        // Keys +1 (left) / -1 (right) per beat.
         let mut akeys = vec![-d];
         for _ in 0..cycles {
             for i in 0..8 {
@@ -558,21 +588,7 @@ impl HulaDancer {
         let mut wr = lerp3(right_arm_right, right_arm_left, to_left);
         wl[2] += wave;
         wr[2] -= wave;
-
-        let mut body = self.stance_body();
-        body.pelvis[1] += pelvis_y;
-        // A slight dip on every count.
-        body.pelvis[2] -= 0.012 * s * (std::f64::consts::PI * u).sin().powi(2);
-        // The weighted hip rides higher (roll < 0 lifts the right hip).
-        body.pelvis_rpy[0] = -0.06 * (2.0 * w_r - 1.0);
-        body.pelvis_rpy[2] = 0.05 * (2.0 * w_r - 1.0);
-        // Upper body stays centred over the feet while the hips sway.
-        body.chest_shift[1] = -0.7 * (pelvis_y - feet_mid);
-        body.chest_yaw = 0.10 * a;
-        body.head_yaw = 0.30 * a;
-        body.head_pitch = 0.05;
-        body.wrist = [wl, wr];
-        (body, feet)
+        (a, wl, wr)
     }
 
     /// ʻAmi: four pelvis circles per 16 beats (one per 4 beats), direction `side`; the spine
@@ -675,25 +691,8 @@ impl HulaDancer {
         // Legs: the ball of each foot is placed (neutral + added displacement), the foot
         // pitches about it by the heel angle, the ankle follows, the knee by two-bone IK with
         // the knee over the toes.
-        let leg = |hip: V3, side: f64, heel: f64, disp: [f64; 3]| {
-            let yaw = 0.10 * side; // toes turned out
-            let r_foot = Rotation3::from_euler_angles(0.0, 0.0, yaw);
-            let neutral_ankle = V3::new(0.0, side * p.hip_half_width, p.ankle_z);
-            let ball = neutral_ankle
-                + r_foot * V3::new(p.foot_forward, 0.0, p.ball_z - p.ankle_z)
-                + V3::from(disp);
-            let r_pitch = r_foot * Rotation3::from_euler_angles(0.0, heel, 0.0);
-            let ball_to_ankle = V3::new(-p.foot_forward, 0.0, p.ankle_z - p.ball_z);
-            let ankle_target = ball + r_pitch * ball_to_ankle;
-            let pole = r_foot * V3::new(1.0, 0.0, 0.0);
-            let (knee, ankle) = two_bone(hip, ankle_target, p.thigh, p.shank, pole);
-            // If the reach limit moved the ankle (never in the default dance), the foot
-            // follows it rigidly.
-            let ball = ankle - r_pitch * ball_to_ankle;
-            (knee, ankle, ball)
-        };
-        let (kn_l, an_l, ft_l) = leg(hip_l, 1.0, b.heel[LEFT], feet[LEFT]);
-        let (kn_r, an_r, ft_r) = leg(hip_r, -1.0, b.heel[RIGHT], feet[RIGHT]);
+        let (kn_l, an_l, ft_l) = self.leg(hip_l, 1.0, b.heel[LEFT], feet[LEFT]);
+        let (kn_r, an_r, ft_r) = self.leg(hip_r, -1.0, b.heel[RIGHT], feet[RIGHT]);
 
         j[Joint::Pelvis.index()] = pelvis;
         j[Joint::Spine.index()] = spine;
@@ -715,6 +714,33 @@ impl HulaDancer {
         j[Joint::RightElbow.index()] = elb_r;
         j[Joint::RightWrist.index()] = wri_r;
 
+        self.place(&j)
+    }
+
+    /// One leg (dancer frame): the ball of the foot placed (neutral + `disp`), the foot pitched
+    /// about it by `heel`, the ankle following, the knee by two-bone IK over the toes.
+    /// (knee, ankle, ball).
+    fn leg(&self, hip: V3, side: f64, heel: f64, disp: [f64; 3]) -> (V3, V3, V3) {
+        let p = &self.prop;
+        let yaw = 0.10 * side; // toes turned out
+        let r_foot = Rotation3::from_euler_angles(0.0, 0.0, yaw);
+        let neutral_ankle = V3::new(0.0, side * p.hip_half_width, p.ankle_z);
+        let ball = neutral_ankle
+            + r_foot * V3::new(p.foot_forward, 0.0, p.ball_z - p.ankle_z)
+            + V3::from(disp);
+        let r_pitch = r_foot * Rotation3::from_euler_angles(0.0, heel, 0.0);
+        let ball_to_ankle = V3::new(-p.foot_forward, 0.0, p.ankle_z - p.ball_z);
+        let ankle_target = ball + r_pitch * ball_to_ankle;
+        let pole = r_foot * V3::new(1.0, 0.0, 0.0);
+        let (knee, ankle) = two_bone(hip, ankle_target, p.thigh, p.shank, pole);
+        // If the reach limit moved the ankle (never in the default dance), the foot
+        // follows it rigidly.
+        let ball = ankle - r_pitch * ball_to_ankle;
+        (knee, ankle, ball)
+    }
+
+    /// The joints of the dancer frame placed in the world (`demo.origin_*`, `demo.yaw`).
+    fn place(&self, j: &[V3; JOINT_COUNT]) -> [[f64; 3]; JOINT_COUNT] {
         let world = Rotation3::from_euler_angles(0.0, 0.0, self.params.yaw_rad);
         let origin = V3::new(self.params.origin_xy_m[0], self.params.origin_xy_m[1], 0.0);
         let mut out = [[0.0; 3]; JOINT_COUNT];

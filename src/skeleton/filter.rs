@@ -440,6 +440,9 @@ enum Invalid {
     TooFast,
 }
 
+/// Each joint's checked position, or why it is invalid.
+type JointChecks = ([Option<V3>; JOINT_COUNT], [Option<Invalid>; JOINT_COUNT]);
+
 /// A teleport waiting for confirmation.
 #[derive(Clone, Debug)]
 struct Candidate {
@@ -571,21 +574,19 @@ impl SampleFilter {
         }
     }
 
-    /// Validate one sample (see the module docs).
-    pub fn push(&mut self, sample: &RawSample) -> FilterOutcome {
-        self.stats.received += 1;
-        self.stats.unknown_names += sample.unknown_names as u64;
-        let t = sample.time;
+    /// The stamp checks: a repeated, slightly backward or non-finite stamp is refused; a loop
+    /// (far backward) or a long gap forgets the history and resets at the next usable sample.
+    fn check_stamp(&mut self, t: f64) -> Result<(), RejectReason> {
         if !t.is_finite() {
-            return self.reject(RejectReason::NonFiniteStamp);
+            return Err(RejectReason::NonFiniteStamp);
         }
         if let Some(last) = self.last_stamp {
             if t == last {
-                return self.reject(RejectReason::RepeatedStamp);
+                return Err(RejectReason::RepeatedStamp);
             }
             if t < last {
                 if last - t <= self.params.loop_backward_s {
-                    return self.reject(RejectReason::BackwardStamp);
+                    return Err(RejectReason::BackwardStamp);
                 }
                 // A loop: the old timeline and places are meaningless now.
                 self.good = [None; JOINT_COUNT];
@@ -600,8 +601,11 @@ impl SampleFilter {
             }
         }
         self.last_stamp = Some(t);
+        Ok(())
+    }
 
-        // Per-joint checks that need no history.
+    /// Per-joint checks that need no history: each joint's position, or why it is invalid.
+    fn joint_checks(&self, sample: &RawSample) -> JointChecks {
         let mut valid: [Option<V3>; JOINT_COUNT] = [None; JOINT_COUNT];
         let mut why: [Option<Invalid>; JOINT_COUNT] = [None; JOINT_COUNT];
         for j in 0..JOINT_COUNT {
@@ -624,6 +628,55 @@ impl SampleFilter {
                 Err(w) => why[j] = Some(w),
             }
         }
+        (valid, why)
+    }
+
+    /// A teleport of the body as a whole (the median joint jumped far and fast): rejected until
+    /// confirmed by enough samples at the new place, then a reset there. None: no teleport.
+    fn teleport(
+        &mut self,
+        t: f64,
+        last_time: f64,
+        last_pos: &[V3; JOINT_COUNT],
+        valid: &[Option<V3>; JOINT_COUNT],
+        why: &[Option<Invalid>; JOINT_COUNT],
+    ) -> Option<FilterOutcome> {
+        let dt = (t - last_time).max(1e-9);
+        let jump = median_distance(valid, &last_pos.map(Some));
+        let teleport = jump > self.params.teleport_distance_m as f64
+            && jump / dt > self.params.teleport_speed_mps as f64;
+        if teleport {
+            let same_place = self.candidate.as_ref().is_some_and(|c| {
+                median_distance(valid, &c.joints) < 0.5 * self.params.teleport_distance_m as f64
+            });
+            let count = if same_place {
+                self.candidate.as_ref().map_or(0, |c| c.count) + 1
+            } else {
+                1
+            };
+            if count >= self.params.teleport_confirm_samples {
+                self.candidate = None;
+                self.good = [None; JOINT_COUNT];
+                return Some(self.emit_reset(t, valid, why, ResetCause::Teleport));
+            }
+            self.candidate = Some(Candidate {
+                joints: *valid,
+                count,
+            });
+            return Some(self.reject(RejectReason::Teleport));
+        }
+        None
+    }
+
+    /// Validate one sample (see the module docs).
+    pub fn push(&mut self, sample: &RawSample) -> FilterOutcome {
+        self.stats.received += 1;
+        self.stats.unknown_names += sample.unknown_names as u64;
+        let t = sample.time;
+        if let Err(reason) = self.check_stamp(t) {
+            return self.reject(reason);
+        }
+        let (mut valid, mut why) = self.joint_checks(sample);
         let essential_ok = Joint::ESSENTIAL
             .iter()
             .filter(|j| valid[j.index()].is_some())
@@ -644,29 +697,8 @@ impl SampleFilter {
 
         // Teleport: the body as a whole (median over its valid joints) jumped.
         let last_pos = pose_v3(&last);
-        let dt = (t - last.time).max(1e-9);
-        let jump = median_distance(&valid, &last_pos.map(Some));
-        let teleport = jump > self.params.teleport_distance_m as f64
-            && jump / dt > self.params.teleport_speed_mps as f64;
-        if teleport {
-            let same_place = self.candidate.as_ref().is_some_and(|c| {
-                median_distance(&valid, &c.joints) < 0.5 * self.params.teleport_distance_m as f64
-            });
-            let count = if same_place {
-                self.candidate.as_ref().map_or(0, |c| c.count) + 1
-            } else {
-                1
-            };
-            if count >= self.params.teleport_confirm_samples {
-                self.candidate = None;
-                self.good = [None; JOINT_COUNT];
-                return self.emit_reset(t, &valid, &why, ResetCause::Teleport);
-            }
-            self.candidate = Some(Candidate {
-                joints: valid,
-                count,
-            });
-            return self.reject(RejectReason::Teleport);
+        if let Some(outcome) = self.teleport(t, last.time, &last_pos, &valid, &why) {
+            return outcome;
         }
         self.candidate = None;
 

@@ -279,88 +279,17 @@ impl FrameNaming {
             }
         };
         let frame = |base: &str| FrameSource::Frame(name(base));
-        let lerp = |from: &str, to: &str, t: f64| FrameSource::Lerp {
-            from: name(from),
-            to: name(to),
-            t,
-        };
         let sources: Vec<FrameSource> = match preset {
             // Until fitted, auto reads the canonical names.
             Preset::Canonical | Preset::Auto => {
                 Joint::ALL.iter().map(|j| frame(j.name())).collect()
             }
-            Preset::Ros4hri => Joint::ALL
-                .iter()
-                .map(|j| match j {
-                    Joint::Pelvis => frame("body"),
-                    Joint::Spine => lerp("body", "torso", 0.35),
-                    Joint::Chest => lerp("body", "torso", 0.66),
-                    Joint::Neck => frame("torso"),
-                    Joint::Head => frame("head"),
-                    Joint::LeftHip => frame("l_hip"),
-                    Joint::LeftKnee => frame("l_knee"),
-                    Joint::LeftAnkle => frame("l_ankle"),
-                    Joint::LeftFoot => FrameSource::Offset {
-                        frame: name("l_ankle"),
-                        axes: name("body"),
-                        offset: [0.124, 0.0, -0.045],
-                    },
-                    Joint::RightHip => frame("r_hip"),
-                    Joint::RightKnee => frame("r_knee"),
-                    Joint::RightAnkle => frame("r_ankle"),
-                    Joint::RightFoot => FrameSource::Offset {
-                        frame: name("r_ankle"),
-                        axes: name("body"),
-                        offset: [0.124, 0.0, -0.045],
-                    },
-                    Joint::LeftShoulder => frame("l_shoulder"),
-                    Joint::LeftElbow => frame("l_elbow"),
-                    Joint::LeftWrist => frame("l_wrist"),
-                    Joint::RightShoulder => frame("r_shoulder"),
-                    Joint::RightElbow => frame("r_elbow"),
-                    Joint::RightWrist => frame("r_wrist"),
-                })
-                .collect(),
+            Preset::Ros4hri => ros4hri_sources(&name),
             Preset::Daz => daz_sources(&name),
             Preset::Xsens | Preset::Optitrack | Preset::Vrm => vendor_sources(preset, &name),
             // Filled in by `FrameNaming::custom`; nothing until then.
             Preset::Custom => vec![FrameSource::Frame(String::new()); JOINT_COUNT],
-            Preset::Bvh | Preset::Mixamo => {
-                let ns = if preset == Preset::Mixamo {
-                    "mixamorig:"
-                } else {
-                    ""
-                };
-                let f = |b: &str| frame(&format!("{ns}{b}"));
-                let l =
-                    |a: &str, b: &str, t: f64| lerp(&format!("{ns}{a}"), &format!("{ns}{b}"), t);
-                Joint::ALL
-                    .iter()
-                    .map(|j| match (j, preset) {
-                        (Joint::Pelvis, _) => f("Hips"),
-                        (Joint::Spine, _) => f("Spine"),
-                        (Joint::Chest, Preset::Mixamo) => f("Spine2"),
-                        (Joint::Chest, _) => l("Spine", "Spine1", 0.5),
-                        (Joint::Neck, _) => f("Neck"),
-                        (Joint::Head, Preset::Mixamo) => l("Head", "HeadTop_End", 0.5),
-                        (Joint::Head, _) => l("Neck1", "Head", 1.5),
-                        (Joint::LeftHip, _) => f("LeftUpLeg"),
-                        (Joint::LeftKnee, _) => f("LeftLeg"),
-                        (Joint::LeftAnkle, _) => f("LeftFoot"),
-                        (Joint::LeftFoot, _) => f("LeftToeBase"),
-                        (Joint::RightHip, _) => f("RightUpLeg"),
-                        (Joint::RightKnee, _) => f("RightLeg"),
-                        (Joint::RightAnkle, _) => f("RightFoot"),
-                        (Joint::RightFoot, _) => f("RightToeBase"),
-                        (Joint::LeftShoulder, _) => f("LeftArm"),
-                        (Joint::LeftElbow, _) => f("LeftForeArm"),
-                        (Joint::LeftWrist, _) => f("LeftHand"),
-                        (Joint::RightShoulder, _) => f("RightArm"),
-                        (Joint::RightElbow, _) => f("RightForeArm"),
-                        (Joint::RightWrist, _) => f("RightHand"),
-                    })
-                    .collect()
-            }
+            Preset::Bvh | Preset::Mixamo => bvh_sources(preset, &name),
         };
         debug_assert_eq!(sources.len(), JOINT_COUNT);
         Ok(FrameNaming {
@@ -571,6 +500,92 @@ impl FrameNaming {
         }
         out
     }
+}
+
+/// ROS4HRI (REP-155): the body's own frames, spine and chest between `body` and `torso`,
+/// the feet ahead of the ankles.
+fn ros4hri_sources(name: &dyn Fn(&str) -> String) -> Vec<FrameSource> {
+    let frame = |base: &str| FrameSource::Frame(name(base));
+    let lerp = |from: &str, to: &str, t: f64| FrameSource::Lerp {
+        from: name(from),
+        to: name(to),
+        t,
+    };
+    Joint::ALL
+        .iter()
+        .map(|j| match j {
+            Joint::Pelvis => frame("body"),
+            Joint::Spine => lerp("body", "torso", 0.35),
+            Joint::Chest => lerp("body", "torso", 0.66),
+            Joint::Neck => frame("torso"),
+            Joint::Head => frame("head"),
+            Joint::LeftHip => frame("l_hip"),
+            Joint::LeftKnee => frame("l_knee"),
+            Joint::LeftAnkle => frame("l_ankle"),
+            Joint::LeftFoot => FrameSource::Offset {
+                frame: name("l_ankle"),
+                axes: name("body"),
+                offset: [0.124, 0.0, -0.045],
+            },
+            Joint::RightHip => frame("r_hip"),
+            Joint::RightKnee => frame("r_knee"),
+            Joint::RightAnkle => frame("r_ankle"),
+            Joint::RightFoot => FrameSource::Offset {
+                frame: name("r_ankle"),
+                axes: name("body"),
+                offset: [0.124, 0.0, -0.045],
+            },
+            Joint::LeftShoulder => frame("l_shoulder"),
+            Joint::LeftElbow => frame("l_elbow"),
+            Joint::LeftWrist => frame("l_wrist"),
+            Joint::RightShoulder => frame("r_shoulder"),
+            Joint::RightElbow => frame("r_elbow"),
+            Joint::RightWrist => frame("r_wrist"),
+        })
+        .collect()
+}
+
+/// BVH (CMU-style) and Mixamo (the same names under `mixamorig:`).
+fn bvh_sources(preset: Preset, name: &dyn Fn(&str) -> String) -> Vec<FrameSource> {
+    let frame = |base: &str| FrameSource::Frame(name(base));
+    let lerp = |from: &str, to: &str, t: f64| FrameSource::Lerp {
+        from: name(from),
+        to: name(to),
+        t,
+    };
+    let ns = if preset == Preset::Mixamo {
+        "mixamorig:"
+    } else {
+        ""
+    };
+    let f = |b: &str| frame(&format!("{ns}{b}"));
+    let l = |a: &str, b: &str, t: f64| lerp(&format!("{ns}{a}"), &format!("{ns}{b}"), t);
+    Joint::ALL
+        .iter()
+        .map(|j| match (j, preset) {
+            (Joint::Pelvis, _) => f("Hips"),
+            (Joint::Spine, _) => f("Spine"),
+            (Joint::Chest, Preset::Mixamo) => f("Spine2"),
+            (Joint::Chest, _) => l("Spine", "Spine1", 0.5),
+            (Joint::Neck, _) => f("Neck"),
+            (Joint::Head, Preset::Mixamo) => l("Head", "HeadTop_End", 0.5),
+            (Joint::Head, _) => l("Neck1", "Head", 1.5),
+            (Joint::LeftHip, _) => f("LeftUpLeg"),
+            (Joint::LeftKnee, _) => f("LeftLeg"),
+            (Joint::LeftAnkle, _) => f("LeftFoot"),
+            (Joint::LeftFoot, _) => f("LeftToeBase"),
+            (Joint::RightHip, _) => f("RightUpLeg"),
+            (Joint::RightKnee, _) => f("RightLeg"),
+            (Joint::RightAnkle, _) => f("RightFoot"),
+            (Joint::RightFoot, _) => f("RightToeBase"),
+            (Joint::LeftShoulder, _) => f("LeftArm"),
+            (Joint::LeftElbow, _) => f("LeftForeArm"),
+            (Joint::LeftWrist, _) => f("LeftHand"),
+            (Joint::RightShoulder, _) => f("RightArm"),
+            (Joint::RightElbow, _) => f("RightForeArm"),
+            (Joint::RightWrist, _) => f("RightHand"),
+        })
+        .collect()
 }
 
 /// The Daz/Poser figure (see the module docs).
