@@ -57,52 +57,7 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<String, StudyError> 
         "skirt reference: {} (self-difference RMS {:.2e} m, max {:.2e} m)",
         r.method, r.self_rms, r.self_max
     ));
-    let base = scenes::skirt_params(Integrator::FbEuler, 0.0);
-    let with = |cull: bool, broad: bool, dt: Real| SimParams {
-        cull_capsules: cull,
-        broad_phase: broad,
-        dt,
-        ..base
-    };
-    let fixed_safe: Real = 1.0e-4;
-    let fixed_32 = scenes::dt_for_substeps(FRAME, 32);
-    let configs: Vec<(String, SimParams, Option<BodyModel>)> = vec![
-        (
-            "all capsules, no broad phase, auto dt".into(),
-            with(false, false, 0.0),
-            None,
-        ),
-        (
-            "all capsules, broad phase, auto dt".into(),
-            with(false, true, 0.0),
-            None,
-        ),
-        (
-            "culled capsules, no broad phase, auto dt".into(),
-            with(true, false, 0.0),
-            None,
-        ),
-        (
-            "culled + broad phase, auto dt (default)".into(),
-            with(true, true, 0.0),
-            None,
-        ),
-        (
-            format!("culled + broad phase, fixed dt {fixed_safe:.0e} s"),
-            with(true, true, fixed_safe),
-            None,
-        ),
-        (
-            "culled + broad phase, fixed dt 1/1920 s (32/frame)".into(),
-            with(true, true, fixed_32),
-            None,
-        ),
-        (
-            "one capsule per bone (unsplit body), default".into(),
-            with(true, true, 0.0),
-            Some(BodyModel::default_adult().unsplit()),
-        ),
-    ];
+    let configs = configs();
     let mut rows: Vec<CullRow> = Vec::new();
     let mut brute: Option<(Vec<Vec<[f64; 3]>>, f64)> = None;
     for (name, params, body) in configs {
@@ -150,6 +105,68 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<String, StudyError> 
         rows.push(row);
     }
     let _ = bound;
+    let t = table(&rows);
+    output::write_text(&out.join("culling.csv"), &t.csv())?;
+    output::write_text(&out.join("culling.md"), &t.markdown())?;
+    output::write_json(
+        &out.join("culling.json"),
+        &serde_json::json!({"reference": r, "rows": rows}),
+    )?;
+    Ok(t.markdown())
+}
+
+/// The configurations compared, brute force first: (name, parameters, another body).
+fn configs() -> Vec<(String, SimParams, Option<BodyModel>)> {
+    let base = scenes::skirt_params(Integrator::FbEuler, 0.0);
+    let with = |cull: bool, broad: bool, dt: Real| SimParams {
+        cull_capsules: cull,
+        broad_phase: broad,
+        dt,
+        ..base
+    };
+    let fixed_safe: Real = 1.0e-4;
+    let fixed_32 = scenes::dt_for_substeps(FRAME, 32);
+    vec![
+        (
+            "all capsules, no broad phase, auto dt".into(),
+            with(false, false, 0.0),
+            None,
+        ),
+        (
+            "all capsules, broad phase, auto dt".into(),
+            with(false, true, 0.0),
+            None,
+        ),
+        (
+            "culled capsules, no broad phase, auto dt".into(),
+            with(true, false, 0.0),
+            None,
+        ),
+        (
+            "culled + broad phase, auto dt (default)".into(),
+            with(true, true, 0.0),
+            None,
+        ),
+        (
+            format!("culled + broad phase, fixed dt {fixed_safe:.0e} s"),
+            with(true, true, fixed_safe),
+            None,
+        ),
+        (
+            "culled + broad phase, fixed dt 1/1920 s (32/frame)".into(),
+            with(true, true, fixed_32),
+            None,
+        ),
+        (
+            "one capsule per bone (unsplit body), default".into(),
+            with(true, true, 0.0),
+            Some(BodyModel::default_adult().unsplit()),
+        ),
+    ]
+}
+
+/// The rows as a table (CSV and Markdown).
+fn table(rows: &[CullRow]) -> Table {
     let mut t = Table::new(&[
         "configuration",
         "dt_s",
@@ -164,7 +181,7 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<String, StudyError> 
         "max_penetration_m",
         "stable",
     ]);
-    for r in &rows {
+    for r in rows {
         t.push(vec![
             r.config.clone(),
             format!("{:.3e}", r.dt),
@@ -180,11 +197,5 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<String, StudyError> 
             r.stable.to_string(),
         ]);
     }
-    output::write_text(&out.join("culling.csv"), &t.csv())?;
-    output::write_text(&out.join("culling.md"), &t.markdown())?;
-    output::write_json(
-        &out.join("culling.json"),
-        &serde_json::json!({"reference": r, "rows": rows}),
-    )?;
-    Ok(t.markdown())
+    t
 }

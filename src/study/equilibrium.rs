@@ -108,13 +108,8 @@ fn norm(a: [f64; 3]) -> f64 {
     dot(a, a).sqrt()
 }
 
-/// The equilibrium of `sim`'s spring net (its current constants, masses and gravity; no
-/// contacts), starting from its current state.
-pub fn solve(
-    sim: &Simulation,
-    tolerance: f64,
-    max_iterations: usize,
-) -> Result<Equilibrium, StudyError> {
+/// `sim`'s spring net in f64 (active springs only), and its number of free coordinates.
+fn net_of(sim: &Simulation) -> (Net, usize) {
     let springs = &sim.cloth().springs;
     let mut list = Vec::new();
     for f in &springs.families {
@@ -155,6 +150,17 @@ pub fn solve(
         gravity: [g[0] as f64, g[1] as f64, g[2] as f64],
         slot,
     };
+    (net, dof)
+}
+
+/// The equilibrium of `sim`'s spring net (its current constants, masses and gravity; no
+/// contacts), starting from its current state.
+pub fn solve(
+    sim: &Simulation,
+    tolerance: f64,
+    max_iterations: usize,
+) -> Result<Equilibrium, StudyError> {
+    let (net, dof) = net_of(sim);
     let mut x = crate::study::output::positions(sim);
     let mut mu = 0.0f64;
     let mut last_step = f64::INFINITY;

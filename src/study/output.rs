@@ -253,6 +253,38 @@ const COLORS: [RGBColor; 8] = [
     RGBColor(127, 127, 127),
 ];
 
+/// A point a log-log plot can show: both coordinates positive and finite.
+fn plottable(p: &&(f64, f64)) -> bool {
+    p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite()
+}
+
+/// The plotted ranges (x0, x1, y0, y1) in log10 units; None without a plottable point.
+fn log_bounds(series: &[Series]) -> Option<(f64, f64, f64, f64)> {
+    let all: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().filter(plottable).copied())
+        .collect();
+    if all.is_empty() {
+        return None;
+    }
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for (x, y) in &all {
+        x0 = x0.min(*x);
+        x1 = x1.max(*x);
+        y0 = y0.min(*y);
+        y1 = y1.max(*y);
+    }
+    // Drawn on linear axes of log10 values (plotters labels only whole decades on its log axes,
+    // which leaves a plot spanning less than one decade unlabelled); padded so the extreme
+    // points are not on the frame.
+    Some((
+        x0.log10() - 0.15,
+        x1.log10() + 0.15,
+        y0.log10() - 0.2,
+        y1.log10() + 0.2,
+    ))
+}
+
 /// A log–log plot of several series as an SVG file.
 pub fn plot_loglog(
     path: &Path,
@@ -265,30 +297,8 @@ pub fn plot_loglog(
         path: path.display().to_string(),
         what: e,
     };
-    let ok = |p: &&(f64, f64)| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite();
-    let all: Vec<(f64, f64)> = series
-        .iter()
-        .flat_map(|s| s.points.iter().filter(ok).copied())
-        .collect();
-    if all.is_empty() {
-        return Err(perr("no positive finite points".into()));
-    }
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for (x, y) in &all {
-        x0 = x0.min(*x);
-        x1 = x1.max(*x);
-        y0 = y0.min(*y);
-        y1 = y1.max(*y);
-    }
-    // Drawn on linear axes of log10 values (plotters labels only whole decades on its log axes,
-    // which leaves a plot spanning less than one decade unlabelled); padded so the extreme
-    // points are not on the frame.
-    let (x0, x1, y0, y1) = (
-        x0.log10() - 0.15,
-        x1.log10() + 0.15,
-        y0.log10() - 0.2,
-        y1.log10() + 0.2,
-    );
+    let (x0, x1, y0, y1) =
+        log_bounds(series).ok_or_else(|| perr("no positive finite points".into()))?;
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     }
@@ -316,7 +326,7 @@ pub fn plot_loglog(
         let pts: Vec<(f64, f64)> = s
             .points
             .iter()
-            .filter(ok)
+            .filter(plottable)
             .map(|p| (p.0.log10(), p.1.log10()))
             .collect();
         if !s.points_only {

@@ -211,6 +211,70 @@ fn bisect(system: System, integ: Integrator, lo: f64, hi: f64) -> Result<f64, St
     Ok(lo)
 }
 
+/// λmax of `system` at its rest shape.
+fn rest_lambda_max(system: System) -> Result<f64, StudyError> {
+    let rest = match system {
+        System::Oscillator => scenes::oscillator(
+            scenes::OSC_MASS,
+            scenes::OSC_STIFFNESS,
+            Integrator::FbEuler,
+            0.0,
+        )?,
+        System::Sheet(scale) => free_sheet(
+            scenes::SHEET_N,
+            scale,
+            Pins::TopCorners,
+            Integrator::FbEuler,
+            0.0,
+        )?,
+        System::DampedSheet(_) => free_sheet(
+            scenes::SHEET_N,
+            1.0,
+            Pins::TopCorners,
+            Integrator::FbEuler,
+            0.0,
+        )?,
+    };
+    let s = rest.state();
+    let lam = lambda_max(
+        &rest.cloth().springs,
+        rest.masses(),
+        &s.x,
+        &s.y,
+        &s.z,
+        0.0,
+        2000,
+    );
+    Ok(lam)
+}
+
+/// The stable substep of `integ` on `system` by theory (from ω = √λmax, or the engine's damped
+/// estimate) and measured by bisection.
+fn theory_and_measured(
+    system: System,
+    integ: Integrator,
+    w: f64,
+    bound: &crate::sim::stability::Bound,
+) -> Result<(f64, f64), StudyError> {
+    let theory = match (integ, system) {
+        // The damped system's exact bound needs the complex spectrum; the engine's
+        // per-particle damped estimate stands in as "theory" here.
+        (Integrator::FbEuler, System::DampedSheet(_)) => bound.dt_fb_euler as f64,
+        (Integrator::FbEuler, _) => 2.0 / w,
+        (Integrator::Rk4, _) => 8f64.sqrt() / w,
+        (Integrator::Euler, _) => 0.0,
+        (Integrator::ImplicitEuler | Integrator::FastImplicit, _) => f64::INFINITY,
+    };
+    let measured = match integ {
+        Integrator::Euler => bisect(system, integ, 1e-3 / w, 4.0 / w)?,
+        Integrator::ImplicitEuler | Integrator::FastImplicit => {
+            bisect(system, integ, 1.0 / w, 0.05)?
+        }
+        _ => bisect(system, integ, 0.5 / w, 4.0 / w)?,
+    };
+    Ok((theory, measured))
+}
+
 /// The bisection table.
 pub fn bounds(log: &mut dyn FnMut(&str)) -> Result<Vec<BoundRow>, StudyError> {
     let mut rows = Vec::new();
@@ -224,38 +288,7 @@ pub fn bounds(log: &mut dyn FnMut(&str)) -> Result<Vec<BoundRow>, StudyError> {
     for (system, name) in systems {
         let probe = build(system, Integrator::FbEuler, 0.0)?;
         // λmax at the rest shape (before the perturbation: the same to 1e-5).
-        let rest = match system {
-            System::Oscillator => scenes::oscillator(
-                scenes::OSC_MASS,
-                scenes::OSC_STIFFNESS,
-                Integrator::FbEuler,
-                0.0,
-            )?,
-            System::Sheet(scale) => free_sheet(
-                scenes::SHEET_N,
-                scale,
-                Pins::TopCorners,
-                Integrator::FbEuler,
-                0.0,
-            )?,
-            System::DampedSheet(_) => free_sheet(
-                scenes::SHEET_N,
-                1.0,
-                Pins::TopCorners,
-                Integrator::FbEuler,
-                0.0,
-            )?,
-        };
-        let s = rest.state();
-        let lam = lambda_max(
-            &rest.cloth().springs,
-            rest.masses(),
-            &s.x,
-            &s.y,
-            &s.z,
-            0.0,
-            2000,
-        );
+        let lam = rest_lambda_max(system)?;
         let w = lam.sqrt();
         let bound = probe.stability();
         let stretch = probe.params().cloth.stretch_stiffness as f64;
@@ -270,22 +303,7 @@ pub fn bounds(log: &mut dyn FnMut(&str)) -> Result<Vec<BoundRow>, StudyError> {
             ],
         };
         for &integ in integrators {
-            let theory = match (integ, system) {
-                // The damped system's exact bound needs the complex spectrum; the engine's
-                // per-particle damped estimate stands in as "theory" here.
-                (Integrator::FbEuler, System::DampedSheet(_)) => bound.dt_fb_euler as f64,
-                (Integrator::FbEuler, _) => 2.0 / w,
-                (Integrator::Rk4, _) => 8f64.sqrt() / w,
-                (Integrator::Euler, _) => 0.0,
-                (Integrator::ImplicitEuler | Integrator::FastImplicit, _) => f64::INFINITY,
-            };
-            let measured = match integ {
-                Integrator::Euler => bisect(system, integ, 1e-3 / w, 4.0 / w)?,
-                Integrator::ImplicitEuler | Integrator::FastImplicit => {
-                    bisect(system, integ, 1.0 / w, 0.05)?
-                }
-                _ => bisect(system, integ, 0.5 / w, 4.0 / w)?,
-            };
+            let (theory, measured) = theory_and_measured(system, integ, w, &bound)?;
             let rel = if theory > 0.0 && theory.is_finite() {
                 measured / theory - 1.0
             } else {
@@ -457,10 +475,8 @@ fn fmt_dt(v: f64) -> String {
     }
 }
 
-/// Run the study; write `stability_bounds.{csv,md,json}`, `energy_drift.{csv,json}` and the
-/// plots `energy_drift_*.svg` into `out`. Returns the Markdown tables.
-pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<String, StudyError> {
-    let rows = bounds(log)?;
+/// The bisection table (CSV and Markdown).
+fn bounds_table(rows: &[BoundRow]) -> Table {
     let mut t = Table::new(&[
         "system",
         "integrator",
@@ -471,7 +487,7 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<String, StudyError> 
         "diff_percent",
         "per_particle_dt_s",
     ]);
-    for r in &rows {
+    for r in rows {
         t.push(vec![
             r.system.clone(),
             r.integrator.clone(),
@@ -487,9 +503,11 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<String, StudyError> 
             fmt_dt(r.per_particle_dt),
         ]);
     }
-    output::write_text(&out.join("stability_bounds.csv"), &t.csv())?;
-    output::write_text(&out.join("stability_bounds.md"), &t.markdown())?;
-    let traces = long_runs(log)?;
+    t
+}
+
+/// The energy traces (every sample) and their summary (one row a run).
+fn energy_tables(traces: &[EnergyTrace]) -> (Table, Table) {
     let mut e = Table::new(&[
         "system",
         "integrator",
@@ -507,7 +525,7 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<String, StudyError> 
         "final_rel_drift",
         "cpu_s",
     ]);
-    for tr in &traces {
+    for tr in traces {
         let e0 = tr.samples[0].1;
         for (s, en) in &tr.samples {
             e.push(vec![
@@ -529,12 +547,11 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<String, StudyError> 
             format!("{:.2}", tr.cpu_seconds),
         ]);
     }
-    output::write_text(&out.join("energy_drift.csv"), &e.csv())?;
-    output::write_text(&out.join("energy_drift_summary.md"), &d.markdown())?;
-    output::write_json(
-        &out.join("stability.json"),
-        &serde_json::json!({ "bounds": rows, "energy": traces }),
-    )?;
+    (e, d)
+}
+
+/// The log-log plots of the energy drift, one per system.
+fn plot_energy(out: &Path, traces: &[EnergyTrace]) -> Result<(), StudyError> {
     for (system, file, title) in [
         (
             "spring-mass",
@@ -566,6 +583,25 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<String, StudyError> 
             .collect();
         output::plot_loglog(&out.join(file), title, "substep", "|E/E0 - 1|", &series)?;
     }
+    Ok(())
+}
+
+/// Run the study; write `stability_bounds.{csv,md,json}`, `energy_drift.{csv,json}` and the
+/// plots `energy_drift_*.svg` into `out`. Returns the Markdown tables.
+pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<String, StudyError> {
+    let rows = bounds(log)?;
+    let t = bounds_table(&rows);
+    output::write_text(&out.join("stability_bounds.csv"), &t.csv())?;
+    output::write_text(&out.join("stability_bounds.md"), &t.markdown())?;
+    let traces = long_runs(log)?;
+    let (e, d) = energy_tables(&traces);
+    output::write_text(&out.join("energy_drift.csv"), &e.csv())?;
+    output::write_text(&out.join("energy_drift_summary.md"), &d.markdown())?;
+    output::write_json(
+        &out.join("stability.json"),
+        &serde_json::json!({ "bounds": rows, "energy": traces }),
+    )?;
+    plot_energy(out, &traces)?;
     let mut text = String::new();
     let _ = writeln!(text, "{}", t.markdown());
     let _ = writeln!(text, "{}", d.markdown());
