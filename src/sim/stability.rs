@@ -194,6 +194,52 @@ pub fn per_particle_bound(
     best
 }
 
+/// `out = K w`: the axial stiffness matrix of the springs (at positions x, y, z) times `w`
+/// (3 values per particle).
+fn stiffness_times(
+    springs: &Springs,
+    x: &[Real],
+    y: &[Real],
+    z: &[Real],
+    w: &[f64],
+    out: &mut [f64],
+) {
+    let fam = springs
+        .families
+        .iter()
+        .flat_map(|f| (0..f.len()).map(move |p| (p, p + f.offset, f.k[p])));
+    let list = (0..springs.list.i.len()).map(|s| {
+        (
+            springs.list.i[s] as usize,
+            springs.list.j[s] as usize,
+            springs.list.k[s],
+        )
+    });
+    out.iter_mut().for_each(|v| *v = 0.0);
+    for (i, j, k) in fam.chain(list) {
+        if k <= 0.0 {
+            continue;
+        }
+        let d = [
+            (x[j] - x[i]) as f64,
+            (y[j] - y[i]) as f64,
+            (z[j] - z[i]) as f64,
+        ];
+        let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-12);
+        let nrm = [d[0] / l, d[1] / l, d[2] / l];
+        let dw = [
+            w[3 * i] - w[3 * j],
+            w[3 * i + 1] - w[3 * j + 1],
+            w[3 * i + 2] - w[3 * j + 2],
+        ];
+        let proj = k as f64 * (nrm[0] * dw[0] + nrm[1] * dw[1] + nrm[2] * dw[2]);
+        for a in 0..3 {
+            out[3 * i + a] += proj * nrm[a];
+            out[3 * j + a] -= proj * nrm[a];
+        }
+    }
+}
+
 /// Largest eigenvalue of `M⁻¹K` (free particles; axial spring stiffness at the positions given,
 /// plus `k_contact` on every free particle), by power iteration. Returns `λmax` in 1/s².
 pub fn lambda_max(
@@ -218,45 +264,9 @@ pub fn lambda_max(
             0.0
         };
     }
-    let springs_iter = || {
-        let fam = springs
-            .families
-            .iter()
-            .flat_map(|f| (0..f.len()).map(move |p| (p, p + f.offset, f.k[p])));
-        let list = (0..springs.list.i.len()).map(|s| {
-            (
-                springs.list.i[s] as usize,
-                springs.list.j[s] as usize,
-                springs.list.k[s],
-            )
-        });
-        fam.chain(list)
-    };
     let mut lambda = 0.0;
     for _ in 0..iterations {
-        out.iter_mut().for_each(|v| *v = 0.0);
-        for (i, j, k) in springs_iter() {
-            if k <= 0.0 {
-                continue;
-            }
-            let d = [
-                (x[j] - x[i]) as f64,
-                (y[j] - y[i]) as f64,
-                (z[j] - z[i]) as f64,
-            ];
-            let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-12);
-            let nrm = [d[0] / l, d[1] / l, d[2] / l];
-            let dw = [
-                w[3 * i] - w[3 * j],
-                w[3 * i + 1] - w[3 * j + 1],
-                w[3 * i + 2] - w[3 * j + 2],
-            ];
-            let proj = k as f64 * (nrm[0] * dw[0] + nrm[1] * dw[1] + nrm[2] * dw[2]);
-            for a in 0..3 {
-                out[3 * i + a] += proj * nrm[a];
-                out[3 * j + a] -= proj * nrm[a];
-            }
-        }
+        stiffness_times(springs, x, y, z, &w, &mut out);
         let mut norm2 = 0.0;
         for i in 0..n {
             let m = mass[i] as f64;

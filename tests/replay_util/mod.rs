@@ -11,8 +11,7 @@ use std::process::{Command, Output};
 
 use cloth_sim::bag::{BagWriter, QosProfile, TopicSpec, WriterOptions};
 use cloth_sim::ros::msgs::builtin_interfaces::Time;
-use cloth_sim::ros::msgs::geometry_msgs::{Quaternion, Transform, TransformStamped, Vector3};
-use cloth_sim::ros::msgs::std_msgs::Header;
+use cloth_sim::ros::msgs::geometry_msgs::TransformStamped;
 use cloth_sim::ros::msgs::tf2_msgs::TFMessage;
 use cloth_sim::ros::msgs::{to_cdr_bytes, RosMessage};
 use cloth_sim::skeleton::demo::HulaDancer;
