@@ -256,6 +256,25 @@ def main() -> int:
     soak = Soak(args, ns)
     rows: list[dict] = []
     try:
+        # The clock starts at the first cloud: discovery on a loaded machine can take seconds.
+        warm = threading.Thread(target=soak.publish_loop, args=(time.time() + 60,), daemon=True)
+        warm.start()
+        t_wait = time.time()
+        while not soak.clouds and time.time() - t_wait < 60:
+            if node.proc.poll() is not None:
+                print("soak: the node exited:\n" + "\n".join(node.lines[-20:]), file=sys.stderr)
+                return 1
+            time.sleep(0.1)
+        soak.stop.set()
+        warm.join(timeout=2)
+        if not soak.clouds:
+            print("soak: no cloud from the node within 60 s (discovery?):\n" + "\n".join(node.lines[-20:]),
+                  file=sys.stderr)
+            return 1
+        print(f"soak: first cloud after {time.time() - t_wait:.1f} s", file=sys.stderr)
+        soak.stop.clear()
+        soak.take()
+        soak.sent = soak.late = 0
         deadline = time.time() + 60 * args.minutes
         pub = threading.Thread(target=soak.publish_loop, args=(deadline,), daemon=True)
         t_start = time.time()
