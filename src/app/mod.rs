@@ -5,6 +5,7 @@
 pub mod clip;
 pub mod driver;
 pub mod input;
+pub mod node;
 pub mod output;
 pub mod params;
 pub mod replay;
