@@ -62,16 +62,14 @@ fn reset_and_pause_services_act_on_the_cloth() {
 
     let r = peer.call(&pause, SetBoolRequest { data: true });
     assert!(r.success, "pause: {}", r.message);
+    // The paused diagnostics carry the stamp of the node's last frame: a cloud still in flight
+    // is stamped at or before it, and no cloud may be stamped after it while paused.
+    let (_, last_frame) = node_status(&diagnostics, &node.fqn(), WAIT, |d| d["paused"] == "true")
+        .expect("diagnostics report the pause");
+    let stamped_later = |c: &PointCloud2| c.header.stamp.as_secs_f64() > last_frame + 1e-6;
     assert!(
-        node_diag(&diagnostics, &node.fqn(), WAIT, |d| d["paused"] == "true").is_some(),
-        "diagnostics report the pause"
-    );
-    // Let what was in flight arrive, then nothing more while paused.
-    std::thread::sleep(Duration::from_millis(500));
-    drain(&points);
-    assert!(
-        next(&points, Duration::from_millis(1500)).is_none(),
-        "no frames while paused"
+        next_where(&points, Duration::from_millis(1500), stamped_later).is_none(),
+        "no frames stamped after {last_frame} while paused"
     );
 
     let r = peer.call(&pause, SetBoolRequest { data: false });

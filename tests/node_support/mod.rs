@@ -315,8 +315,19 @@ pub fn node_diag(
     sub: &Subscription<DiagnosticArray>,
     fqn: &str,
     timeout: Duration,
-    mut pred: impl FnMut(&HashMap<String, String>) -> bool,
+    pred: impl FnMut(&HashMap<String, String>) -> bool,
 ) -> Option<HashMap<String, String>> {
+    node_status(sub, fqn, timeout, pred).map(|(values, _)| values)
+}
+
+/// As [`node_diag`], with the message's stamp: the stamp of the node's last frame (or its
+/// clock before the first), a time a test can compare the stamps of clouds with.
+pub fn node_status(
+    sub: &Subscription<DiagnosticArray>,
+    fqn: &str,
+    timeout: Duration,
+    mut pred: impl FnMut(&HashMap<String, String>) -> bool,
+) -> Option<(HashMap<String, String>, f64)> {
     let name = format!("{fqn}:");
     let start = Instant::now();
     while start.elapsed() < timeout {
@@ -330,7 +341,7 @@ pub fn node_diag(
                 .map(|kv| (kv.key.clone(), kv.value.clone()))
                 .collect();
             if pred(&values) {
-                return Some(values);
+                return Some((values, d.header.stamp.as_secs_f64()));
             }
         }
     }

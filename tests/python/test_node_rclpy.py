@@ -90,26 +90,39 @@ def pose_at(t: float, offset_x: float) -> dict[str, np.ndarray]:
 
 
 class Mover:
-    """Publishes a body at 60 Hz, stamped with the wall clock: still for `hold` s, then moving +x at 0.2 m/s to 0.4 m."""
+    """Publishes a body at 60 Hz, stamped with the wall clock: still until `release()`, then moving +x at 0.2 m/s by 0.4 m.
 
-    def __init__(self, send, hold: float = 1.5, shift: float = 0.4, speed: float = 0.2):
-        self.send, self.hold, self.shift, self.speed = send, hold, shift, speed
+    The move starts when a test says so (after the node has reported clouds of the still body), not at a
+    guessed wall-clock time: a node slow to start on a loaded machine then still has a "before".
+    """
+
+    def __init__(self, send, shift: float = 0.4, speed: float = 0.2):
+        self.send, self.shift, self.speed = send, shift, speed
         self.stop = threading.Event()
         self.t0 = time.time()
+        self.t_move: float | None = None  # wall (= stamp) time the move started
+        self.base = 0.0  # x offset before the move
         self.stamps: list[float] = []
         self.bad = None  # a callable (good_sample_args) -> list of extra bad sends, set by a test
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
 
-    def offset(self, t: float) -> float:
-        return min(self.shift, max(0.0, (t - self.hold) * self.speed))
+    def offset(self, now: float) -> float:
+        if self.t_move is None:
+            return self.base
+        return self.base + min(self.shift, max(0.0, (now - self.t_move) * self.speed))
+
+    def release(self) -> float:
+        """Starts the move now (from wherever the body is); returns its start time, a stamp of the samples."""
+        now = time.time()
+        self.base, self.t_move = self.offset(now), now
+        return now
 
     def _run(self):
         k = 0
         while not self.stop.is_set() and k < 60 * 120:  # bounded: two minutes at most
             now = time.time()
-            t = now - self.t0
-            joints = pose_at(t, self.offset(t))
+            joints = pose_at(now - self.t0, self.offset(now))
             self.send(now, joints)
             self.stamps.append(now)
             bad = self.bad
@@ -123,6 +136,18 @@ class Mover:
         self.thread.join(timeout=2)
 
 
+def stamped_after(rec: Recorder, t: float) -> list:
+    """The clouds the node stamped after stamp `t` (its own report of which input it has followed)."""
+    return [i for i in list(rec.items) if i[1] is not None and i[1] > t]
+
+
+def wait_publishing(rec: Recorder, mover: Mover, what: str, n: int = 10) -> float:
+    """Waits for `n` clouds stamped after the mover's latest sample; returns that sample's stamp."""
+    t = mover.stamps[-1] if mover.stamps else mover.t0
+    wait_for(lambda: len(stamped_after(rec, t)) >= n, 20, f"{what}: {n} clouds stamped after {t:.2f}")
+    return t
+
+
 def stamp_msg(t: float):
     from builtin_interfaces.msg import Time
     sec = int(math.floor(t))
@@ -130,20 +155,28 @@ def stamp_msg(t: float):
 
 
 def centroid_between(rec: Recorder, t0: float, t1: float) -> np.ndarray:
-    """Mean particle position of the clouds stamped in [t0, t1)."""
+    """Mean particle position of the last 5 clouds stamped in [t0, t1)."""
     items = [i for i in list(rec.items) if i[1] is not None and t0 <= i[1] < t1]
     assert items, f"no clouds stamped in [{t0:.2f}, {t1:.2f})"
     return np.mean([xyz(i[2]).mean(axis=0) for i in items[-5:]], axis=0)
 
 
 def check_follows(rec: Recorder, mover: Mover, what: str):
-    """The cloth's centroid moves with the body: ~0.4 m in x once the body has moved."""
-    t_move = mover.t0 + mover.hold
+    """The cloth's centroid moves with the body: ~0.4 m in x once the body has moved.
+
+    Every window comes from the stamps the node put on its clouds (the input's stamps): "before" is the
+    clouds of the still body it has published, "after" those stamped once the move is over and settled.
+    """
+    # The node follows the still body: clouds stamped from its samples, whenever the node got going.
+    still_from = mover.stamps[-1] if mover.stamps else mover.t0
+    wait_for(lambda: len(stamped_after(rec, still_from)) >= 5, 20, f"{what}: clouds of the still body")
+    t_move = mover.release()
     t_end = t_move + mover.shift / mover.speed + 1.2  # moved, then 1.2 s to settle
-    wait_for(lambda: any(i[1] is not None and i[1] >= t_end for i in list(rec.items)), t_end - time.time() + 8,
-             f"{what}: clouds stamped after the move")
-    before = centroid_between(rec, t_move - 0.5, t_move)
-    after = centroid_between(rec, t_end - 0.3, t_end + 1.0)
+    settled = (t_end - 0.3, t_end + 1.0)
+    wait_for(lambda: len([i for i in list(rec.items) if i[1] is not None and settled[0] <= i[1] < settled[1]]) >= 3,
+             t_end - time.time() + 20, f"{what}: clouds stamped after the move")
+    before = centroid_between(rec, still_from, t_move)
+    after = centroid_between(rec, *settled)
     dx = after[0] - before[0]
     assert 0.25 < dx < 0.55, f"{what}: the cloth moved {dx:.3f} m in x for a 0.4 m body move (before {before}, after {after})"
     assert abs(after[1] - before[1]) < 0.15, f"{what}: the cloth drifted in y: {before} -> {after}"
@@ -440,18 +473,19 @@ def test_pause_stops_new_stamps_and_resume_restarts_them(peer, demo):
     try:
         r = peer.call(SetBool, demo.fqn("pause"), SetBool.Request(data=True))
         assert r.success, r.message
-        wait_for(lambda: any(d.get("paused") == "true" for d in diag_since(peer, demo, time.time() - 0.01)), 10,
-                 "diagnostics reporting the pause")
-        last = max(i[1] for i in list(demo.points.items))
-        t0 = time.time()
+        # The paused diagnostics carry the stamp of the node's last frame: nothing may come after it.
+        t_ask = time.time()
+        paused = wait_for(lambda: next((i for i in peer.diagnostics.since(t_ask) if any(
+            s.name.startswith(f"{demo.fqn()}:") and any(kv.key == "paused" and kv.value == "true" for kv in s.values)
+            for s in peer.diagnostics.decode(i).status)), None), 10, "diagnostics reporting the pause")
+        last = paused[1]
         time.sleep(1.0)
-        newer = [i[1] for i in demo.points.since(t0) if i[1] > last]
-        assert not newer, f"{len(newer)} new stamps while paused"
+        newer = [i[1] for i in stamped_after(demo.points, last + 1e-6)]
+        assert not newer, f"{len(newer)} new stamps while paused (after the paused diagnostics' {last:.3f})"
     finally:
         r = peer.call(SetBool, demo.fqn("pause"), SetBool.Request(data=False))
     assert r.success, r.message
-    t1 = time.time()
-    wait_for(lambda: len([i for i in demo.points.since(t1) if i[1] > last]) > 10, 3, "new stamps after resuming")
+    wait_for(lambda: len(stamped_after(demo.points, last)) > 10, 10, "new stamps after resuming")
 
 
 # ---------------------------------------------------------------- inputs from rclpy
@@ -508,18 +542,18 @@ def test_bad_tf_input_leaves_the_node_publishing_finite_points(peer, tf_node, ki
         else:
             tf_node.send(t, {j: p + np.array([0.0, 0.3, 0.0]) for j, p in joints.items()}, stamp=t - 0.05)
 
-    wait_for(lambda: len(tf_node.points.since(time.time() - 0.5)) > 10, 10, "the tf node publishing")
+    wait_publishing(tf_node.points, tf_node.mover, "the tf node publishing")
     before = int(diag_values(peer, tf_node, timeout=5)["tf_errors"])
     t0 = time.time()
+    s0 = tf_node.mover.stamps[-1]  # the last good sample before the bad ones
     tf_node.mover.bad = bad
     try:
         time.sleep(0.6)
     finally:
         tf_node.mover.bad = None
-    t1 = time.time()
-    wait_for(lambda: any(i[1] is not None and i[1] > t1 for i in tf_node.points.since(t1)), 10,
-             f"{kind}: a cloud stamped after the bad input")
-    during = tf_node.points.since(t0)
+    s1 = tf_node.mover.stamps[-1]
+    wait_for(lambda: stamped_after(tf_node.points, s1), 10, f"{kind}: a cloud stamped after the bad input")
+    during = stamped_after(tf_node.points, s0)
     if kind == "nan_pelvis":  # each NaN transform refused and counted by this node
         wait_for(lambda: any(int(d["tf_errors"]) - before >= 10 for d in diag_since(peer, tf_node, t0)), 15,
                  f"tf_errors of {tf_node.fqn()} rising by 10 from {before}")
@@ -582,19 +616,19 @@ BAD_KINDS = list(BAD_COUNTER)
 def test_bad_skeleton_input_leaves_the_node_publishing_finite_points(peer, topic_node, kind):
     mover = topic_node.mover
     counter = BAD_COUNTER[kind]
-    wait_for(lambda: len(topic_node.points.since(time.time() - 0.5)) > 10, 10, "the topic node publishing")
+    wait_publishing(topic_node.points, mover, "the topic node publishing")
     before = int(diag_values(peer, topic_node, timeout=5)[counter])
     t0 = time.time()
+    s0 = mover.stamps[-1]  # the last good sample before the bad ones
     mover.bad = _bad_sender(kind, topic_node.send)
     try:
         time.sleep(0.6)
     finally:
         mover.bad = None
-    t1 = time.time()
+    s1 = mover.stamps[-1]
     # The cloud stamped after the last bad sample: the good input goes on being followed.
-    wait_for(lambda: any(i[1] is not None and i[1] > t1 for i in topic_node.points.since(t1)), 10,
-             f"{kind}: a cloud stamped after the bad input")
-    during = topic_node.points.since(t0)
+    wait_for(lambda: stamped_after(topic_node.points, s1), 10, f"{kind}: a cloud stamped after the bad input")
+    during = stamped_after(topic_node.points, s0)
     followed = []
     for i in during:
         p = xyz(i[2])

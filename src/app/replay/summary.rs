@@ -108,6 +108,22 @@ pub(super) struct InputCounts {
     pub input_duration_s: f64,
 }
 
+/// Every filter counter, and the rejections by reason.
+fn filter_counts(
+    fs: &crate::skeleton::filter::FilterStats,
+) -> (BTreeMap<String, u64>, BTreeMap<String, u64>) {
+    let filter: BTreeMap<String, u64> = fs
+        .fields()
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+    let rejected = filter
+        .iter()
+        .filter_map(|(k, v)| k.strip_prefix("rejected_").map(|r| (r.to_string(), *v)))
+        .collect();
+    (filter, rejected)
+}
+
 /// Closes the output and makes the summary (the driver has a simulation).
 pub(super) fn finish(
     input: &Path,
@@ -138,15 +154,7 @@ pub(super) fn finish(
     let wall_s = start.elapsed().as_secs_f64();
     let first = sink.first.unwrap_or(0.0);
     let sim_duration_s = sink.last - first;
-    let filter: BTreeMap<String, u64> = fs
-        .fields()
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect();
-    let rejected = filter
-        .iter()
-        .filter_map(|(k, v)| k.strip_prefix("rejected_").map(|r| (r.to_string(), *v)))
-        .collect();
+    let (filter, rejected) = filter_counts(&fs);
     let ts = counts.tf;
     Ok(ReplaySummary {
         input: input.display().to_string(),
