@@ -1,6 +1,6 @@
 //! cloth_bench: throughput, speed-versus-error and stability studies of the cloth engine.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Result};
@@ -166,36 +166,10 @@ fn run(cli: Cli) -> Result<()> {
                 .build()?;
             pool.install(|| skirt_frames(integ, threads, rate, frames, json))
         }
-        Command::Accuracy { out } => {
-            let out = output_dir(out, "accuracy")?;
-            let c0 = study::output::cpu_seconds();
-            let r = study::accuracy::run(&out, &mut |m| eprintln!("{m}"))?;
-            print!("{}", study::output::runs_table(&r.runs).markdown());
-            for x in &r.references {
-                println!(
-                    "reference {}: {} (self RMS {:.3e} m, max {:.3e} m, residual {:.3e} N)",
-                    x.scene, x.method, x.self_rms, x.self_max, x.residual
-                );
-            }
-            eprintln!(
-                "accuracy: {:.1} CPU s; results in {}",
-                study::output::cpu_seconds() - c0,
-                out.display()
-            );
-            Ok(())
-        }
-        Command::Stability { out } => {
-            let out = output_dir(out, "stability")?;
-            let c0 = study::output::cpu_seconds();
-            let text = study::stability::run(&out, &mut |m| eprintln!("{m}"))?;
-            print!("{text}");
-            eprintln!(
-                "stability: {:.1} CPU s; results in {}",
-                study::output::cpu_seconds() - c0,
-                out.display()
-            );
-            Ok(())
-        }
+        Command::Accuracy { out } => accuracy(out),
+        Command::Stability { out } => timed_study("stability", out, |o| {
+            Ok(study::stability::run(o, &mut |m| eprintln!("{m}"))?)
+        }),
         Command::Skirt {
             sizes,
             integrators,
@@ -203,19 +177,72 @@ fn run(cli: Cli) -> Result<()> {
             repeats,
             out,
         } => skirt_bench(&sizes, &integrators, seconds, repeats, &out),
-        Command::Culling { out } => {
-            let out = output_dir(out, "culling")?;
-            let c0 = study::output::cpu_seconds();
-            let text = study::culling::run(&out, &mut |m| eprintln!("{m}"))?;
-            print!("{text}");
-            eprintln!(
-                "culling: {:.1} CPU s; results in {}",
-                study::output::cpu_seconds() - c0,
-                out.display()
-            );
-            Ok(())
-        }
+        Command::Culling { out } => timed_study("culling", out, |o| {
+            Ok(study::culling::run(o, &mut |m| eprintln!("{m}"))?)
+        }),
     }
+}
+
+/// `accuracy`: the study, its table and references.
+fn accuracy(out: Option<PathBuf>) -> Result<()> {
+    let out = output_dir(out, "accuracy")?;
+    let c0 = study::output::cpu_seconds();
+    let r = study::accuracy::run(&out, &mut |m| eprintln!("{m}"))?;
+    print!("{}", study::output::runs_table(&r.runs).markdown());
+    for x in &r.references {
+        println!(
+            "reference {}: {} (self RMS {:.3e} m, max {:.3e} m, residual {:.3e} N)",
+            x.scene, x.method, x.self_rms, x.self_max, x.residual
+        );
+    }
+    eprintln!(
+        "accuracy: {:.1} CPU s; results in {}",
+        study::output::cpu_seconds() - c0,
+        out.display()
+    );
+    Ok(())
+}
+
+/// A study that writes into `out` and returns its text: printed, with its CPU time.
+fn timed_study(
+    name: &str,
+    out: Option<PathBuf>,
+    run: impl FnOnce(&Path) -> Result<String>,
+) -> Result<()> {
+    let out = output_dir(out, name)?;
+    let c0 = study::output::cpu_seconds();
+    let text = run(&out)?;
+    print!("{text}");
+    eprintln!(
+        "{name}: {:.1} CPU s; results in {}",
+        study::output::cpu_seconds() - c0,
+        out.display()
+    );
+    Ok(())
+}
+
+/// The default skirt on the demo dancer's first pose.
+fn default_skirt(
+    integ: Integrator,
+    threads: usize,
+) -> Result<(
+    cloth_sim::skeleton::demo::HulaDancer,
+    cloth_sim::sim::Simulation,
+)> {
+    use cloth_sim::sim::{BodyModel, GarmentSpec, SimParams, Simulation, SkirtSpec};
+    let dancer = cloth_sim::skeleton::demo::HulaDancer::default();
+    let params = SimParams {
+        integrator: integ,
+        threads,
+        ..Default::default()
+    };
+    let sim = Simulation::new(
+        &GarmentSpec::Skirt(SkirtSpec::default()),
+        BodyModel::default_adult(),
+        params,
+        &dancer.pose_at(0.0),
+    )?;
+    Ok((dancer, sim))
 }
 
 /// Time `frames` frames of the default skirt on the dancer, one by one.
@@ -226,20 +253,8 @@ fn skirt_frames(
     frames: usize,
     json: bool,
 ) -> Result<()> {
-    use cloth_sim::sim::{BodyModel, GarmentSpec, SimParams, Simulation, SkirtSpec};
-    use cloth_sim::skeleton::demo::HulaDancer;
-    let dancer = HulaDancer::default();
-    let params = SimParams {
-        integrator: integ,
-        threads,
-        ..Default::default()
-    };
-    let mut sim = Simulation::new(
-        &GarmentSpec::Skirt(SkirtSpec::default()),
-        BodyModel::default_adult(),
-        params,
-        &dancer.pose_at(0.0),
-    )?;
+    use cloth_sim::sim::Simulation;
+    let (dancer, mut sim) = default_skirt(integ, threads)?;
     let mut k = 0u64;
     let mut step = |sim: &mut Simulation| {
         k += 1;
