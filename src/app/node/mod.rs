@@ -70,6 +70,9 @@ pub enum NodeError {
     /// A topic name.
     #[error(transparent)]
     TopicName(#[from] crate::ros::dds::names::NameResolveError),
+    /// The garment's print (`garment.texture`).
+    #[error(transparent)]
+    Texture(#[from] crate::app::texture::TextureError),
 }
 
 impl NodeError {
@@ -107,9 +110,7 @@ impl<T: Transport, O: Outlet> Node<T, O> {
         resolver: NameResolver,
     ) -> Result<Self, NodeError> {
         let mut out = Outputs::new(&config.skeleton.fixed_frame);
-        let texture = config.texture.load();
-        out.builder
-            .set_texture(texture.map_err(|e| NodeError::Config(e.to_string()))?);
+        out.builder.set_texture(config.texture.load()?);
         let driver =
             Driver::new(config.driver.clone()).map_err(|e| NodeError::Config(e.to_string()))?;
         let inputs = Inputs::new(&config, resolver.namespace())?;
