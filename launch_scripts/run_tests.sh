@@ -35,14 +35,15 @@ bash tests/python/run_python_tests.sh
 # Issue 13, item 4b: the tests must hold on a loaded machine. The rclpy tests of the node
 # (test_node_rclpy.py: rates, time windows, TF and topic input, services) run again with two busy
 # loops beside them, one per core of a 2-core CI machine, each ended by `timeout` at the latest.
-# Only that module: it is the one whose waits depend on the node keeping pace (the failure seen
-# while the machine compiled was there), and the whole suite twice would cost CI ~10 more minutes.
+# That module and the looping bag (test_loop_bag.py): their waits depend on the node keeping pace
+# (the failure seen while the machine compiled was there); the whole suite twice would cost CI ~10
+# more minutes.
 step "Python node tests again, beside two busy loops (loaded machine)"
 BUSY_S="${CLOTH_SIM_BUSY_SECONDS:-900}"
 cs_busy_start 2 "$BUSY_S"
 trap cs_busy_stop EXIT
 rc=0
-(source launch_scripts/env.sh && MPLBACKEND=Agg "$CLOTH_SIM_PYTHON" -m pytest tests/python/test_node_rclpy.py -q) \
+(source launch_scripts/env.sh && MPLBACKEND=Agg "$CLOTH_SIM_PYTHON" -m pytest tests/python/test_node_rclpy.py tests/python/test_loop_bag.py -q) \
     || rc=$?
 cs_busy_stop
 exit "$rc"

@@ -37,7 +37,7 @@ def peer(ros_domain):
 
 @pytest.mark.parametrize("bag", list(CASES))
 def test_a_looping_bag_keeps_moving_the_cloth(peer, bag):
-    per_pass, first, last, params, args = CASES[bag]
+    _, first, last, params, args = CASES[bag]
     if not REPLAY.is_file():
         pytest.fail(f"{REPLAY} is not built: run `bash launch_scripts/build.sh` (or set CLOTH_REPLAY)")
     node = NodeProc(f"/loop_{bag}", *params, args=args)
@@ -69,7 +69,9 @@ def test_a_looping_bag_keeps_moving_the_cloth(peer, bag):
         assert np.abs(c[:, :2]).max() < 0.3 and 0.3 < c[:, 2].min() and c[:, 2].max() < 1.2, c.min(0)
         d = wait_for(lambda: next((d for d in diag_since(peer, node, clouds[-1][0])), None), 5,
                      f"{bag}: diagnostics after the second pass")
-        assert int(d["input_received"]) > per_pass, d["input_received"]
+        # Inputs kept arriving after the loop reset. Not a count against the bag's size: on a busy
+        # machine a best-effort /tf sample can be lost, and the node's own count is what it saw.
+        assert int(d["input_received"]) > int(loop["input_received"]), (loop["input_received"], d["input_received"])
         assert any("/tf jumped back in time" in ln for ln in node.lines), node.log()
     finally:
         play.terminate()
