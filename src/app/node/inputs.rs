@@ -78,27 +78,18 @@ impl Demo {
 
     /// The pose's joints on `/tf`, as `fixed_frame`'s children.
     fn publish_tf(&self, outlet: &mut impl Outlet, pose: &Pose, fixed_frame: &str) {
-        let header = Header {
-            stamp: Time::from_secs_f64(pose.time),
-            frame_id: fixed_frame.to_string(),
-        };
+        let stamp = Time::from_secs_f64(pose.time);
         let transforms = self
             .frame_names
             .iter()
             .map(|(j, name)| {
                 let p = pose.get(*j);
-                TransformStamped {
-                    header: header.clone(),
-                    child_frame_id: name.clone(),
-                    transform: Transform {
-                        translation: MsgVector3 {
-                            x: p[0] as f64,
-                            y: p[1] as f64,
-                            z: p[2] as f64,
-                        },
-                        rotation: Quaternion::IDENTITY,
-                    },
-                }
+                TransformStamped::translation(
+                    fixed_frame,
+                    name,
+                    stamp,
+                    [p[0] as f64, p[1] as f64, p[2] as f64],
+                )
             })
             .collect();
         outlet.publish_tf(TFMessage { transforms });
