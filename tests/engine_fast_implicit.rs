@@ -59,7 +59,7 @@ fn free_fall_is_the_discrete_backward_euler_solution() {
         &scenes::zero_pose(),
     )
     .unwrap();
-    let z0: Vec<f32> = sim.state().z.clone();
+    let z0: Vec<f32> = sim.state().z.to_vec();
     for n in 1..=30u32 {
         sim.step_frame(&scenes::zero_pose(), FRAME).unwrap();
         let want = -9.81 * FRAME * FRAME * (n * (n + 1)) as f64 / 2.0;

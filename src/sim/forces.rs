@@ -15,12 +15,115 @@
 //! any instruction set.
 
 use crate::sim::contact::{CapsuleConsts, CapsuleFrame, ContactLaw, ContactResult};
-use crate::sim::simd::{Mask, Scalar, Vector};
-use crate::sim::springs::{SpringFamily, MIN_SPRING_LENGTH};
+use crate::sim::simd::{Lanes, Mask, Scalar, Vector, MAX_LANES};
+use crate::sim::springs::{Springs, MIN_SPRING_LENGTH};
 use crate::sim::Real;
 
 /// Particles per tile (broad-phase unit; a multiple of every vector width).
 pub const TILE: usize = 32;
+
+/// Springs `(p, p + offset)` for `p in 0..len()` as the sweep reads them (cache-line aligned
+/// copies of a [`crate::sim::springs::SpringFamily`]'s rest lengths and constants).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SweepFamily {
+    /// Index distance between the two ends.
+    pub offset: usize,
+    /// Rest length, m.
+    pub rest: Lanes,
+    /// Spring constant, N/m (0 where the spring does not exist).
+    pub k: Lanes,
+    /// Dashpot coefficient, N·s/m.
+    pub c: Lanes,
+}
+
+impl SweepFamily {
+    fn len(&self) -> usize {
+        self.rest.len()
+    }
+}
+
+/// Every spring of a garment as sweep families: its stencil families, then its index list (a
+/// tube's seam) regrouped as families `(p, p + offset)`, one per distinct offset (a seam has a
+/// few: its stretch, shear and bend springs). Slots between seam springs have `k = c = 0` and
+/// contribute nothing.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SweepSprings {
+    /// The families, in summation order.
+    pub families: Vec<SweepFamily>,
+    /// Where each list spring sits: (family, slot).
+    list_slots: Vec<(usize, usize)>,
+}
+
+impl SweepSprings {
+    /// The sweep's layout of `springs` (constants copied as they are now).
+    pub fn new(springs: &Springs) -> Self {
+        let mut families: Vec<SweepFamily> = springs
+            .families
+            .iter()
+            .map(|f| SweepFamily {
+                offset: f.offset,
+                rest: Lanes::from_slice(&f.rest),
+                k: Lanes::zeros(f.len()),
+                c: Lanes::zeros(f.len()),
+            })
+            .collect();
+        let first = families.len();
+        let list = &springs.list;
+        // Lengths first (a family spans up to its last spring), then the slots.
+        let mut seam: Vec<(usize, usize)> = Vec::new(); // (offset, len)
+        let mut where_: Vec<(usize, usize)> = Vec::with_capacity(list.i.len()); // (seam family, p)
+        for s in 0..list.i.len() {
+            let (i, j) = (list.i[s] as usize, list.j[s] as usize);
+            let (p, o) = (i.min(j), i.max(j) - i.min(j));
+            let f = match seam.iter().position(|&(off, _)| off == o) {
+                Some(f) => f,
+                None => {
+                    seam.push((o, 0));
+                    seam.len() - 1
+                }
+            };
+            seam[f].1 = seam[f].1.max(p + 1);
+            where_.push((f, p));
+        }
+        for &(offset, len) in &seam {
+            let mut rest = Lanes::zeros(len);
+            rest.iter_mut().for_each(|r| *r = 1.0);
+            families.push(SweepFamily {
+                offset,
+                rest,
+                k: Lanes::zeros(len),
+                c: Lanes::zeros(len),
+            });
+        }
+        let list_slots: Vec<(usize, usize)> = where_.iter().map(|&(f, p)| (first + f, p)).collect();
+        for (s, &(f, p)) in list_slots.iter().enumerate() {
+            families[f].rest[p] = list.rest[s];
+        }
+        let mut out = SweepSprings {
+            families,
+            list_slots,
+        };
+        out.set_constants(springs);
+        out
+    }
+
+    /// Copy the spring constants and dashpots of `springs` (same layout as at `new`).
+    pub fn set_constants(&mut self, springs: &Springs) {
+        for (dst, src) in self.families.iter_mut().zip(&springs.families) {
+            dst.k.copy_from_slice(&src.k);
+            dst.c.copy_from_slice(&src.c);
+        }
+        for (s, &(f, p)) in self.list_slots.iter().enumerate() {
+            self.families[f].k[p] = springs.list.k[s];
+            self.families[f].c[p] = springs.list.c[s];
+        }
+    }
+
+    /// Largest index distance of any family.
+    pub fn max_offset(&self) -> usize {
+        self.families.iter().map(|f| f.offset).max().unwrap_or(0)
+    }
+}
 
 /// The capsules that take part in a frame, as vectors of their constants and boxes.
 #[derive(Clone, Debug, Default)]
@@ -119,7 +222,7 @@ pub(crate) struct Job<'a> {
     /// Linear air drag per area.
     pub drag: Real,
     /// Spring families.
-    pub families: &'a [SpringFamily],
+    pub families: &'a [SweepFamily],
     /// Largest family offset.
     pub max_offset: usize,
     /// Capsules taking part.
@@ -149,7 +252,13 @@ pub(crate) fn scratch_len(families: usize, block: usize, max_offset: usize) -> u
 }
 
 fn scratch_stride(block: usize, max_offset: usize) -> usize {
-    block + max_offset + crate::sim::simd::MAX_LANES
+    block + halo(max_offset) + MAX_LANES
+}
+
+/// Scratch slots before a block: the largest offset rounded up to whole vectors, so that a
+/// particle's slot is as aligned as the particle (blocks are whole tiles).
+fn halo(max_offset: usize) -> usize {
+    max_offset.div_ceil(MAX_LANES) * MAX_LANES
 }
 
 /// One block's outputs: particles `lo..lo + fx.len()`.
@@ -306,8 +415,8 @@ pub(crate) fn sweep_with<V: Vector>(job: &Job<'_>, out: &mut Block<'_>) -> Count
     assert!(out.pen.len() == hi - lo);
     let stride = scratch_stride(hi - lo, job.max_offset);
     assert!(out.scratch.len() >= job.families.len() * 3 * stride);
-    // Scratch slot of spring p: p − lo + max_offset (the halo sits before the block).
-    let base = job.max_offset;
+    // Scratch slot of spring p: p − lo + halo (the halo sits before the block).
+    let base = halo(job.max_offset);
     for (fi, fam) in job.families.iter().enumerate() {
         let start = lo.saturating_sub(fam.offset);
         let end = lo.min(fam.len());
@@ -335,7 +444,7 @@ fn tile<V: Vector>(
     t1: usize,
     counts: &mut Counts,
 ) {
-    let base = job.max_offset;
+    let base = halo(job.max_offset);
     for (fi, fam) in job.families.iter().enumerate() {
         let end = t1.min(fam.len());
         if t0 < end {
@@ -358,7 +467,7 @@ fn tile<V: Vector>(
 #[inline(always)]
 fn family_range<V: Vector>(
     job: &Job<'_>,
-    fam: &SpringFamily,
+    fam: &SweepFamily,
     out: &mut Block<'_>,
     off: usize,
     base: usize,
@@ -412,7 +521,7 @@ fn family_range<V: Vector>(
 #[inline(always)]
 unsafe fn spring_vec<V: Vector>(
     job: &Job<'_>,
-    fam: &SpringFamily,
+    fam: &SweepFamily,
     t: *mut Real,
     off: usize,
     stride: usize,
@@ -441,7 +550,7 @@ unsafe fn spring_vec<V: Vector>(
 #[inline(always)]
 fn gather<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, stride: usize, p: usize) {
     let lo = out.lo;
-    let base = job.max_offset;
+    let base = halo(job.max_offset);
     assert!(p + V::LANES <= lo + out.fx.len());
     let ld = |a: &[Real], i: usize| unsafe { V::load(a.as_ptr().add(i)) };
     let g = job.gravity;

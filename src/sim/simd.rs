@@ -489,3 +489,97 @@ mod x86_512 {
         }
     }
 }
+
+/// One cache line of [`Real`]s: the unit of [`Lanes`] storage.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(64))]
+struct Line([Real; MAX_LANES]);
+
+/// A fixed-length array of [`Real`] whose first element starts a cache line, used as a slice.
+///
+/// The kernels load [`MAX_LANES`] values at particle indices that are multiples of the vector
+/// width; from a `Vec<f32>` (16-byte aligned by malloc, at an offset that depends on what was
+/// allocated before) every such 64-byte load can straddle two cache lines. Measured on the
+/// 64² throughput scene: the same instructions ran 5–10 % slower or faster with the allocation
+/// history alone (issue 12, README § Speed). The storage is whole lines, so the padding after
+/// `len` is readable and stays zero.
+#[derive(Clone, Default)]
+pub struct Lanes {
+    lines: Vec<Line>,
+    len: usize,
+}
+
+impl Lanes {
+    /// `n` zeros.
+    pub fn zeros(n: usize) -> Self {
+        Lanes {
+            lines: vec![Line::default(); n.div_ceil(MAX_LANES)],
+            len: n,
+        }
+    }
+
+    /// A copy of `v`.
+    pub fn from_slice(v: &[Real]) -> Self {
+        let mut l = Lanes::zeros(v.len());
+        l.copy_from_slice(v);
+        l
+    }
+}
+
+impl std::ops::Deref for Lanes {
+    type Target = [Real];
+    #[inline(always)]
+    fn deref(&self) -> &[Real] {
+        // SAFETY: `Line` is `repr(C)` around `[Real; MAX_LANES]`, so the lines are
+        // `lines.len() · MAX_LANES ≥ len` contiguous, initialised `Real`s.
+        unsafe { std::slice::from_raw_parts(self.lines.as_ptr().cast::<Real>(), self.len) }
+    }
+}
+
+impl std::ops::DerefMut for Lanes {
+    #[inline(always)]
+    fn deref_mut(&mut self) -> &mut [Real] {
+        // SAFETY: as in `deref`, uniquely borrowed.
+        unsafe { std::slice::from_raw_parts_mut(self.lines.as_mut_ptr().cast::<Real>(), self.len) }
+    }
+}
+
+impl std::fmt::Debug for Lanes {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.iter()).finish()
+    }
+}
+
+impl PartialEq for Lanes {
+    fn eq(&self, o: &Self) -> bool {
+        **self == **o
+    }
+}
+
+impl From<Vec<Real>> for Lanes {
+    fn from(v: Vec<Real>) -> Self {
+        Lanes::from_slice(&v)
+    }
+}
+
+impl FromIterator<Real> for Lanes {
+    fn from_iter<I: IntoIterator<Item = Real>>(it: I) -> Self {
+        Lanes::from(it.into_iter().collect::<Vec<_>>())
+    }
+}
+
+impl<'a> IntoIterator for &'a Lanes {
+    type Item = &'a Real;
+    type IntoIter = std::slice::Iter<'a, Real>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+impl<'a> IntoIterator for &'a mut Lanes {
+    type Item = &'a mut Real;
+    type IntoIter = std::slice::IterMut<'a, Real>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter_mut()
+    }
+}

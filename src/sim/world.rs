@@ -17,8 +17,8 @@ use crate::sim::forces::{self, CapsuleSet};
 use crate::sim::garment::{Anchor, Cloth, GarmentError, GarmentSpec};
 use crate::sim::params::{Integrator, ParamError, SimParams};
 use crate::sim::self_contact::{SelfContact, SelfContactLaw};
-use crate::sim::simd::Isa;
-use crate::sim::springs::{SpringFamily, SpringList, StateView};
+use crate::sim::simd::{Isa, Lanes};
+use crate::sim::springs::StateView;
 use crate::sim::{fast_implicit, implicit, projection, stability, Real};
 use crate::skeleton::Pose;
 
@@ -46,32 +46,32 @@ pub enum SimError {
     BadPose(&'static str),
 }
 
-/// Structure-of-arrays particle state.
+/// Structure-of-arrays particle state (each array cache-line aligned for the kernels).
 #[derive(Clone, Debug, Default)]
 pub struct State {
     /// Positions, m.
-    pub x: Vec<Real>,
+    pub x: Lanes,
     /// Positions, m.
-    pub y: Vec<Real>,
+    pub y: Lanes,
     /// Positions, m.
-    pub z: Vec<Real>,
+    pub z: Lanes,
     /// Velocities, m/s.
-    pub vx: Vec<Real>,
+    pub vx: Lanes,
     /// Velocities, m/s.
-    pub vy: Vec<Real>,
+    pub vy: Lanes,
     /// Velocities, m/s.
-    pub vz: Vec<Real>,
+    pub vz: Lanes,
 }
 
 impl State {
     fn new(n: usize) -> Self {
         State {
-            x: vec![0.0; n],
-            y: vec![0.0; n],
-            z: vec![0.0; n],
-            vx: vec![0.0; n],
-            vy: vec![0.0; n],
-            vz: vec![0.0; n],
+            x: Lanes::zeros(n),
+            y: Lanes::zeros(n),
+            z: Lanes::zeros(n),
+            vx: Lanes::zeros(n),
+            vy: Lanes::zeros(n),
+            vz: Lanes::zeros(n),
         }
     }
     fn copy_from(&mut self, o: &State) {
@@ -108,9 +108,9 @@ impl State {
 /// Force accumulators.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Forces {
-    pub fx: Vec<Real>,
-    pub fy: Vec<Real>,
-    pub fz: Vec<Real>,
+    pub fx: Lanes,
+    pub fy: Lanes,
+    pub fz: Lanes,
 }
 
 /// What one frame did.
@@ -172,12 +172,12 @@ pub struct Simulation {
     acc: State,
     snapshot: State,
     pub(crate) forces: Forces,
-    pub(crate) mass: Vec<Real>,
+    pub(crate) mass: Lanes,
     mass_scale: Vec<Real>,
-    pub(crate) inv_mass: Vec<Real>,
-    contact_damping: Vec<Real>,
-    m_over_dt: Vec<Real>,
-    pub(crate) penetration: Vec<Real>,
+    pub(crate) inv_mass: Lanes,
+    contact_damping: Lanes,
+    m_over_dt: Lanes,
+    pub(crate) penetration: Lanes,
     pin_idx: Vec<usize>,
     pin_local: Vec<[Real; 3]>,
     pin_from: Vec<[Real; 3]>,
@@ -190,15 +190,13 @@ pub struct Simulation {
     pub(crate) cap_vel: Vec<([Real; 3], [Real; 3])>,
     cap_aabb: Vec<([Real; 3], [Real; 3])>,
     caps_set: CapsuleSet,
-    /// The garment's families followed by its seam springs regrouped as families (what the
-    /// sweep runs; `k` and `c` copied from the cloth in `apply_params`).
-    sweep_families: Vec<SpringFamily>,
-    /// Where each seam (list) spring sits in `sweep_families`: (family, slot).
-    seam_slots: Vec<(usize, usize)>,
+    /// The garment's springs as the sweep runs them (`k` and `c` copied from the cloth in
+    /// `apply_params`).
+    sweep: forces::SweepSprings,
     /// Particles per force-evaluation block (whole tiles).
     block_len: usize,
     /// Spring scratch of each block.
-    block_scratch: Vec<Vec<Real>>,
+    block_scratch: Vec<Lanes>,
     /// Fewest particles per block ([`MIN_PARTICLES_PER_THREAD`]; smaller in tests).
     min_block: usize,
     pub(crate) isa: Isa,
@@ -222,47 +220,6 @@ fn lerp3(a: [Real; 3], b: [Real; 3], t: Real) -> [Real; 3] {
         a[1] + (b[1] - a[1]) * t,
         a[2] + (b[2] - a[2]) * t,
     ]
-}
-
-/// The springs of an index list (a tube's seam) regrouped as families `(p, p + offset)`, one per
-/// distinct offset (a seam has a few: its stretch, shear and bend springs), and each list
-/// spring's (family, slot), family indices counted from `first`. The slots between seam springs
-/// have `k = c = 0` and contribute nothing.
-fn seam_families(list: &SpringList, first: usize) -> (Vec<SpringFamily>, Vec<(usize, usize)>) {
-    let mut fams: Vec<SpringFamily> = Vec::new();
-    let mut slots = Vec::with_capacity(list.i.len());
-    for s in 0..list.i.len() {
-        let (i, j) = (list.i[s] as usize, list.j[s] as usize);
-        let (p, q) = (i.min(j), i.max(j));
-        let o = q - p;
-        let f = match fams.iter().position(|f| f.offset == o) {
-            Some(f) => f,
-            None => {
-                fams.push(SpringFamily {
-                    offset: o,
-                    kind: Some(list.kind[s]),
-                    ..Default::default()
-                });
-                fams.len() - 1
-            }
-        };
-        let fam = &mut fams[f];
-        if fam.len() <= p {
-            fam.rest.resize(p + 1, 1.0);
-            fam.factor.resize(p + 1, 0.0);
-            fam.k.resize(p + 1, 0.0);
-            fam.c.resize(p + 1, 0.0);
-        }
-        fam.rest[p] = list.rest[s];
-        fam.factor[p] = list.factor[s];
-        slots.push((first + f, p));
-    }
-    (fams, slots)
-}
-
-/// Largest index distance of any spring family.
-fn max_offset(families: &[SpringFamily]) -> usize {
-    families.iter().map(|f| f.offset).max().unwrap_or(0)
 }
 
 /// Body capsules of `pose` followed by the static obstacles.
@@ -332,16 +289,16 @@ impl Simulation {
             acc: State::new(n),
             snapshot: State::new(n),
             forces: Forces {
-                fx: vec![0.0; n],
-                fy: vec![0.0; n],
-                fz: vec![0.0; n],
+                fx: Lanes::zeros(n),
+                fy: Lanes::zeros(n),
+                fz: Lanes::zeros(n),
             },
-            mass: vec![0.0; n],
+            mass: Lanes::zeros(n),
             mass_scale: vec![1.0; n],
-            inv_mass: vec![0.0; n],
-            contact_damping: vec![0.0; n],
-            m_over_dt: vec![0.0; n],
-            penetration: vec![0.0; n],
+            inv_mass: Lanes::zeros(n),
+            contact_damping: Lanes::zeros(n),
+            m_over_dt: Lanes::zeros(n),
+            penetration: Lanes::zeros(n),
             pin_idx,
             pin_local,
             pin_from: vec![[0.0; 3]; np],
@@ -354,8 +311,7 @@ impl Simulation {
             cap_vel: vec![([0.0; 3], [0.0; 3]); nc],
             cap_aabb: vec![([0.0; 3], [0.0; 3]); nc],
             caps_set: CapsuleSet::default(),
-            sweep_families: Vec::new(),
-            seam_slots: Vec::new(),
+            sweep: forces::SweepSprings::default(),
             block_len: n.max(1),
             block_scratch: Vec::new(),
             min_block: MIN_PARTICLES_PER_THREAD,
@@ -379,11 +335,7 @@ impl Simulation {
         };
         sim.implicit.prepare(&sim.cloth.springs);
         sim.caps_set.reserve(nc);
-        let (seam, seam_slots) =
-            seam_families(&sim.cloth.springs.list, sim.cloth.springs.families.len());
-        sim.sweep_families = sim.cloth.springs.families.clone();
-        sim.sweep_families.extend(seam);
-        sim.seam_slots = seam_slots;
+        sim.sweep = forces::SweepSprings::new(&sim.cloth.springs);
         sim.apply_params();
         sim.reset_on_body(pose);
         sim.stats.resets = 0;
@@ -550,15 +502,7 @@ impl Simulation {
             c.damping,
             &self.mass,
         );
-        let springs = &self.cloth.springs;
-        for (dst, src) in self.sweep_families.iter_mut().zip(&springs.families) {
-            dst.k.copy_from_slice(&src.k);
-            dst.c.copy_from_slice(&src.c);
-        }
-        for (s, &(f, slot)) in self.seam_slots.iter().enumerate() {
-            self.sweep_families[f].k[slot] = springs.list.k[s];
-            self.sweep_families[f].c[slot] = springs.list.c[s];
-        }
+        self.sweep.set_constants(&self.cloth.springs);
         self.bound = stability::per_particle_bound(
             &self.cloth,
             &self.mass,
@@ -872,14 +816,14 @@ impl Simulation {
     ///
     /// One sweep per block of whole tiles ([`forces`]); with several blocks they run on rayon,
     /// each writing only its own particles. The tube's seam springs run in the sweep as short
-    /// families of large offset ([`seam_families`]).
+    /// families of large offset ([`forces::SweepSprings`]).
     pub(crate) fn evaluate_forces(&mut self, time: f64) {
         let p = &self.params;
         let w = &p.wind;
         let gust = w.strength
             * (std::f64::consts::TAU * w.frequency as f64 * time + w.phase as f64).sin() as Real;
         let s = &self.state;
-        let families = &self.sweep_families;
+        let families = &self.sweep.families;
         let job = forces::Job {
             x: &s.x,
             y: &s.y,
@@ -893,7 +837,7 @@ impl Simulation {
             wind: [gust * w.direction.cos(), gust * w.direction.sin()],
             drag: p.cloth.air_drag,
             families,
-            max_offset: max_offset(families),
+            max_offset: self.sweep.max_offset(),
             caps: &self.caps_set,
             caps_total: self.cap_frames.len(),
             law: ContactLaw {
@@ -996,14 +940,14 @@ impl Simulation {
         let tiles = n.div_ceil(TILE).max(1);
         let block_len = tiles.div_ceil(threads) * TILE;
         let blocks = n.div_ceil(block_len).max(1);
-        let families = &self.sweep_families;
-        let len = forces::scratch_len(families.len(), block_len, max_offset(families));
+        let sw = &self.sweep;
+        let len = forces::scratch_len(sw.families.len(), block_len, sw.max_offset());
         if block_len != self.block_len
             || self.block_scratch.len() != blocks
-            || self.block_scratch.first().map(Vec::len) != Some(len)
+            || self.block_scratch.first().map(|s| s.len()) != Some(len)
         {
             self.block_len = block_len;
-            self.block_scratch = vec![vec![0.0; len]; blocks];
+            self.block_scratch = vec![Lanes::zeros(len); blocks];
         }
     }
 
