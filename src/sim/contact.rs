@@ -13,11 +13,14 @@
 //! `a`; after it, the sphere at `b`. A particle exactly on the axis gets the capsule's fixed
 //! perpendicular as its normal, so it is pushed out in a defined direction, deep or not.
 //!
-//! The force law lives apart from the geometry ([`penalty_force`]); the kernel
-//! [`accumulate_capsule_contacts`] runs both over a contiguous range of particles without
-//! branches, so it vectorises.
+//! Force law: normal `k·pen − c·min(v_n, 0)` (the dashpot only resists approach, so contact
+//! never pulls), clamped at zero; Coulomb friction `μ·F_n` opposite the sliding velocity, capped
+//! at the force that would stop the sliding within the substep (`m|v_t|/dt`), so it never
+//! reverses it. One kernel ([`CapsuleConsts`]) evaluates geometry and law on vectors without
+//! branches, for the simulation's sweep and for [`accumulate_capsule_contacts`];
+//! [`point_capsule`] is the scalar geometry (projection, implicit solvers, tests).
 
-use crate::sim::simd::{Isa, Mask, Scalar, Vector};
+use crate::sim::simd::{Isa, Mask, Vector};
 use crate::sim::Real;
 
 /// `[e(0), e(1), e(2)]` written out: `array::map` is not always inlined into the
@@ -247,38 +250,6 @@ pub struct ContactLaw {
     pub friction: Real,
 }
 
-/// Penalty force on a particle at depth `pen ≥ 0` with normal `n`, relative velocity `vrel`,
-/// normal dashpot `c` (N·s/m), mass `m` and substep `dt`.
-///
-/// Normal: `k·pen − c·min(v_n, 0)` (the dashpot only resists approach, so contact never pulls),
-/// clamped at zero. Friction: Coulomb, `μ·F_n` opposite the sliding velocity, capped at the force
-/// that would stop the sliding within the substep (`m|v_t|/dt`), so it never reverses it.
-#[inline(always)]
-pub fn penalty_force(
-    law: &ContactLaw,
-    pen: Real,
-    n: [Real; 3],
-    vrel: [Real; 3],
-    c: Real,
-    m_over_dt: Real,
-) -> [Real; 3] {
-    let vn = dot(vrel, n);
-    let fnm = (law.stiffness * pen - c * vn.min(0.0)).max(0.0);
-    let vt = [
-        vrel[0] - vn * n[0],
-        vrel[1] - vn * n[1],
-        vrel[2] - vn * n[2],
-    ];
-    let vtn = norm(vt);
-    let ft = (law.friction * fnm).min(m_over_dt * vtn) / vtn.max(1e-12);
-    let active = if pen > 0.0 { 1.0 } else { 0.0 };
-    [
-        active * (fnm * n[0] - ft * vt[0]),
-        active * (fnm * n[1] - ft * vt[1]),
-        active * (fnm * n[2] - ft * vt[2]),
-    ]
-}
-
 /// Per-particle inputs of the contact kernel for a contiguous range.
 pub struct ContactParticles<'a> {
     /// Positions.
@@ -317,15 +288,18 @@ pub fn accumulate_capsule_contacts(
 ) -> usize {
     let n = p.x.len();
     let out = (&mut fx[..n], &mut fy[..n], &mut fz[..n], &mut pen_out[..n]);
-    match Isa::detect() {
-        #[cfg(all(target_arch = "x86_64", cloth_avx512))]
-        // SAFETY: Isa::Avx512 is only detected on CPUs with AVX-512F.
-        Isa::Avx512 => unsafe { contacts_avx512(f, va, vb, law, p, out) },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: Isa::Avx2 is only detected on CPUs with AVX2.
-        Isa::Avx2 => unsafe { contacts_avx2(f, va, vb, law, p, out) },
-        _ => contacts_with::<Scalar>(f, va, vb, law, p, out),
-    }
+    contacts(Isa::detect(), f, va, vb, law, p, out)
+}
+
+crate::sim::simd::simd_dispatch! {
+    fn contacts(
+        f: &CapsuleFrame,
+        va: [Real; 3],
+        vb: [Real; 3],
+        law: &ContactLaw,
+        p: &ContactParticles<'_>,
+        out: Outputs<'_>,
+    ) -> usize => contacts_with
 }
 
 type Outputs<'a> = (
@@ -334,33 +308,6 @@ type Outputs<'a> = (
     &'a mut [Real],
     &'a mut [Real],
 );
-
-#[cfg(all(target_arch = "x86_64", cloth_avx512))]
-#[target_feature(enable = "avx512f")]
-#[allow(clippy::incompatible_msrv)] // Built only by compilers that have it (build.rs).
-unsafe fn contacts_avx512(
-    f: &CapsuleFrame,
-    va: [Real; 3],
-    vb: [Real; 3],
-    law: &ContactLaw,
-    p: &ContactParticles<'_>,
-    out: Outputs<'_>,
-) -> usize {
-    contacts_with::<crate::sim::simd::Avx512>(f, va, vb, law, p, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn contacts_avx2(
-    f: &CapsuleFrame,
-    va: [Real; 3],
-    vb: [Real; 3],
-    law: &ContactLaw,
-    p: &ContactParticles<'_>,
-    out: Outputs<'_>,
-) -> usize {
-    contacts_with::<crate::sim::simd::Avx2>(f, va, vb, law, p, out)
-}
 
 /// Padding coordinate of a partial vector's unused lanes: far from any capsule.
 const FAR: Real = 1.0e9;
@@ -786,18 +733,54 @@ mod tests {
         assert!((k.distance + 0.05).abs() < TOL && k.normal.iter().all(|v| v.is_finite()));
     }
 
-    #[test]
-    fn friction_never_reverses_sliding() {
+    /// One particle on a capsule along x (radius 0.1, at rest), `depth` into it from above,
+    /// moving at `v`: the kernel's force.
+    fn one_contact(depth: Real, v: [Real; 3], damping: Real, m_over_dt: Real) -> [Real; 3] {
+        let f = Capsule::uniform([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], 0.1).frame();
         let law = ContactLaw {
             stiffness: 1000.0,
             thickness: 0.0,
             friction: 10.0,
         };
-        // m/dt = 0.001: sliding at 0.1 m/s can be stopped by at most 1e-4 N.
-        let f = penalty_force(&law, 0.01, [0.0, 0.0, 1.0], [0.1, 0.0, 0.0], 0.0, 0.001);
-        assert!((f[0] + 1e-4).abs() < 1e-7 && (f[2] - 10.0).abs() < 1e-4);
-        // Separating contact: the dashpot does not pull.
-        let f = penalty_force(&law, 0.0001, [0.0, 0.0, 1.0], [0.0, 0.0, 5.0], 100.0, 0.001);
-        assert!(f[2] >= 0.0);
+        let (x, y, z) = ([0.5], [0.0], [0.1 - depth]);
+        let parts = ContactParticles {
+            x: &x,
+            y: &y,
+            z: &z,
+            vx: &[v[0]],
+            vy: &[v[1]],
+            vz: &[v[2]],
+            damping: &[damping],
+            m_over_dt: &[m_over_dt],
+        };
+        let (mut fx, mut fy, mut fz, mut pen) = ([0.0], [0.0], [0.0], [0.0]);
+        accumulate_capsule_contacts(
+            &f, [0.0; 3], [0.0; 3], &law, &parts, &mut fx, &mut fy, &mut fz, &mut pen,
+        );
+        [fx[0], fy[0], fz[0]]
+    }
+
+    #[test]
+    fn friction_never_reverses_sliding() {
+        // Normal k·pen = 1000 · 0.01 = 10 N; Coulomb μ·F_n = 100 N, but m/dt = 0.001 stops
+        // sliding at 0.1 m/s with 1e-4 N: the cap holds.
+        let f = one_contact(0.01, [0.1, 0.0, 0.0], 0.0, 0.001);
+        assert!(
+            (f[0] + 1e-4).abs() < 1e-7 && (f[2] - 10.0).abs() < 1e-3,
+            "{f:?}"
+        );
+        // Slow sliding under a small cap, fast sliding under Coulomb: μ·F_n = 10 · 10 = 100 N.
+        let f = one_contact(0.01, [0.1, 0.0, 0.0], 0.0, 1e4);
+        assert!((f[0] + 100.0).abs() < 1e-2, "{f:?}");
+    }
+
+    #[test]
+    fn the_dashpot_resists_approach_and_never_pulls() {
+        // Separating at 5 m/s: only k·pen = 1000 · 1e-3 = 1 N.
+        let f = one_contact(1e-3, [0.0, 0.0, 5.0], 100.0, 0.0);
+        assert!((f[2] - 1.0).abs() < 1e-3, "{f:?}");
+        // Approaching at 1 m/s: k·pen + c·1 = 1 + 100 N.
+        let f = one_contact(1e-3, [0.0, 0.0, -1.0], 100.0, 0.0);
+        assert!((f[2] - 101.0).abs() < 1e-2, "{f:?}");
     }
 }

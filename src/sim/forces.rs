@@ -287,67 +287,83 @@ pub(crate) struct Counts {
     pub culled: u64,
 }
 
-/// FB Euler (symplectic Euler) over all particles: `v += f·(1/m)·h`, then `x += v·h`.
-pub(crate) fn fb_euler(
-    isa: crate::sim::simd::Isa,
+/// Spring forces of `springs` at `s` through the simulation's sweep, nothing else acting (no
+/// gravity, wind, drag or capsules): the one spring kernel, for tests of springs and garments.
+#[cfg(test)]
+pub(crate) fn spring_forces(
+    springs: &Springs,
+    s: crate::sim::springs::StateView<'_>,
+) -> [Vec<Real>; 3] {
+    let n = s.x.len();
+    let sw = SweepSprings::new(springs);
+    let zeros = vec![0.0; n];
+    let mut caps = CapsuleSet::default();
+    caps.seal();
+    let job = Job {
+        x: s.x,
+        y: s.y,
+        z: s.z,
+        vx: s.vx,
+        vy: s.vy,
+        vz: s.vz,
+        mass: &zeros,
+        area: &zeros,
+        gravity: [0.0; 3],
+        wind: [0.0; 2],
+        drag: 0.0,
+        families: &sw.families,
+        max_offset: sw.max_offset(),
+        caps: &caps,
+        caps_total: 0,
+        law: ContactLaw {
+            stiffness: 0.0,
+            thickness: 0.0,
+            friction: 0.0,
+        },
+        damping: &zeros,
+        m_over_dt: &zeros,
+        broad_phase: false,
+    };
+    let (mut fx, mut fy, mut fz, mut pen) =
+        (zeros.clone(), zeros.clone(), zeros.clone(), zeros.clone());
+    let mut scratch = vec![0.0; scratch_len(sw.families.len(), n, sw.max_offset())];
+    let mut out = Block {
+        lo: 0,
+        fx: &mut fx,
+        fy: &mut fy,
+        fz: &mut fz,
+        pen: &mut pen,
+        scratch: &mut scratch,
+    };
+    sweep(crate::sim::simd::Isa::detect(), &job, &mut out);
+    [fx, fy, fz]
+}
+
+crate::sim::simd::simd_dispatch! {
+    /// FB Euler (symplectic Euler) over all particles: `v += f·(1/m)·h`, then `x += v·h`.
+    pub(crate) fn fb_euler(
+        s: &mut crate::sim::State,
+        f: &crate::sim::world::Forces,
+        inv_mass: &[Real],
+        h: Real,
+    ) -> () => fb_euler_with
+}
+
+#[inline(always)]
+fn fb_euler_with<V: Vector>(
     s: &mut crate::sim::State,
     f: &crate::sim::world::Forces,
-    inv_mass: &[Real],
+    im: &[Real],
     h: Real,
 ) {
-    use crate::sim::simd::Isa;
     let n = s.x.len();
+    // Bounds of the unchecked loads and stores below.
     assert!(
         [&s.y, &s.z, &s.vx, &s.vy, &s.vz, &f.fx, &f.fy, &f.fz]
             .iter()
             .all(|a| a.len() == n)
-            && inv_mass.len() == n
+            && im.len() == n
     );
-    match isa {
-        #[cfg(all(target_arch = "x86_64", cloth_avx512))]
-        // SAFETY: detected; lengths asserted.
-        Isa::Avx512 => unsafe { fb_euler_avx512(s, f, inv_mass, h) },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: detected; lengths asserted.
-        Isa::Avx2 => unsafe { fb_euler_avx2(s, f, inv_mass, h) },
-        // SAFETY: lengths asserted.
-        _ => unsafe { fb_euler_with::<Scalar>(s, f, inv_mass, h) },
-    }
-}
-
-#[cfg(all(target_arch = "x86_64", cloth_avx512))]
-#[target_feature(enable = "avx512f")]
-#[allow(clippy::incompatible_msrv)] // Built only by compilers that have it (build.rs).
-unsafe fn fb_euler_avx512(
-    s: &mut crate::sim::State,
-    f: &crate::sim::world::Forces,
-    im: &[Real],
-    h: Real,
-) {
-    unsafe { fb_euler_with::<crate::sim::simd::Avx512>(s, f, im, h) }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn fb_euler_avx2(
-    s: &mut crate::sim::State,
-    f: &crate::sim::world::Forces,
-    im: &[Real],
-    h: Real,
-) {
-    unsafe { fb_euler_with::<crate::sim::simd::Avx2>(s, f, im, h) }
-}
-
-/// # Safety
-/// Every array has the length of `s.x`.
-#[inline(always)]
-unsafe fn fb_euler_with<V: Vector>(
-    s: &mut crate::sim::State,
-    f: &crate::sim::world::Forces,
-    im: &[Real],
-    h: Real,
-) {
-    let n = s.x.len();
     let axes = [
         (s.x.as_mut_ptr(), s.vx.as_mut_ptr(), f.fx.as_ptr()),
         (s.y.as_mut_ptr(), s.vy.as_mut_ptr(), f.fy.as_ptr()),
@@ -378,31 +394,9 @@ unsafe fn fb_euler_with<V: Vector>(
     }
 }
 
-/// Run one block's sweep on the widest instruction set available.
-pub(crate) fn sweep(isa: crate::sim::simd::Isa, job: &Job<'_>, out: &mut Block<'_>) -> Counts {
-    use crate::sim::simd::Isa;
-    match isa {
-        #[cfg(all(target_arch = "x86_64", cloth_avx512))]
-        // SAFETY: Isa::Avx512 is only detected on CPUs with AVX-512F.
-        Isa::Avx512 => unsafe { sweep_avx512(job, out) },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: Isa::Avx2 is only detected on CPUs with AVX2.
-        Isa::Avx2 => unsafe { sweep_avx2(job, out) },
-        _ => sweep_with::<Scalar>(job, out),
-    }
-}
-
-#[cfg(all(target_arch = "x86_64", cloth_avx512))]
-#[target_feature(enable = "avx512f")]
-#[allow(clippy::incompatible_msrv)] // Built only by compilers that have it (build.rs).
-unsafe fn sweep_avx512(job: &Job<'_>, out: &mut Block<'_>) -> Counts {
-    sweep_with::<crate::sim::simd::Avx512>(job, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn sweep_avx2(job: &Job<'_>, out: &mut Block<'_>) -> Counts {
-    sweep_with::<crate::sim::simd::Avx2>(job, out)
+crate::sim::simd::simd_dispatch! {
+    /// Run one block's sweep on the instruction set `isa`.
+    pub(crate) fn sweep(job: &Job<'_>, out: &mut Block<'_>) -> Counts => sweep_with
 }
 
 /// The sweep on vectors `V` (scalar for the remainders).
@@ -746,9 +740,8 @@ fn add_masked<V: Vector>(out: &mut Block<'_>, i: usize, r: ContactResult<V>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::contact::{penalty_force, point_capsule};
+    use crate::sim::contact::point_capsule;
     use crate::sim::simd::Isa;
-    use crate::sim::springs::{accumulate_spring_forces, ForceView, SpringScratch};
     use crate::sim::{BodyModel, GarmentSpec, SimParams, Simulation, SkirtSpec};
     use crate::skeleton::demo::HulaDancer;
 
@@ -854,10 +847,40 @@ mod tests {
         assert_eq!(sim.force_threads(), 1);
     }
 
-    /// The sweep against the plain pieces it fuses: external forces, the family and list
-    /// springs (`springs::accumulate_spring_forces`), and every active capsule's contact from the
-    /// scalar geometry (`point_capsule`) and force law (`penalty_force`), summed in another order.
+    /// Every spring of the garment by its formula, in f64: `(k (L − L0) + c (Δv·d̂)) d̂` on p,
+    /// the opposite on q.
+    fn reference_springs(sp: &Springs, s: &crate::sim::State, f: &mut [Vec<f64>; 3]) {
+        let mut one = |p: usize, q: usize, k: Real, c: Real, rest: Real| {
+            let d = [s.x[q] - s.x[p], s.y[q] - s.y[p], s.z[q] - s.z[p]].map(|a| a as f64);
+            let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            if l < 1e-9 {
+                return;
+            }
+            let dv = [s.vx[q] - s.vx[p], s.vy[q] - s.vy[p], s.vz[q] - s.vz[p]];
+            let vn = (0..3).map(|a| dv[a] as f64 * d[a]).sum::<f64>() / l;
+            let m = (k as f64 * (l - rest as f64) + c as f64 * vn) / l;
+            for a in 0..3 {
+                f[a][p] += m * d[a];
+                f[a][q] -= m * d[a];
+            }
+        };
+        for fam in &sp.families {
+            for p in 0..fam.len() {
+                one(p, p + fam.offset, fam.k[p], fam.c[p], fam.rest[p]);
+            }
+        }
+        let l = &sp.list;
+        for s in 0..l.i.len() {
+            one(l.i[s] as usize, l.j[s] as usize, l.k[s], l.c[s], l.rest[s]);
+        }
+    }
+
+    /// The sweep against the plain pieces it fuses, written here: external forces, every spring
+    /// by its formula, and every active capsule's contact from the scalar geometry
+    /// (`point_capsule`, itself tested against parry3d and a union of balls) and the penalty law
+    /// `k·pen − c·min(v_n, 0)` with capped Coulomb friction, summed in another order.
     #[test]
+    #[allow(clippy::needless_range_loop)] // Particle i indexes several arrays.
     fn sweep_matches_the_plain_reference() {
         let mut sim = skirt(SimParams::default());
         dance(&mut sim, 30);
@@ -865,7 +888,7 @@ mod tests {
         sim.evaluate_forces(time);
         let n = sim.particle_count();
         let (p, s) = (*sim.params(), sim.state().clone());
-        let (mut fx, mut fy, mut fz) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut f = [vec![0.0f64; n], vec![0.0f64; n], vec![0.0f64; n]];
         let gust = p.wind.strength
             * (std::f64::consts::TAU * p.wind.frequency as f64 * time + p.wind.phase as f64).sin()
                 as Real;
@@ -873,27 +896,16 @@ mod tests {
         let mut contacts = 0;
         for i in 0..n {
             let (m, a, d) = (sim.mass[i], sim.cloth().area[i], p.cloth.air_drag);
-            fx[i] = m * p.gravity[0] + a * (gust * p.wind.direction.cos() - d * s.vx[i]);
-            fy[i] = m * p.gravity[1] + a * (gust * p.wind.direction.sin() - d * s.vy[i]);
-            fz[i] = m * p.gravity[2] - a * d * s.vz[i];
+            f[0][i] = (m * p.gravity[0] + a * (gust * p.wind.direction.cos() - d * s.vx[i])) as f64;
+            f[1][i] = (m * p.gravity[1] + a * (gust * p.wind.direction.sin() - d * s.vy[i])) as f64;
+            f[2][i] = (m * p.gravity[2] - a * d * s.vz[i]) as f64;
         }
-        let mut fv = ForceView {
-            fx: &mut fx,
-            fy: &mut fy,
-            fz: &mut fz,
-        };
-        accumulate_spring_forces(
-            &sim.cloth().springs,
-            s.view(),
-            &mut fv,
-            &mut SpringScratch::new(n),
+        reference_springs(&sim.cloth().springs, &s, &mut f);
+        let (k, mu, skin) = (
+            p.collision.stiffness as f64,
+            p.collision.friction as f64,
+            p.collision.thickness,
         );
-        let law = ContactLaw {
-            stiffness: p.collision.stiffness,
-            thickness: p.collision.thickness,
-            friction: p.collision.friction,
-        };
-        let k = p.collision.stiffness;
         for (c, frame) in sim.cap_frames.iter().enumerate() {
             if !sim.active_capsules()[c] {
                 continue;
@@ -901,7 +913,7 @@ mod tests {
             let (va, vb) = sim.cap_vel[c];
             for i in 0..n {
                 let pc = point_capsule(frame, [s.x[i], s.y[i], s.z[i]]);
-                let pen = (law.thickness - pc.distance).max(0.0);
+                let pen = (skin - pc.distance).max(0.0) as f64;
                 if pen <= 0.0 {
                     continue;
                 }
@@ -913,30 +925,35 @@ mod tests {
                 } else {
                     0.0
                 };
-                let vs = [0, 1, 2].map(|k| va[k] + at * (vb[k] - va[k]));
-                let vrel = [s.vx[i] - vs[0], s.vy[i] - vs[1], s.vz[i] - vs[2]];
-                let m = sim.mass[i];
-                let damp = 2.0 * p.collision.damping * (k * m).sqrt();
-                let f = penalty_force(&law, pen, pc.normal, vrel, damp, m / h);
-                fx[i] += f[0];
-                fy[i] += f[1];
-                fz[i] += f[2];
+                let v = [s.vx[i], s.vy[i], s.vz[i]];
+                let vrel = [0, 1, 2].map(|k| (v[k] - (va[k] + at * (vb[k] - va[k]))) as f64);
+                let nrm = pc.normal.map(|a| a as f64);
+                let m = sim.mass[i] as f64;
+                let damp = 2.0 * p.collision.damping as f64 * (k * m).sqrt();
+                let vn: f64 = (0..3).map(|a| vrel[a] * nrm[a]).sum();
+                let fnm = (k * pen - damp * vn.min(0.0)).max(0.0);
+                let vt = [0, 1, 2].map(|a| vrel[a] - vn * nrm[a]);
+                let vtn = (vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]).sqrt();
+                let ft = (mu * fnm).min(m / h as f64 * vtn) / vtn.max(1e-12);
+                for a in 0..3 {
+                    f[a][i] += fnm * nrm[a] - ft * vt[a];
+                }
             }
         }
         assert!(
             contacts > 10,
             "the dancing skirt touches the body ({contacts})"
         );
-        let scale = fx
-            .iter()
-            .chain(&fy)
-            .chain(&fz)
-            .fold(0.0f32, |m, v| m.max(v.abs()));
-        let f = &sim.forces;
+        let scale = f.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        let got = &sim.forces;
         for i in 0..n {
-            for (a, b) in [(f.fx[i], fx[i]), (f.fy[i], fy[i]), (f.fz[i], fz[i])] {
+            for (a, b) in [
+                (got.fx[i], f[0][i]),
+                (got.fy[i], f[1][i]),
+                (got.fz[i], f[2][i]),
+            ] {
                 assert!(
-                    (a - b).abs() <= 1e-5 * scale,
+                    (a as f64 - b).abs() <= 1e-5 * scale,
                     "particle {i}: {a} vs reference {b} (scale {scale})"
                 );
             }

@@ -957,7 +957,7 @@ mod tests {
 
     /// Spring forces of `cloth` with every particle at `pos`, largest magnitude.
     fn max_spring_force(cloth: &Cloth, pos: &[[Real; 3]]) -> Real {
-        use crate::sim::springs::{accumulate_spring_forces, ForceView, SpringScratch, StateView};
+        use crate::sim::springs::StateView;
         let n = cloth.len();
         let mut springs = cloth.springs.clone();
         springs.set_stiffness([2000.0, 50.0, 1.0], 0.0, &vec![1e-3; n]);
@@ -967,7 +967,6 @@ mod tests {
             pos.iter().map(|p| p[2]).collect(),
         );
         let zero = vec![0.0; n];
-        let (mut fx, mut fy, mut fz) = (zero.clone(), zero.clone(), zero.clone());
         let state = StateView {
             x: &x,
             y: &y,
@@ -976,12 +975,7 @@ mod tests {
             vy: &zero,
             vz: &zero,
         };
-        let mut f = ForceView {
-            fx: &mut fx,
-            fy: &mut fy,
-            fz: &mut fz,
-        };
-        accumulate_spring_forces(&springs, state, &mut f, &mut SpringScratch::new(n));
+        let [fx, fy, fz] = crate::sim::forces::spring_forces(&springs, state);
         (0..n)
             .map(|i| (fx[i] * fx[i] + fy[i] * fy[i] + fz[i] * fz[i]).sqrt())
             .fold(0.0, Real::max)

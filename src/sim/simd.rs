@@ -47,6 +47,39 @@ impl Isa {
     }
 }
 
+/// `fn NAME(isa, ARGS) -> R` that runs the generic kernel `KERNEL::<V>(ARGS)` on the
+/// instruction set `isa`: one `#[target_feature]` wrapper per vector type, so the kernel's
+/// `#[inline(always)]` body is compiled once for each and chosen at run time.
+macro_rules! simd_dispatch {
+    ($(#[$attr:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty
+        => $kernel:ident) => {
+        $(#[$attr])*
+        $vis fn $name(isa: $crate::sim::simd::Isa, $($arg: $ty),*) -> $ret {
+            #[cfg(all(target_arch = "x86_64", cloth_avx512))]
+            #[target_feature(enable = "avx512f")]
+            #[allow(clippy::incompatible_msrv)] // Built only by compilers that have it (build.rs).
+            unsafe fn avx512($($arg: $ty),*) -> $ret {
+                $kernel::<$crate::sim::simd::Avx512>($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2($($arg: $ty),*) -> $ret {
+                $kernel::<$crate::sim::simd::Avx2>($($arg),*)
+            }
+            match isa {
+                #[cfg(all(target_arch = "x86_64", cloth_avx512))]
+                // SAFETY: Isa::Avx512 is only detected on CPUs with AVX-512F.
+                $crate::sim::simd::Isa::Avx512 => unsafe { avx512($($arg),*) },
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: Isa::Avx2 is only detected on CPUs with AVX2.
+                $crate::sim::simd::Isa::Avx2 => unsafe { avx2($($arg),*) },
+                _ => $kernel::<$crate::sim::simd::Scalar>($($arg),*),
+            }
+        }
+    };
+}
+pub(crate) use simd_dispatch;
+
 /// A lane mask of a [`Vector`].
 pub(crate) trait Mask:
     Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self>

@@ -2,14 +2,15 @@
 //! dashpot along each spring.
 //!
 //! A grid garment's springs come in *families*: every spring of a family joins particle `p` to
-//! `p + offset`, for `p` in `0..len`. A family's force pass is then three contiguous slice
-//! loops (compute, add at `p`, subtract at `p + offset`) that the compiler vectorises, instead
-//! of a scatter-add over an index list. Springs that do not fit a family (the seam of a tube,
-//! where column `C-1` joins column `0`) go to a plain index list. Missing springs of a family
-//! (at a sheet's edge) have `k = c = 0`, which contributes exactly nothing.
+//! `p + offset`, for `p` in `0..len`, so the force pass reads contiguous slices instead of
+//! scattering over an index list. Springs that do not fit a family (the seam of a tube, where
+//! column `C-1` joins column `0`) go to a plain index list. Missing springs of a family (at a
+//! sheet's edge) have `k = c = 0`, which contributes exactly nothing.
 //!
 //! Force on `p` from spring (p, q): `f = (k (L - L0) + c (Δv·d)) d`, with `d = (x_q - x_p)/L`.
 //! A zero-length spring has no direction and contributes no force (guarded, never NaN).
+//! This module holds the topology and constants; the one force kernel that evaluates them is
+//! the simulation's sweep (`sim::forces`, the list regrouped into families there).
 
 use crate::sim::Real;
 
@@ -90,25 +91,6 @@ pub struct Springs {
     pub families: Vec<SpringFamily>,
     /// Everything else.
     pub list: SpringList,
-}
-
-/// Scratch buffers for the family kernel, owned by the simulation so a step allocates nothing.
-#[derive(Clone, Debug, Default)]
-pub struct SpringScratch {
-    tx: Vec<Real>,
-    ty: Vec<Real>,
-    tz: Vec<Real>,
-}
-
-impl SpringScratch {
-    /// Scratch big enough for `n` particles.
-    pub fn new(n: usize) -> Self {
-        SpringScratch {
-            tx: vec![0.0; n],
-            ty: vec![0.0; n],
-            tz: vec![0.0; n],
-        }
-    }
 }
 
 /// Shortest spring length treated as having a direction, m.
@@ -231,161 +213,10 @@ pub struct StateView<'a> {
     pub vz: &'a [Real],
 }
 
-/// Force accumulators, N.
-pub struct ForceView<'a> {
-    /// Force, N.
-    pub fx: &'a mut [Real],
-    /// Force, N.
-    pub fy: &'a mut [Real],
-    /// Force, N.
-    pub fz: &'a mut [Real],
-}
-
-/// Add every spring's force to `f`.
-pub fn accumulate_spring_forces(
-    springs: &Springs,
-    s: StateView<'_>,
-    f: &mut ForceView<'_>,
-    scratch: &mut SpringScratch,
-) {
-    for fam in &springs.families {
-        accumulate_family(fam, s, f, scratch);
-    }
-    accumulate_list(&springs.list, s, f);
-}
-
-/// One family: compute into scratch, then two contiguous add passes (vectorisable).
-fn accumulate_family(
-    fam: &SpringFamily,
-    s: StateView<'_>,
-    f: &mut ForceView<'_>,
-    scratch: &mut SpringScratch,
-) {
-    let n = fam.len();
-    let o = fam.offset;
-    if n == 0 {
-        return;
-    }
-    let (tx, ty, tz) = (
-        &mut scratch.tx[..n],
-        &mut scratch.ty[..n],
-        &mut scratch.tz[..n],
-    );
-    family_kernel(
-        &s.x[..n + o],
-        &s.y[..n + o],
-        &s.z[..n + o],
-        &s.vx[..n + o],
-        &s.vy[..n + o],
-        &s.vz[..n + o],
-        &fam.k[..n],
-        &fam.c[..n],
-        &fam.rest[..n],
-        o,
-        tx,
-        ty,
-        tz,
-    );
-    add_assign(&mut f.fx[..n], tx);
-    add_assign(&mut f.fy[..n], ty);
-    add_assign(&mut f.fz[..n], tz);
-    sub_assign(&mut f.fx[o..o + n], tx);
-    sub_assign(&mut f.fy[o..o + n], ty);
-    sub_assign(&mut f.fz[o..o + n], tz);
-}
-
-/// The family force kernel (the plain form; the simulation's sweep runs the same arithmetic on
-/// explicit vectors, `sim::forces`). Every slice is its own parameter so the compiler knows they
-/// do not alias.
-#[allow(clippy::too_many_arguments)]
-fn family_kernel(
-    x: &[Real],
-    y: &[Real],
-    z: &[Real],
-    u: &[Real],
-    v: &[Real],
-    w: &[Real],
-    k: &[Real],
-    c: &[Real],
-    rest: &[Real],
-    o: usize,
-    tx: &mut [Real],
-    ty: &mut [Real],
-    tz: &mut [Real],
-) {
-    family_kernel_body(x, y, z, u, v, w, k, c, rest, o, tx, ty, tz)
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn family_kernel_body(
-    x: &[Real],
-    y: &[Real],
-    z: &[Real],
-    u: &[Real],
-    v: &[Real],
-    w: &[Real],
-    k: &[Real],
-    c: &[Real],
-    rest: &[Real],
-    o: usize,
-    tx: &mut [Real],
-    ty: &mut [Real],
-    tz: &mut [Real],
-) {
-    let n = tx.len();
-    let (ty, tz) = (&mut ty[..n], &mut tz[..n]);
-    let (k, c, rest) = (&k[..n], &c[..n], &rest[..n]);
-    let (x0, x1) = (&x[..n], &x[o..o + n]);
-    let (y0, y1) = (&y[..n], &y[o..o + n]);
-    let (z0, z1) = (&z[..n], &z[o..o + n]);
-    let (u0, u1) = (&u[..n], &u[o..o + n]);
-    let (v0, v1) = (&v[..n], &v[o..o + n]);
-    let (w0, w1) = (&w[..n], &w[o..o + n]);
-    for p in 0..n {
-        let dx = x1[p] - x0[p];
-        let dy = y1[p] - y0[p];
-        let dz = z1[p] - z0[p];
-        let l = (dx * dx + dy * dy + dz * dz).sqrt();
-        let inv = 1.0 / l.max(MIN_SPRING_LENGTH);
-        let dv = (u1[p] - u0[p]) * dx + (v1[p] - v0[p]) * dy + (w1[p] - w0[p]) * dz;
-        let m = (k[p] * (l - rest[p]) + c[p] * dv * inv) * inv;
-        tx[p] = m * dx;
-        ty[p] = m * dy;
-        tz[p] = m * dz;
-    }
-}
-
-fn add_assign(a: &mut [Real], b: &[Real]) {
-    a.iter_mut().zip(b).for_each(|(a, b)| *a += *b);
-}
-
-fn sub_assign(a: &mut [Real], b: &[Real]) {
-    a.iter_mut().zip(b).for_each(|(a, b)| *a -= *b);
-}
-
-fn accumulate_list(l: &SpringList, s: StateView<'_>, f: &mut ForceView<'_>) {
-    for sp in 0..l.i.len() {
-        let (i, j) = (l.i[sp] as usize, l.j[sp] as usize);
-        let dx = s.x[j] - s.x[i];
-        let dy = s.y[j] - s.y[i];
-        let dz = s.z[j] - s.z[i];
-        let len = (dx * dx + dy * dy + dz * dz).sqrt();
-        let inv = 1.0 / len.max(MIN_SPRING_LENGTH);
-        let dv = (s.vx[j] - s.vx[i]) * dx + (s.vy[j] - s.vy[i]) * dy + (s.vz[j] - s.vz[i]) * dz;
-        let m = (l.k[sp] * (len - l.rest[sp]) + l.c[sp] * dv * inv) * inv;
-        f.fx[i] += m * dx;
-        f.fy[i] += m * dy;
-        f.fz[i] += m * dz;
-        f.fx[j] -= m * dx;
-        f.fy[j] -= m * dy;
-        f.fz[j] -= m * dz;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::forces::spring_forces;
 
     fn two_particle_list(rest: Real, k: Real) -> Springs {
         Springs {
@@ -402,111 +233,90 @@ mod tests {
         }
     }
 
+    fn view<'a>(x: &'a [Real], y: &'a [Real], z: &'a [Real], v: &'a [Real]) -> StateView<'a> {
+        StateView {
+            x,
+            y,
+            z,
+            vx: v,
+            vy: v,
+            vz: v,
+        }
+    }
+
     #[test]
     fn hooke_force_is_equal_and_opposite_along_the_spring() {
         let sp = two_particle_list(1.0, 10.0);
         let (x, y, z) = ([0.0, 1.5], [0.0, 0.0], [0.0, 0.0]);
-        let zero = [0.0; 2];
-        let (mut fx, mut fy, mut fz) = ([0.0; 2], [0.0; 2], [0.0; 2]);
-        let s = StateView {
-            x: &x,
-            y: &y,
-            z: &z,
-            vx: &zero,
-            vy: &zero,
-            vz: &zero,
-        };
-        let mut f = ForceView {
-            fx: &mut fx,
-            fy: &mut fy,
-            fz: &mut fz,
-        };
-        accumulate_spring_forces(&sp, s, &mut f, &mut SpringScratch::new(2));
+        let [fx, fy, fz] = spring_forces(&sp, view(&x, &y, &z, &[0.0; 2]));
+        // k (L − L0) = 10 · 0.5 = 5 N, pulling the ends together.
         assert!((fx[0] - 5.0).abs() < 1e-6 && (fx[1] + 5.0).abs() < 1e-6);
-        assert_eq!((fy, fz), ([0.0; 2], [0.0; 2]));
+        assert!(fy.iter().chain(&fz).all(|v| *v == 0.0));
     }
 
     #[test]
     fn zero_length_spring_gives_no_force_and_no_nan() {
         let sp = two_particle_list(0.1, 10.0);
         let p = [0.3, 0.3];
-        let zero = [0.0; 2];
-        let (mut fx, mut fy, mut fz) = ([0.0; 2], [0.0; 2], [0.0; 2]);
-        let s = StateView {
-            x: &p,
-            y: &p,
-            z: &p,
-            vx: &zero,
-            vy: &zero,
-            vz: &zero,
-        };
-        let mut f = ForceView {
-            fx: &mut fx,
-            fy: &mut fy,
-            fz: &mut fz,
-        };
-        accumulate_spring_forces(&sp, s, &mut f, &mut SpringScratch::new(2));
+        let [fx, fy, fz] = spring_forces(&sp, view(&p, &p, &p, &[0.0; 2]));
         assert!(fx.iter().chain(&fy).chain(&fz).all(|v| *v == 0.0));
     }
 
+    /// A 4-particle chain as one family (offset 1) and as a list, against the spring formula
+    /// evaluated here in f64, spring by spring.
     #[test]
-    fn family_and_list_give_the_same_forces() {
-        // A 4-particle chain as one family (offset 1) and as a list.
+    fn family_and_list_match_the_formula() {
         let n = 4;
-        let rest = vec![0.5; 3];
+        let (rest, k, c) = (0.5, 7.0, 0.3);
         let fam = SpringFamily {
             offset: 1,
             kind: Some(SpringKind::Stretch),
-            rest: rest.clone(),
+            rest: vec![rest; 3],
             factor: vec![1.0; 3],
-            k: vec![7.0; 3],
-            c: vec![0.3; 3],
+            k: vec![k; 3],
+            c: vec![c; 3],
         };
-        let a = Springs {
+        let as_family = Springs {
             families: vec![fam],
             list: SpringList::default(),
         };
-        let b = Springs {
+        let as_list = Springs {
             families: vec![],
             list: SpringList {
                 i: vec![0, 1, 2],
                 j: vec![1, 2, 3],
                 kind: vec![SpringKind::Stretch; 3],
-                rest,
+                rest: vec![rest; 3],
                 factor: vec![1.0; 3],
-                k: vec![7.0; 3],
-                c: vec![0.3; 3],
+                k: vec![k; 3],
+                c: vec![c; 3],
             },
         };
         let x = [0.0, 0.6, 1.0, 1.7];
         let y = [0.0, 0.1, -0.1, 0.2];
         let z = [0.0, 0.0, 0.05, 0.0];
         let v = [0.1, -0.2, 0.3, 0.0];
-        let run = |sp: &Springs| {
-            let (mut fx, mut fy, mut fz) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-            let s = StateView {
-                x: &x,
-                y: &y,
-                z: &z,
-                vx: &v,
-                vy: &v,
-                vz: &v,
-            };
-            let mut f = ForceView {
-                fx: &mut fx,
-                fy: &mut fy,
-                fz: &mut fz,
-            };
-            accumulate_spring_forces(sp, s, &mut f, &mut SpringScratch::new(n));
-            (fx, fy, fz)
-        };
-        let (fa, fb) = (run(&a), run(&b));
-        for p in 0..n {
-            assert!((fa.0[p] - fb.0[p]).abs() < 1e-6);
-            assert!((fa.1[p] - fb.1[p]).abs() < 1e-6);
-            assert!((fa.2[p] - fb.2[p]).abs() < 1e-6);
+        let mut want = [[0.0f64; 3]; 4];
+        for p in 0..n - 1 {
+            let q = p + 1;
+            let d = [x[q] - x[p], y[q] - y[p], z[q] - z[p]].map(|a| a as f64);
+            let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let dv = (v[q] - v[p]) as f64 * (d[0] + d[1] + d[2]) / l;
+            let m = (k as f64 * (l - rest as f64) + c as f64 * dv) / l;
+            for a in 0..3 {
+                want[p][a] += m * d[a];
+                want[q][a] -= m * d[a];
+            }
         }
-        // Internal forces sum to zero.
-        assert!(fa.0.iter().sum::<Real>().abs() < 1e-5);
+        for sp in [&as_family, &as_list] {
+            let f = spring_forces(sp, view(&x, &y, &z, &v));
+            for (p, w) in want.iter().enumerate() {
+                for a in 0..3 {
+                    assert!((f[a][p] as f64 - w[a]).abs() < 1e-5, "{p} {a}: {}", f[a][p]);
+                }
+            }
+            // Internal forces sum to zero.
+            assert!(f[0].iter().sum::<Real>().abs() < 1e-5);
+        }
     }
 }
