@@ -190,6 +190,9 @@ pub struct Simulation {
     pub(crate) cap_vel: Vec<([Real; 3], [Real; 3])>,
     cap_aabb: Vec<([Real; 3], [Real; 3])>,
     caps_set: CapsuleSet,
+    /// The (t, h, fraction) the capsules were last placed at in this frame (`None`: not yet),
+    /// so the projection's placement at a substep's end serves the next substep's start.
+    caps_placed: Option<[Real; 3]>,
     /// The garment's springs as the sweep runs them (`k` and `c` copied from the cloth in
     /// `apply_params`).
     sweep: forces::SweepSprings,
@@ -311,6 +314,7 @@ impl Simulation {
             cap_vel: vec![([0.0; 3], [0.0; 3]); nc],
             cap_aabb: vec![([0.0; 3], [0.0; 3]); nc],
             caps_set: CapsuleSet::default(),
+            caps_placed: None,
             sweep: forces::SweepSprings::default(),
             block_len: n.max(1),
             block_scratch: Vec::new(),
@@ -485,6 +489,7 @@ impl Simulation {
     }
 
     fn apply_params(&mut self) {
+        self.caps_placed = None;
         self.self_on = self.params.cloth.self_collision.enabled_for(&self.cloth);
         let p = &self.params;
         let total_area = self.cloth.total_area().max(1e-12);
@@ -574,6 +579,7 @@ impl Simulation {
             &mut self.caps_next,
         );
         self.caps_prev.copy_from_slice(&self.caps_next);
+        self.caps_placed = None;
         self.push_out_of_body();
         self.snapshot.copy_from(&self.state);
         self.consecutive_bad = 0;
@@ -649,6 +655,7 @@ impl Simulation {
         }
         self.arms_off_waistband();
         self.cull_capsules(frame_dt as Real);
+        self.caps_placed = None;
         self.penetration.iter_mut().for_each(|p| *p = 0.0);
 
         let dt = self.substep_dt() as f64;
@@ -759,6 +766,11 @@ impl Simulation {
     /// Capsules and their end velocities at fraction `t` of the frame (h = substep length).
     /// Only the frame's active capsules are placed (the others take no part).
     fn place_capsules(&mut self, t: Real, h: Real, frame_fraction_per_substep: Real) {
+        let key = [t, h, frame_fraction_per_substep];
+        if self.caps_placed == Some(key) {
+            return;
+        }
+        self.caps_placed = Some(key);
         let inv = if h > 0.0 {
             frame_fraction_per_substep / h
         } else {
