@@ -394,6 +394,164 @@ fn fb_euler_with<V: Vector>(
     }
 }
 
+/// One RK4 stage's update after its force evaluation.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Rk4Stage {
+    /// The stage's weight times `h / 6`.
+    pub wh: Real,
+    /// First stage: the accumulator starts from zero.
+    pub first: bool,
+    /// The next stage's state is `base + next·(v, f/m)`; `None` after the last stage.
+    pub next: Option<Real>,
+}
+
+crate::sim::simd::simd_dispatch! {
+    /// `acc += wh·(v, f/m)`, then (before the last stage) `state = base + next·(v, f/m)`.
+    pub(crate) fn rk4_stage(
+        s: &mut crate::sim::State,
+        base: &crate::sim::State,
+        acc: &mut crate::sim::State,
+        f: &crate::sim::world::Forces,
+        inv_mass: &[Real],
+        st: Rk4Stage,
+    ) -> () => rk4_stage_with
+}
+
+crate::sim::simd::simd_dispatch! {
+    /// The RK4 result: `state = base + acc`.
+    pub(crate) fn rk4_finish(
+        s: &mut crate::sim::State,
+        base: &crate::sim::State,
+        acc: &crate::sim::State,
+    ) -> () => rk4_finish_with
+}
+
+/// The six arrays of a state, as pointers.
+fn state_ptrs(s: &crate::sim::State) -> [*const Real; 6] {
+    [&s.x, &s.y, &s.z, &s.vx, &s.vy, &s.vz].map(|a| a.as_ptr())
+}
+
+fn state_ptrs_mut(s: &mut crate::sim::State) -> [*mut Real; 6] {
+    let n = s.x.len();
+    let out = [
+        s.x.as_mut_ptr(),
+        s.y.as_mut_ptr(),
+        s.z.as_mut_ptr(),
+        s.vx.as_mut_ptr(),
+        s.vy.as_mut_ptr(),
+        s.vz.as_mut_ptr(),
+    ];
+    assert!([&s.y, &s.z, &s.vx, &s.vy, &s.vz]
+        .iter()
+        .all(|a| a.len() == n));
+    out
+}
+
+#[inline(always)]
+fn rk4_stage_with<V: Vector>(
+    s: &mut crate::sim::State,
+    base: &crate::sim::State,
+    acc: &mut crate::sim::State,
+    f: &crate::sim::world::Forces,
+    im: &[Real],
+    st: Rk4Stage,
+) {
+    let n = s.x.len();
+    assert!(base.x.len() == n && acc.x.len() == n && im.len() == n && f.fx.len() == n);
+    assert!(f.fy.len() == n && f.fz.len() == n);
+    let (sp, bp, ap) = (state_ptrs_mut(s), state_ptrs(base), state_ptrs_mut(acc));
+    assert!([&base.y, &base.z, &base.vx, &base.vy, &base.vz]
+        .iter()
+        .all(|a| a.len() == n));
+    let fp = [f.fx.as_ptr(), f.fy.as_ptr(), f.fz.as_ptr()];
+    // SAFETY (both loops): every array has n values (asserted), i + LANES ≤ n.
+    let at = |i: usize, wh: V| unsafe {
+        let m = V::load(im.as_ptr().add(i));
+        // Written out: `array::map` is not always inlined into the target_feature kernels.
+        let slope = [
+            V::load(sp[3].add(i)),
+            V::load(sp[4].add(i)),
+            V::load(sp[5].add(i)),
+            V::load(fp[0].add(i)) * m,
+            V::load(fp[1].add(i)) * m,
+            V::load(fp[2].add(i)) * m,
+        ];
+        for k in 0..6 {
+            let a0 = if st.first {
+                V::splat(0.0)
+            } else {
+                V::load(ap[k].add(i))
+            };
+            (a0 + wh * slope[k]).store(ap[k].add(i));
+        }
+        if let Some(c) = st.next {
+            let c = V::splat(c);
+            for k in 0..6 {
+                (V::load(bp[k].add(i)) + c * slope[k]).store(sp[k].add(i));
+            }
+        }
+    };
+    let mut i = 0;
+    while i + V::LANES <= n {
+        at(i, V::splat(st.wh));
+        i += V::LANES;
+    }
+    let tail = |i: usize| unsafe {
+        let m = *im.as_ptr().add(i);
+        let slope = [
+            *sp[3].add(i),
+            *sp[4].add(i),
+            *sp[5].add(i),
+            *fp[0].add(i) * m,
+            *fp[1].add(i) * m,
+            *fp[2].add(i) * m,
+        ];
+        for k in 0..6 {
+            let a0 = if st.first { 0.0 } else { *ap[k].add(i) };
+            *ap[k].add(i) = a0 + st.wh * slope[k];
+        }
+        if let Some(c) = st.next {
+            for k in 0..6 {
+                *sp[k].add(i) = *bp[k].add(i) + c * slope[k];
+            }
+        }
+    };
+    while i < n {
+        tail(i);
+        i += 1;
+    }
+}
+
+#[inline(always)]
+fn rk4_finish_with<V: Vector>(
+    s: &mut crate::sim::State,
+    base: &crate::sim::State,
+    acc: &crate::sim::State,
+) {
+    let n = s.x.len();
+    let (sp, bp, ap) = (state_ptrs_mut(s), state_ptrs(base), state_ptrs(acc));
+    for a in [base, acc] {
+        assert!([&a.x, &a.y, &a.z, &a.vx, &a.vy, &a.vz]
+            .iter()
+            .all(|v| v.len() == n));
+    }
+    let mut i = 0;
+    while i + V::LANES <= n {
+        for k in 0..6 {
+            // SAFETY: every array has n values (asserted), i + LANES ≤ n.
+            unsafe { (V::load(bp[k].add(i)) + V::load(ap[k].add(i))).store(sp[k].add(i)) };
+        }
+        i += V::LANES;
+    }
+    while i < n {
+        for k in 0..6 {
+            // SAFETY: as above, one value.
+            unsafe { *sp[k].add(i) = *bp[k].add(i) + *ap[k].add(i) };
+        }
+        i += 1;
+    }
+}
+
 crate::sim::simd::simd_dispatch! {
     /// Run one block's sweep on the instruction set `isa`.
     pub(crate) fn sweep(job: &Job<'_>, out: &mut Block<'_>) -> Counts => sweep_with
@@ -786,22 +944,27 @@ mod tests {
 
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
-        let runs: Vec<(Isa, Vec<u32>)> = isas()
-            .into_iter()
-            .map(|isa| {
-                let mut sim = skirt(SimParams::default());
-                sim.isa = isa;
-                dance(&mut sim, 20);
-                assert!(sim.last_report().pairs_tested > 0);
-                (isa, bits(&sim))
-            })
-            .collect();
-        for (isa, b) in &runs[1..] {
-            let differ = b.iter().zip(&runs[0].1).filter(|(a, b)| a != b).count();
-            assert!(
-                differ == 0,
-                "{isa:?}: {differ} values differ from the scalar kernels"
-            );
+        for integrator in [crate::sim::Integrator::FbEuler, crate::sim::Integrator::Rk4] {
+            let runs: Vec<(Isa, Vec<u32>)> = isas()
+                .into_iter()
+                .map(|isa| {
+                    let mut sim = skirt(SimParams {
+                        integrator,
+                        ..Default::default()
+                    });
+                    sim.isa = isa;
+                    dance(&mut sim, 20);
+                    assert!(sim.last_report().pairs_tested > 0);
+                    (isa, bits(&sim))
+                })
+                .collect();
+            for (isa, b) in &runs[1..] {
+                let differ = b.iter().zip(&runs[0].1).filter(|(a, b)| a != b).count();
+                assert!(
+                    differ == 0,
+                    "{integrator:?} {isa:?}: {differ} values differ from the scalar kernels"
+                );
+            }
         }
     }
 

@@ -1079,49 +1079,15 @@ impl Simulation {
             }
             let time = time0 + ((tau - t0) * h / dtau.max(1e-30)) as f64;
             self.evaluate_forces(time);
-            let n = self.state.x.len();
+            let stage = forces::Rk4Stage {
+                wh: weight * h / 6.0,
+                first: k == 0,
+                next: (k < 3).then_some(next_scale * h),
+            };
             let (s, b, a, f) = (&mut self.state, &self.base, &mut self.acc, &self.forces);
-            let wh = weight * h / 6.0;
-            for i in 0..n {
-                let im = self.inv_mass[i];
-                let (ax, ay, az) = (f.fx[i] * im, f.fy[i] * im, f.fz[i] * im);
-                if k == 0 {
-                    a.x[i] = 0.0;
-                    a.y[i] = 0.0;
-                    a.z[i] = 0.0;
-                    a.vx[i] = 0.0;
-                    a.vy[i] = 0.0;
-                    a.vz[i] = 0.0;
-                }
-                // Accumulate the weighted slope of this stage.
-                a.x[i] += wh * s.vx[i];
-                a.y[i] += wh * s.vy[i];
-                a.z[i] += wh * s.vz[i];
-                a.vx[i] += wh * ax;
-                a.vy[i] += wh * ay;
-                a.vz[i] += wh * az;
-                if k < 3 {
-                    // Next stage state from the base.
-                    let c = next_scale * h;
-                    let (vx, vy, vz) = (s.vx[i], s.vy[i], s.vz[i]);
-                    s.x[i] = b.x[i] + c * vx;
-                    s.y[i] = b.y[i] + c * vy;
-                    s.z[i] = b.z[i] + c * vz;
-                    s.vx[i] = b.vx[i] + c * ax;
-                    s.vy[i] = b.vy[i] + c * ay;
-                    s.vz[i] = b.vz[i] + c * az;
-                }
-            }
+            forces::rk4_stage(self.isa, s, b, a, f, &self.inv_mass, stage);
         }
-        let (s, b, a) = (&mut self.state, &self.base, &self.acc);
-        for i in 0..s.x.len() {
-            s.x[i] = b.x[i] + a.x[i];
-            s.y[i] = b.y[i] + a.y[i];
-            s.z[i] = b.z[i] + a.z[i];
-            s.vx[i] = b.vx[i] + a.vx[i];
-            s.vy[i] = b.vy[i] + a.vy[i];
-            s.vz[i] = b.vz[i] + a.vz[i];
-        }
+        forces::rk4_finish(self.isa, &mut self.state, &self.base, &self.acc);
         self.place_pins(t1, h, dtau);
     }
 
