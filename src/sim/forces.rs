@@ -10,9 +10,11 @@
 //! The work splits into blocks of whole tiles that share nothing but the state they read: a
 //! block recomputes the forces of the springs ending in it that start before it (its halo), so
 //! one fork–join per evaluation is enough, and every particle's forces are summed in the same
-//! order whatever the block count (external, families in order, capsules in order; the tube's
-//! seam is added after the sweep). Results are therefore bit-identical for any thread count and
-//! any instruction set.
+//! order whatever the block count (external, families in order — the tube's seam regrouped as
+//! families of large offset, [`SweepSprings`] — then capsules in order). Results are therefore
+//! bit-identical for any thread count and any instruction set. Every array the kernels load is
+//! cache-line aligned ([`Lanes`]), so a whole-vector load at a particle index never straddles
+//! two lines. The FB Euler and RK4 updates are vector kernels here too.
 
 use crate::sim::contact::{CapsuleConsts, CapsuleFrame, ContactLaw, ContactResult};
 use crate::sim::simd::{Lanes, Mask, Scalar, Vector, MAX_LANES};

@@ -2,7 +2,8 @@
 //!
 //! - [`garment`]: the particle grids of a skirt, pāʻū, ti-leaf skirt or sheet, springs, pattern, UVs;
 //! - [`material`]: KES fabric properties turned into sheet stiffnesses;
-//! - [`springs`]: the spring force kernels (vectorised stencil families);
+//! - [`springs`]: the springs' topology and constants (stencil families and a list); their
+//!   forces, the contacts and the integrator updates run in one SIMD sweep (`forces`, `simd`);
 //! - [`body`]: bones into split, tapered capsules; the pelvis frame;
 //! - [`contact`]: particle–capsule distance, normal and the penalty force law;
 //! - [`penetration`]: per-frame penetration statistics (percentiles, deep particle-frames);
