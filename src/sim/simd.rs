@@ -616,3 +616,25 @@ impl<'a> IntoIterator for &'a mut Lanes {
         self.iter_mut()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lanes_start_a_cache_line_and_act_as_a_slice() {
+        // Allocations of odd sizes in between, so malloc's placement would vary.
+        let mut keep = Vec::new();
+        for n in [0usize, 1, 15, 16, 17, 960, 4097] {
+            keep.push(vec![0u8; 24 + n]);
+            let mut l = Lanes::zeros(n);
+            assert_eq!(l.len(), n);
+            assert_eq!(l.as_ptr() as usize % 64, 0, "{n} values");
+            l.iter_mut().enumerate().for_each(|(i, v)| *v = i as Real);
+            let c = l.clone();
+            assert_eq!(c.as_ptr() as usize % 64, 0);
+            assert!(c == l && c.iter().enumerate().all(|(i, v)| *v == i as Real));
+            assert_eq!(Lanes::from_slice(&c), l);
+        }
+    }
+}
