@@ -10,17 +10,122 @@
 //! The work splits into blocks of whole tiles that share nothing but the state they read: a
 //! block recomputes the forces of the springs ending in it that start before it (its halo), so
 //! one fork–join per evaluation is enough, and every particle's forces are summed in the same
-//! order whatever the block count (external, families in order, capsules in order; the tube's
-//! seam is added after the sweep). Results are therefore bit-identical for any thread count and
-//! any instruction set.
+//! order whatever the block count (external, families in order — the tube's seam regrouped as
+//! families of large offset, [`SweepSprings`] — then capsules in order). Results are therefore
+//! bit-identical for any thread count and any instruction set. Every array the kernels load is
+//! cache-line aligned ([`Lanes`]), so a whole-vector load at a particle index never straddles
+//! two lines. The FB Euler and RK4 updates are vector kernels here too.
 
 use crate::sim::contact::{CapsuleConsts, CapsuleFrame, ContactLaw, ContactResult};
-use crate::sim::simd::{Mask, Scalar, Vector};
-use crate::sim::springs::{SpringFamily, MIN_SPRING_LENGTH};
+use crate::sim::simd::{Lanes, Mask, Scalar, Vector, MAX_LANES};
+use crate::sim::springs::{Springs, MIN_SPRING_LENGTH};
 use crate::sim::Real;
 
 /// Particles per tile (broad-phase unit; a multiple of every vector width).
 pub const TILE: usize = 32;
+
+/// Springs `(p, p + offset)` for `p in 0..len()` as the sweep reads them (cache-line aligned
+/// copies of a [`crate::sim::springs::SpringFamily`]'s rest lengths and constants).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SweepFamily {
+    /// Index distance between the two ends.
+    pub offset: usize,
+    /// Rest length, m.
+    pub rest: Lanes,
+    /// Spring constant, N/m (0 where the spring does not exist).
+    pub k: Lanes,
+    /// Dashpot coefficient, N·s/m.
+    pub c: Lanes,
+}
+
+impl SweepFamily {
+    fn len(&self) -> usize {
+        self.rest.len()
+    }
+}
+
+/// Every spring of a garment as sweep families: its stencil families, then its index list (a
+/// tube's seam) regrouped as families `(p, p + offset)`, one per distinct offset (a seam has a
+/// few: its stretch, shear and bend springs). Slots between seam springs have `k = c = 0` and
+/// contribute nothing.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SweepSprings {
+    /// The families, in summation order.
+    pub families: Vec<SweepFamily>,
+    /// Where each list spring sits: (family, slot).
+    list_slots: Vec<(usize, usize)>,
+}
+
+impl SweepSprings {
+    /// The sweep's layout of `springs` (constants copied as they are now).
+    pub fn new(springs: &Springs) -> Self {
+        let mut families: Vec<SweepFamily> = springs
+            .families
+            .iter()
+            .map(|f| SweepFamily {
+                offset: f.offset,
+                rest: Lanes::from_slice(&f.rest),
+                k: Lanes::zeros(f.len()),
+                c: Lanes::zeros(f.len()),
+            })
+            .collect();
+        let first = families.len();
+        let list = &springs.list;
+        // Lengths first (a family spans up to its last spring), then the slots.
+        let mut seam: Vec<(usize, usize)> = Vec::new(); // (offset, len)
+        let mut where_: Vec<(usize, usize)> = Vec::with_capacity(list.i.len()); // (seam family, p)
+        for s in 0..list.i.len() {
+            let (i, j) = (list.i[s] as usize, list.j[s] as usize);
+            let (p, o) = (i.min(j), i.max(j) - i.min(j));
+            let f = match seam.iter().position(|&(off, _)| off == o) {
+                Some(f) => f,
+                None => {
+                    seam.push((o, 0));
+                    seam.len() - 1
+                }
+            };
+            seam[f].1 = seam[f].1.max(p + 1);
+            where_.push((f, p));
+        }
+        for &(offset, len) in &seam {
+            let mut rest = Lanes::zeros(len);
+            rest.iter_mut().for_each(|r| *r = 1.0);
+            families.push(SweepFamily {
+                offset,
+                rest,
+                k: Lanes::zeros(len),
+                c: Lanes::zeros(len),
+            });
+        }
+        let list_slots: Vec<(usize, usize)> = where_.iter().map(|&(f, p)| (first + f, p)).collect();
+        for (s, &(f, p)) in list_slots.iter().enumerate() {
+            families[f].rest[p] = list.rest[s];
+        }
+        let mut out = SweepSprings {
+            families,
+            list_slots,
+        };
+        out.set_constants(springs);
+        out
+    }
+
+    /// Copy the spring constants and dashpots of `springs` (same layout as at `new`).
+    pub fn set_constants(&mut self, springs: &Springs) {
+        for (dst, src) in self.families.iter_mut().zip(&springs.families) {
+            dst.k.copy_from_slice(&src.k);
+            dst.c.copy_from_slice(&src.c);
+        }
+        for (s, &(f, p)) in self.list_slots.iter().enumerate() {
+            self.families[f].k[p] = springs.list.k[s];
+            self.families[f].c[p] = springs.list.c[s];
+        }
+    }
+
+    /// Largest index distance of any family.
+    pub fn max_offset(&self) -> usize {
+        self.families.iter().map(|f| f.offset).max().unwrap_or(0)
+    }
+}
 
 /// The capsules that take part in a frame, as vectors of their constants and boxes.
 #[derive(Clone, Debug, Default)]
@@ -119,7 +224,7 @@ pub(crate) struct Job<'a> {
     /// Linear air drag per area.
     pub drag: Real,
     /// Spring families.
-    pub families: &'a [SpringFamily],
+    pub families: &'a [SweepFamily],
     /// Largest family offset.
     pub max_offset: usize,
     /// Capsules taking part.
@@ -149,7 +254,13 @@ pub(crate) fn scratch_len(families: usize, block: usize, max_offset: usize) -> u
 }
 
 fn scratch_stride(block: usize, max_offset: usize) -> usize {
-    block + max_offset + crate::sim::simd::MAX_LANES
+    block + halo(max_offset) + MAX_LANES
+}
+
+/// Scratch slots before a block: the largest offset rounded up to whole vectors, so that a
+/// particle's slot is as aligned as the particle (blocks are whole tiles).
+fn halo(max_offset: usize) -> usize {
+    max_offset.div_ceil(MAX_LANES) * MAX_LANES
 }
 
 /// One block's outputs: particles `lo..lo + fx.len()`.
@@ -178,67 +289,83 @@ pub(crate) struct Counts {
     pub culled: u64,
 }
 
-/// FB Euler (symplectic Euler) over all particles: `v += f·(1/m)·h`, then `x += v·h`.
-pub(crate) fn fb_euler(
-    isa: crate::sim::simd::Isa,
+/// Spring forces of `springs` at `s` through the simulation's sweep, nothing else acting (no
+/// gravity, wind, drag or capsules): the one spring kernel, for tests of springs and garments.
+#[cfg(test)]
+pub(crate) fn spring_forces(
+    springs: &Springs,
+    s: crate::sim::springs::StateView<'_>,
+) -> [Vec<Real>; 3] {
+    let n = s.x.len();
+    let sw = SweepSprings::new(springs);
+    let zeros = vec![0.0; n];
+    let mut caps = CapsuleSet::default();
+    caps.seal();
+    let job = Job {
+        x: s.x,
+        y: s.y,
+        z: s.z,
+        vx: s.vx,
+        vy: s.vy,
+        vz: s.vz,
+        mass: &zeros,
+        area: &zeros,
+        gravity: [0.0; 3],
+        wind: [0.0; 2],
+        drag: 0.0,
+        families: &sw.families,
+        max_offset: sw.max_offset(),
+        caps: &caps,
+        caps_total: 0,
+        law: ContactLaw {
+            stiffness: 0.0,
+            thickness: 0.0,
+            friction: 0.0,
+        },
+        damping: &zeros,
+        m_over_dt: &zeros,
+        broad_phase: false,
+    };
+    let (mut fx, mut fy, mut fz, mut pen) =
+        (zeros.clone(), zeros.clone(), zeros.clone(), zeros.clone());
+    let mut scratch = vec![0.0; scratch_len(sw.families.len(), n, sw.max_offset())];
+    let mut out = Block {
+        lo: 0,
+        fx: &mut fx,
+        fy: &mut fy,
+        fz: &mut fz,
+        pen: &mut pen,
+        scratch: &mut scratch,
+    };
+    sweep(crate::sim::simd::Isa::detect(), &job, &mut out);
+    [fx, fy, fz]
+}
+
+crate::sim::simd::simd_dispatch! {
+    /// FB Euler (symplectic Euler) over all particles: `v += f·(1/m)·h`, then `x += v·h`.
+    pub(crate) fn fb_euler(
+        s: &mut crate::sim::State,
+        f: &crate::sim::world::Forces,
+        inv_mass: &[Real],
+        h: Real,
+    ) -> () => fb_euler_with
+}
+
+#[inline(always)]
+fn fb_euler_with<V: Vector>(
     s: &mut crate::sim::State,
     f: &crate::sim::world::Forces,
-    inv_mass: &[Real],
+    im: &[Real],
     h: Real,
 ) {
-    use crate::sim::simd::Isa;
     let n = s.x.len();
+    // Bounds of the unchecked loads and stores below.
     assert!(
         [&s.y, &s.z, &s.vx, &s.vy, &s.vz, &f.fx, &f.fy, &f.fz]
             .iter()
             .all(|a| a.len() == n)
-            && inv_mass.len() == n
+            && im.len() == n
     );
-    match isa {
-        #[cfg(all(target_arch = "x86_64", cloth_avx512))]
-        // SAFETY: detected; lengths asserted.
-        Isa::Avx512 => unsafe { fb_euler_avx512(s, f, inv_mass, h) },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: detected; lengths asserted.
-        Isa::Avx2 => unsafe { fb_euler_avx2(s, f, inv_mass, h) },
-        // SAFETY: lengths asserted.
-        _ => unsafe { fb_euler_with::<Scalar>(s, f, inv_mass, h) },
-    }
-}
-
-#[cfg(all(target_arch = "x86_64", cloth_avx512))]
-#[target_feature(enable = "avx512f")]
-#[allow(clippy::incompatible_msrv)] // Built only by compilers that have it (build.rs).
-unsafe fn fb_euler_avx512(
-    s: &mut crate::sim::State,
-    f: &crate::sim::world::Forces,
-    im: &[Real],
-    h: Real,
-) {
-    unsafe { fb_euler_with::<crate::sim::simd::Avx512>(s, f, im, h) }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn fb_euler_avx2(
-    s: &mut crate::sim::State,
-    f: &crate::sim::world::Forces,
-    im: &[Real],
-    h: Real,
-) {
-    unsafe { fb_euler_with::<crate::sim::simd::Avx2>(s, f, im, h) }
-}
-
-/// # Safety
-/// Every array has the length of `s.x`.
-#[inline(always)]
-unsafe fn fb_euler_with<V: Vector>(
-    s: &mut crate::sim::State,
-    f: &crate::sim::world::Forces,
-    im: &[Real],
-    h: Real,
-) {
-    let n = s.x.len();
     let axes = [
         (s.x.as_mut_ptr(), s.vx.as_mut_ptr(), f.fx.as_ptr()),
         (s.y.as_mut_ptr(), s.vy.as_mut_ptr(), f.fy.as_ptr()),
@@ -269,31 +396,167 @@ unsafe fn fb_euler_with<V: Vector>(
     }
 }
 
-/// Run one block's sweep on the widest instruction set available.
-pub(crate) fn sweep(isa: crate::sim::simd::Isa, job: &Job<'_>, out: &mut Block<'_>) -> Counts {
-    use crate::sim::simd::Isa;
-    match isa {
-        #[cfg(all(target_arch = "x86_64", cloth_avx512))]
-        // SAFETY: Isa::Avx512 is only detected on CPUs with AVX-512F.
-        Isa::Avx512 => unsafe { sweep_avx512(job, out) },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: Isa::Avx2 is only detected on CPUs with AVX2.
-        Isa::Avx2 => unsafe { sweep_avx2(job, out) },
-        _ => sweep_with::<Scalar>(job, out),
+/// One RK4 stage's update after its force evaluation.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Rk4Stage {
+    /// The stage's weight times `h / 6`.
+    pub wh: Real,
+    /// First stage: the accumulator starts from zero.
+    pub first: bool,
+    /// The next stage's state is `base + next·(v, f/m)`; `None` after the last stage.
+    pub next: Option<Real>,
+}
+
+crate::sim::simd::simd_dispatch! {
+    /// `acc += wh·(v, f/m)`, then (before the last stage) `state = base + next·(v, f/m)`.
+    pub(crate) fn rk4_stage(
+        s: &mut crate::sim::State,
+        base: &crate::sim::State,
+        acc: &mut crate::sim::State,
+        f: &crate::sim::world::Forces,
+        inv_mass: &[Real],
+        st: Rk4Stage,
+    ) -> () => rk4_stage_with
+}
+
+crate::sim::simd::simd_dispatch! {
+    /// The RK4 result: `state = base + acc`.
+    pub(crate) fn rk4_finish(
+        s: &mut crate::sim::State,
+        base: &crate::sim::State,
+        acc: &crate::sim::State,
+    ) -> () => rk4_finish_with
+}
+
+/// The six arrays of a state, as pointers.
+fn state_ptrs(s: &crate::sim::State) -> [*const Real; 6] {
+    [&s.x, &s.y, &s.z, &s.vx, &s.vy, &s.vz].map(|a| a.as_ptr())
+}
+
+fn state_ptrs_mut(s: &mut crate::sim::State) -> [*mut Real; 6] {
+    let n = s.x.len();
+    let out = [
+        s.x.as_mut_ptr(),
+        s.y.as_mut_ptr(),
+        s.z.as_mut_ptr(),
+        s.vx.as_mut_ptr(),
+        s.vy.as_mut_ptr(),
+        s.vz.as_mut_ptr(),
+    ];
+    assert!([&s.y, &s.z, &s.vx, &s.vy, &s.vz]
+        .iter()
+        .all(|a| a.len() == n));
+    out
+}
+
+#[inline(always)]
+fn rk4_stage_with<V: Vector>(
+    s: &mut crate::sim::State,
+    base: &crate::sim::State,
+    acc: &mut crate::sim::State,
+    f: &crate::sim::world::Forces,
+    im: &[Real],
+    st: Rk4Stage,
+) {
+    let n = s.x.len();
+    assert!(base.x.len() == n && acc.x.len() == n && im.len() == n && f.fx.len() == n);
+    assert!(f.fy.len() == n && f.fz.len() == n);
+    let (sp, bp, ap) = (state_ptrs_mut(s), state_ptrs(base), state_ptrs_mut(acc));
+    assert!([&base.y, &base.z, &base.vx, &base.vy, &base.vz]
+        .iter()
+        .all(|a| a.len() == n));
+    let fp = [f.fx.as_ptr(), f.fy.as_ptr(), f.fz.as_ptr()];
+    // SAFETY (both loops): every array has n values (asserted), i + LANES ≤ n.
+    let at = |i: usize, wh: V| unsafe {
+        let m = V::load(im.as_ptr().add(i));
+        // Written out: `array::map` is not always inlined into the target_feature kernels.
+        let slope = [
+            V::load(sp[3].add(i)),
+            V::load(sp[4].add(i)),
+            V::load(sp[5].add(i)),
+            V::load(fp[0].add(i)) * m,
+            V::load(fp[1].add(i)) * m,
+            V::load(fp[2].add(i)) * m,
+        ];
+        for k in 0..6 {
+            let a0 = if st.first {
+                V::splat(0.0)
+            } else {
+                V::load(ap[k].add(i))
+            };
+            (a0 + wh * slope[k]).store(ap[k].add(i));
+        }
+        if let Some(c) = st.next {
+            let c = V::splat(c);
+            for k in 0..6 {
+                (V::load(bp[k].add(i)) + c * slope[k]).store(sp[k].add(i));
+            }
+        }
+    };
+    let mut i = 0;
+    while i + V::LANES <= n {
+        at(i, V::splat(st.wh));
+        i += V::LANES;
+    }
+    let tail = |i: usize| unsafe {
+        let m = *im.as_ptr().add(i);
+        let slope = [
+            *sp[3].add(i),
+            *sp[4].add(i),
+            *sp[5].add(i),
+            *fp[0].add(i) * m,
+            *fp[1].add(i) * m,
+            *fp[2].add(i) * m,
+        ];
+        for k in 0..6 {
+            let a0 = if st.first { 0.0 } else { *ap[k].add(i) };
+            *ap[k].add(i) = a0 + st.wh * slope[k];
+        }
+        if let Some(c) = st.next {
+            for k in 0..6 {
+                *sp[k].add(i) = *bp[k].add(i) + c * slope[k];
+            }
+        }
+    };
+    while i < n {
+        tail(i);
+        i += 1;
     }
 }
 
-#[cfg(all(target_arch = "x86_64", cloth_avx512))]
-#[target_feature(enable = "avx512f")]
-#[allow(clippy::incompatible_msrv)] // Built only by compilers that have it (build.rs).
-unsafe fn sweep_avx512(job: &Job<'_>, out: &mut Block<'_>) -> Counts {
-    sweep_with::<crate::sim::simd::Avx512>(job, out)
+#[inline(always)]
+fn rk4_finish_with<V: Vector>(
+    s: &mut crate::sim::State,
+    base: &crate::sim::State,
+    acc: &crate::sim::State,
+) {
+    let n = s.x.len();
+    let (sp, bp, ap) = (state_ptrs_mut(s), state_ptrs(base), state_ptrs(acc));
+    for a in [base, acc] {
+        assert!([&a.x, &a.y, &a.z, &a.vx, &a.vy, &a.vz]
+            .iter()
+            .all(|v| v.len() == n));
+    }
+    let mut i = 0;
+    while i + V::LANES <= n {
+        for k in 0..6 {
+            // SAFETY: every array has n values (asserted), i + LANES ≤ n.
+            unsafe { (V::load(bp[k].add(i)) + V::load(ap[k].add(i))).store(sp[k].add(i)) };
+        }
+        i += V::LANES;
+    }
+    while i < n {
+        for k in 0..6 {
+            // SAFETY: as above, one value.
+            unsafe { *sp[k].add(i) = *bp[k].add(i) + *ap[k].add(i) };
+        }
+        i += 1;
+    }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn sweep_avx2(job: &Job<'_>, out: &mut Block<'_>) -> Counts {
-    sweep_with::<crate::sim::simd::Avx2>(job, out)
+crate::sim::simd::simd_dispatch! {
+    /// Run one block's sweep on the instruction set `isa`.
+    pub(crate) fn sweep(job: &Job<'_>, out: &mut Block<'_>) -> Counts => sweep_with
 }
 
 /// The sweep on vectors `V` (scalar for the remainders).
@@ -306,8 +569,8 @@ pub(crate) fn sweep_with<V: Vector>(job: &Job<'_>, out: &mut Block<'_>) -> Count
     assert!(out.pen.len() == hi - lo);
     let stride = scratch_stride(hi - lo, job.max_offset);
     assert!(out.scratch.len() >= job.families.len() * 3 * stride);
-    // Scratch slot of spring p: p − lo + max_offset (the halo sits before the block).
-    let base = job.max_offset;
+    // Scratch slot of spring p: p − lo + halo (the halo sits before the block).
+    let base = halo(job.max_offset);
     for (fi, fam) in job.families.iter().enumerate() {
         let start = lo.saturating_sub(fam.offset);
         let end = lo.min(fam.len());
@@ -335,7 +598,7 @@ fn tile<V: Vector>(
     t1: usize,
     counts: &mut Counts,
 ) {
-    let base = job.max_offset;
+    let base = halo(job.max_offset);
     for (fi, fam) in job.families.iter().enumerate() {
         let end = t1.min(fam.len());
         if t0 < end {
@@ -358,7 +621,7 @@ fn tile<V: Vector>(
 #[inline(always)]
 fn family_range<V: Vector>(
     job: &Job<'_>,
-    fam: &SpringFamily,
+    fam: &SweepFamily,
     out: &mut Block<'_>,
     off: usize,
     base: usize,
@@ -412,7 +675,7 @@ fn family_range<V: Vector>(
 #[inline(always)]
 unsafe fn spring_vec<V: Vector>(
     job: &Job<'_>,
-    fam: &SpringFamily,
+    fam: &SweepFamily,
     t: *mut Real,
     off: usize,
     stride: usize,
@@ -441,7 +704,7 @@ unsafe fn spring_vec<V: Vector>(
 #[inline(always)]
 fn gather<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, stride: usize, p: usize) {
     let lo = out.lo;
-    let base = job.max_offset;
+    let base = halo(job.max_offset);
     assert!(p + V::LANES <= lo + out.fx.len());
     let ld = |a: &[Real], i: usize| unsafe { V::load(a.as_ptr().add(i)) };
     let g = job.gravity;
@@ -637,9 +900,8 @@ fn add_masked<V: Vector>(out: &mut Block<'_>, i: usize, r: ContactResult<V>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::contact::{penalty_force, point_capsule};
+    use crate::sim::contact::point_capsule;
     use crate::sim::simd::Isa;
-    use crate::sim::springs::{accumulate_spring_forces, ForceView, SpringScratch};
     use crate::sim::{BodyModel, GarmentSpec, SimParams, Simulation, SkirtSpec};
     use crate::skeleton::demo::HulaDancer;
 
@@ -684,22 +946,27 @@ mod tests {
 
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
-        let runs: Vec<(Isa, Vec<u32>)> = isas()
-            .into_iter()
-            .map(|isa| {
-                let mut sim = skirt(SimParams::default());
-                sim.isa = isa;
-                dance(&mut sim, 20);
-                assert!(sim.last_report().pairs_tested > 0);
-                (isa, bits(&sim))
-            })
-            .collect();
-        for (isa, b) in &runs[1..] {
-            let differ = b.iter().zip(&runs[0].1).filter(|(a, b)| a != b).count();
-            assert!(
-                differ == 0,
-                "{isa:?}: {differ} values differ from the scalar kernels"
-            );
+        for integrator in [crate::sim::Integrator::FbEuler, crate::sim::Integrator::Rk4] {
+            let runs: Vec<(Isa, Vec<u32>)> = isas()
+                .into_iter()
+                .map(|isa| {
+                    let mut sim = skirt(SimParams {
+                        integrator,
+                        ..Default::default()
+                    });
+                    sim.isa = isa;
+                    dance(&mut sim, 20);
+                    assert!(sim.last_report().pairs_tested > 0);
+                    (isa, bits(&sim))
+                })
+                .collect();
+            for (isa, b) in &runs[1..] {
+                let differ = b.iter().zip(&runs[0].1).filter(|(a, b)| a != b).count();
+                assert!(
+                    differ == 0,
+                    "{integrator:?} {isa:?}: {differ} values differ from the scalar kernels"
+                );
+            }
         }
     }
 
@@ -745,10 +1012,40 @@ mod tests {
         assert_eq!(sim.force_threads(), 1);
     }
 
-    /// The sweep against the plain pieces it fuses: external forces, the family and list
-    /// springs (`springs::accumulate_spring_forces`), and every active capsule's contact from the
-    /// scalar geometry (`point_capsule`) and force law (`penalty_force`), summed in another order.
+    /// Every spring of the garment by its formula, in f64: `(k (L − L0) + c (Δv·d̂)) d̂` on p,
+    /// the opposite on q.
+    fn reference_springs(sp: &Springs, s: &crate::sim::State, f: &mut [Vec<f64>; 3]) {
+        let mut one = |p: usize, q: usize, k: Real, c: Real, rest: Real| {
+            let d = [s.x[q] - s.x[p], s.y[q] - s.y[p], s.z[q] - s.z[p]].map(|a| a as f64);
+            let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            if l < 1e-9 {
+                return;
+            }
+            let dv = [s.vx[q] - s.vx[p], s.vy[q] - s.vy[p], s.vz[q] - s.vz[p]];
+            let vn = (0..3).map(|a| dv[a] as f64 * d[a]).sum::<f64>() / l;
+            let m = (k as f64 * (l - rest as f64) + c as f64 * vn) / l;
+            for a in 0..3 {
+                f[a][p] += m * d[a];
+                f[a][q] -= m * d[a];
+            }
+        };
+        for fam in &sp.families {
+            for p in 0..fam.len() {
+                one(p, p + fam.offset, fam.k[p], fam.c[p], fam.rest[p]);
+            }
+        }
+        let l = &sp.list;
+        for s in 0..l.i.len() {
+            one(l.i[s] as usize, l.j[s] as usize, l.k[s], l.c[s], l.rest[s]);
+        }
+    }
+
+    /// The sweep against the plain pieces it fuses, written here: external forces, every spring
+    /// by its formula, and every active capsule's contact from the scalar geometry
+    /// (`point_capsule`, itself tested against parry3d and a union of balls) and the penalty law
+    /// `k·pen − c·min(v_n, 0)` with capped Coulomb friction, summed in another order.
     #[test]
+    #[allow(clippy::needless_range_loop)] // Particle i indexes several arrays.
     fn sweep_matches_the_plain_reference() {
         let mut sim = skirt(SimParams::default());
         dance(&mut sim, 30);
@@ -756,7 +1053,7 @@ mod tests {
         sim.evaluate_forces(time);
         let n = sim.particle_count();
         let (p, s) = (*sim.params(), sim.state().clone());
-        let (mut fx, mut fy, mut fz) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut f = [vec![0.0f64; n], vec![0.0f64; n], vec![0.0f64; n]];
         let gust = p.wind.strength
             * (std::f64::consts::TAU * p.wind.frequency as f64 * time + p.wind.phase as f64).sin()
                 as Real;
@@ -764,27 +1061,16 @@ mod tests {
         let mut contacts = 0;
         for i in 0..n {
             let (m, a, d) = (sim.mass[i], sim.cloth().area[i], p.cloth.air_drag);
-            fx[i] = m * p.gravity[0] + a * (gust * p.wind.direction.cos() - d * s.vx[i]);
-            fy[i] = m * p.gravity[1] + a * (gust * p.wind.direction.sin() - d * s.vy[i]);
-            fz[i] = m * p.gravity[2] - a * d * s.vz[i];
+            f[0][i] = (m * p.gravity[0] + a * (gust * p.wind.direction.cos() - d * s.vx[i])) as f64;
+            f[1][i] = (m * p.gravity[1] + a * (gust * p.wind.direction.sin() - d * s.vy[i])) as f64;
+            f[2][i] = (m * p.gravity[2] - a * d * s.vz[i]) as f64;
         }
-        let mut fv = ForceView {
-            fx: &mut fx,
-            fy: &mut fy,
-            fz: &mut fz,
-        };
-        accumulate_spring_forces(
-            &sim.cloth().springs,
-            s.view(),
-            &mut fv,
-            &mut SpringScratch::new(n),
+        reference_springs(&sim.cloth().springs, &s, &mut f);
+        let (k, mu, skin) = (
+            p.collision.stiffness as f64,
+            p.collision.friction as f64,
+            p.collision.thickness,
         );
-        let law = ContactLaw {
-            stiffness: p.collision.stiffness,
-            thickness: p.collision.thickness,
-            friction: p.collision.friction,
-        };
-        let k = p.collision.stiffness;
         for (c, frame) in sim.cap_frames.iter().enumerate() {
             if !sim.active_capsules()[c] {
                 continue;
@@ -792,7 +1078,7 @@ mod tests {
             let (va, vb) = sim.cap_vel[c];
             for i in 0..n {
                 let pc = point_capsule(frame, [s.x[i], s.y[i], s.z[i]]);
-                let pen = (law.thickness - pc.distance).max(0.0);
+                let pen = (skin - pc.distance).max(0.0) as f64;
                 if pen <= 0.0 {
                     continue;
                 }
@@ -804,30 +1090,35 @@ mod tests {
                 } else {
                     0.0
                 };
-                let vs = [0, 1, 2].map(|k| va[k] + at * (vb[k] - va[k]));
-                let vrel = [s.vx[i] - vs[0], s.vy[i] - vs[1], s.vz[i] - vs[2]];
-                let m = sim.mass[i];
-                let damp = 2.0 * p.collision.damping * (k * m).sqrt();
-                let f = penalty_force(&law, pen, pc.normal, vrel, damp, m / h);
-                fx[i] += f[0];
-                fy[i] += f[1];
-                fz[i] += f[2];
+                let v = [s.vx[i], s.vy[i], s.vz[i]];
+                let vrel = [0, 1, 2].map(|k| (v[k] - (va[k] + at * (vb[k] - va[k]))) as f64);
+                let nrm = pc.normal.map(|a| a as f64);
+                let m = sim.mass[i] as f64;
+                let damp = 2.0 * p.collision.damping as f64 * (k * m).sqrt();
+                let vn: f64 = (0..3).map(|a| vrel[a] * nrm[a]).sum();
+                let fnm = (k * pen - damp * vn.min(0.0)).max(0.0);
+                let vt = [0, 1, 2].map(|a| vrel[a] - vn * nrm[a]);
+                let vtn = (vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]).sqrt();
+                let ft = (mu * fnm).min(m / h as f64 * vtn) / vtn.max(1e-12);
+                for a in 0..3 {
+                    f[a][i] += fnm * nrm[a] - ft * vt[a];
+                }
             }
         }
         assert!(
             contacts > 10,
             "the dancing skirt touches the body ({contacts})"
         );
-        let scale = fx
-            .iter()
-            .chain(&fy)
-            .chain(&fz)
-            .fold(0.0f32, |m, v| m.max(v.abs()));
-        let f = &sim.forces;
+        let scale = f.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        let got = &sim.forces;
         for i in 0..n {
-            for (a, b) in [(f.fx[i], fx[i]), (f.fy[i], fy[i]), (f.fz[i], fz[i])] {
+            for (a, b) in [
+                (got.fx[i], f[0][i]),
+                (got.fy[i], f[1][i]),
+                (got.fz[i], f[2][i]),
+            ] {
                 assert!(
-                    (a - b).abs() <= 1e-5 * scale,
+                    (a as f64 - b).abs() <= 1e-5 * scale,
                     "particle {i}: {a} vs reference {b} (scale {scale})"
                 );
             }

@@ -47,6 +47,39 @@ impl Isa {
     }
 }
 
+/// `fn NAME(isa, ARGS) -> R` that runs the generic kernel `KERNEL::<V>(ARGS)` on the
+/// instruction set `isa`: one `#[target_feature]` wrapper per vector type, so the kernel's
+/// `#[inline(always)]` body is compiled once for each and chosen at run time.
+macro_rules! simd_dispatch {
+    ($(#[$attr:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty
+        => $kernel:ident) => {
+        $(#[$attr])*
+        $vis fn $name(isa: $crate::sim::simd::Isa, $($arg: $ty),*) -> $ret {
+            #[cfg(all(target_arch = "x86_64", cloth_avx512))]
+            #[target_feature(enable = "avx512f")]
+            #[allow(clippy::incompatible_msrv)] // Built only by compilers that have it (build.rs).
+            unsafe fn avx512($($arg: $ty),*) -> $ret {
+                $kernel::<$crate::sim::simd::Avx512>($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2($($arg: $ty),*) -> $ret {
+                $kernel::<$crate::sim::simd::Avx2>($($arg),*)
+            }
+            match isa {
+                #[cfg(all(target_arch = "x86_64", cloth_avx512))]
+                // SAFETY: Isa::Avx512 is only detected on CPUs with AVX-512F.
+                $crate::sim::simd::Isa::Avx512 => unsafe { avx512($($arg),*) },
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: Isa::Avx2 is only detected on CPUs with AVX2.
+                $crate::sim::simd::Isa::Avx2 => unsafe { avx2($($arg),*) },
+                _ => $kernel::<$crate::sim::simd::Scalar>($($arg),*),
+            }
+        }
+    };
+}
+pub(crate) use simd_dispatch;
+
 /// A lane mask of a [`Vector`].
 pub(crate) trait Mask:
     Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self>
@@ -486,6 +519,122 @@ mod x86_512 {
         #[inline(always)]
         fn reduce_max(self) -> Real {
             unsafe { _mm512_reduce_max_ps(self.0) }
+        }
+    }
+}
+
+/// One cache line of [`Real`]s: the unit of [`Lanes`] storage.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(64))]
+struct Line([Real; MAX_LANES]);
+
+/// A fixed-length array of [`Real`] whose first element starts a cache line, used as a slice.
+///
+/// The kernels load [`MAX_LANES`] values at particle indices that are multiples of the vector
+/// width; from a `Vec<f32>` (16-byte aligned by malloc, at an offset that depends on what was
+/// allocated before) every such 64-byte load can straddle two cache lines. Measured on the
+/// 64² throughput scene: the same instructions ran 5–10 % slower or faster with the allocation
+/// history alone (issue 12, README § Speed). The storage is whole lines, so the padding after
+/// `len` is readable and stays zero.
+#[derive(Clone, Default)]
+pub struct Lanes {
+    lines: Vec<Line>,
+    len: usize,
+}
+
+impl Lanes {
+    /// `n` zeros.
+    pub fn zeros(n: usize) -> Self {
+        Lanes {
+            lines: vec![Line::default(); n.div_ceil(MAX_LANES)],
+            len: n,
+        }
+    }
+
+    /// A copy of `v`.
+    pub fn from_slice(v: &[Real]) -> Self {
+        let mut l = Lanes::zeros(v.len());
+        l.copy_from_slice(v);
+        l
+    }
+}
+
+impl std::ops::Deref for Lanes {
+    type Target = [Real];
+    #[inline(always)]
+    fn deref(&self) -> &[Real] {
+        // SAFETY: `Line` is `repr(C)` around `[Real; MAX_LANES]`, so the lines are
+        // `lines.len() · MAX_LANES ≥ len` contiguous, initialised `Real`s.
+        unsafe { std::slice::from_raw_parts(self.lines.as_ptr().cast::<Real>(), self.len) }
+    }
+}
+
+impl std::ops::DerefMut for Lanes {
+    #[inline(always)]
+    fn deref_mut(&mut self) -> &mut [Real] {
+        // SAFETY: as in `deref`, uniquely borrowed.
+        unsafe { std::slice::from_raw_parts_mut(self.lines.as_mut_ptr().cast::<Real>(), self.len) }
+    }
+}
+
+impl std::fmt::Debug for Lanes {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.iter()).finish()
+    }
+}
+
+impl PartialEq for Lanes {
+    fn eq(&self, o: &Self) -> bool {
+        **self == **o
+    }
+}
+
+impl From<Vec<Real>> for Lanes {
+    fn from(v: Vec<Real>) -> Self {
+        Lanes::from_slice(&v)
+    }
+}
+
+impl FromIterator<Real> for Lanes {
+    fn from_iter<I: IntoIterator<Item = Real>>(it: I) -> Self {
+        Lanes::from(it.into_iter().collect::<Vec<_>>())
+    }
+}
+
+impl<'a> IntoIterator for &'a Lanes {
+    type Item = &'a Real;
+    type IntoIter = std::slice::Iter<'a, Real>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+impl<'a> IntoIterator for &'a mut Lanes {
+    type Item = &'a mut Real;
+    type IntoIter = std::slice::IterMut<'a, Real>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter_mut()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lanes_start_a_cache_line_and_act_as_a_slice() {
+        // Allocations of odd sizes in between, so malloc's placement would vary.
+        let mut keep = Vec::new();
+        for n in [0usize, 1, 15, 16, 17, 960, 4097] {
+            keep.push(vec![0u8; 24 + n]);
+            let mut l = Lanes::zeros(n);
+            assert_eq!(l.len(), n);
+            assert_eq!(l.as_ptr() as usize % 64, 0, "{n} values");
+            l.iter_mut().enumerate().for_each(|(i, v)| *v = i as Real);
+            let c = l.clone();
+            assert_eq!(c.as_ptr() as usize % 64, 0);
+            assert!(c == l && c.iter().enumerate().all(|(i, v)| *v == i as Real));
+            assert_eq!(Lanes::from_slice(&c), l);
         }
     }
 }
