@@ -230,140 +230,23 @@ pub struct ParamError {
 impl SimParams {
     /// Check every field; the error names the parameter and the allowed range.
     pub fn validate(&self) -> Result<(), ParamError> {
-        fn check(
-            name: &'static str,
-            v: Real,
-            ok: bool,
-            allowed: &'static str,
-        ) -> Result<(), ParamError> {
-            if v.is_finite() && ok {
-                Ok(())
-            } else {
-                Err(ParamError {
+        for (name, v, ok, allowed) in self.real_checks() {
+            if !(v.is_finite() && ok) {
+                return Err(ParamError {
                     name,
                     value: v.to_string(),
                     allowed,
-                })
+                });
             }
         }
-        let c = &self.cloth;
-        check(
-            "sim.dt",
-            self.dt,
-            (0.0..=0.05).contains(&self.dt),
-            "[0, 0.05] s (0 = automatic)",
-        )?;
-        check(
-            "sim.safety",
-            self.safety,
-            self.safety > 0.0 && self.safety <= 1.0,
-            "(0, 1]",
-        )?;
-        check(
-            "cloth.stretch_stiffness",
-            c.stretch_stiffness,
-            (0.0..=1e6).contains(&c.stretch_stiffness),
-            "[0, 1e6] N/m",
-        )?;
-        check(
-            "cloth.shear_stiffness",
-            c.shear_stiffness,
-            (0.0..=1e6).contains(&c.shear_stiffness),
-            "[0, 1e6] N/m",
-        )?;
-        check(
-            "cloth.bend_stiffness",
-            c.bend_stiffness,
-            (0.0..=1e6).contains(&c.bend_stiffness),
-            "[0, 1e6] N/m",
-        )?;
-        check(
-            "cloth.mass",
-            c.mass,
-            c.mass > 0.0 && c.mass <= 100.0,
-            "(0, 100] kg",
-        )?;
-        check(
-            "cloth.damping",
-            c.damping,
-            (0.0..=2.0).contains(&c.damping),
-            "[0, 2] (damping ratio)",
-        )?;
-        check(
-            "cloth.air_drag",
-            c.air_drag,
-            (0.0..=100.0).contains(&c.air_drag),
-            "[0, 100] N·s/m³",
-        )?;
-        check(
-            "cloth.self_distance",
-            c.self_distance,
-            (0.001..=0.1).contains(&c.self_distance),
-            "[0.001, 0.1] m",
-        )?;
-        let k = &self.collision;
-        check(
-            "collision.stiffness",
-            k.stiffness,
-            (0.0..=1e7).contains(&k.stiffness),
-            "[0, 1e7] N/m",
-        )?;
-        check(
-            "collision.damping",
-            k.damping,
-            (0.0..=2.0).contains(&k.damping),
-            "[0, 2] (damping ratio)",
-        )?;
-        check(
-            "collision.friction",
-            k.friction,
-            (0.0..=2.0).contains(&k.friction),
-            "[0, 2]",
-        )?;
-        check(
-            "collision.thickness",
-            k.thickness,
-            (0.0..=0.1).contains(&k.thickness),
-            "[0, 0.1] m",
-        )?;
-        check(
-            "body.radius_scale",
-            k.radius_scale,
-            (0.1..=3.0).contains(&k.radius_scale),
-            "[0.1, 3]",
-        )?;
-        let w = &self.wind;
-        check(
-            "wind.strength",
-            w.strength,
-            (0.0..=1000.0).contains(&w.strength),
-            "[0, 1000] N/m²",
-        )?;
-        check(
-            "wind.direction",
-            w.direction,
-            w.direction.abs() <= 100.0,
-            "[-100, 100] rad",
-        )?;
-        check(
-            "wind.frequency",
-            w.frequency,
-            (0.0..=100.0).contains(&w.frequency),
-            "[0, 100] Hz",
-        )?;
-        check(
-            "wind.phase",
-            w.phase,
-            w.phase.abs() <= 100.0,
-            "[-100, 100] rad",
-        )?;
         for g in self.gravity {
-            check(
-                "sim.gravity",
-                g,
-                g.abs() <= 100.0,
-                "each component in [-100, 100] m/s²",
-            )?;
+            if !(g.is_finite() && g.abs() <= 100.0) {
+                return Err(ParamError {
+                    name: "sim.gravity",
+                    value: g.to_string(),
+                    allowed: "each component in [-100, 100] m/s²",
+                });
+            }
         }
         if self.threads > 64 {
             return Err(ParamError {
@@ -380,6 +263,34 @@ impl SimParams {
             });
         }
         Ok(())
+    }
+
+    /// The real-valued fields' checks, in the order they are reported: (name, value, in range,
+    /// the allowed range in words). A declarative table.
+    #[rustfmt::skip]
+    fn real_checks(&self) -> [(&'static str, Real, bool, &'static str); 18] {
+        let (c, k, w) = (&self.cloth, &self.collision, &self.wind);
+        let within = |v: Real, lo: Real, hi: Real| (lo..=hi).contains(&v);
+        [
+            ("sim.dt", self.dt, within(self.dt, 0.0, 0.05), "[0, 0.05] s (0 = automatic)"),
+            ("sim.safety", self.safety, self.safety > 0.0 && self.safety <= 1.0, "(0, 1]"),
+            ("cloth.stretch_stiffness", c.stretch_stiffness, within(c.stretch_stiffness, 0.0, 1e6), "[0, 1e6] N/m"),
+            ("cloth.shear_stiffness", c.shear_stiffness, within(c.shear_stiffness, 0.0, 1e6), "[0, 1e6] N/m"),
+            ("cloth.bend_stiffness", c.bend_stiffness, within(c.bend_stiffness, 0.0, 1e6), "[0, 1e6] N/m"),
+            ("cloth.mass", c.mass, c.mass > 0.0 && c.mass <= 100.0, "(0, 100] kg"),
+            ("cloth.damping", c.damping, within(c.damping, 0.0, 2.0), "[0, 2] (damping ratio)"),
+            ("cloth.air_drag", c.air_drag, within(c.air_drag, 0.0, 100.0), "[0, 100] N·s/m³"),
+            ("cloth.self_distance", c.self_distance, within(c.self_distance, 0.001, 0.1), "[0.001, 0.1] m"),
+            ("collision.stiffness", k.stiffness, within(k.stiffness, 0.0, 1e7), "[0, 1e7] N/m"),
+            ("collision.damping", k.damping, within(k.damping, 0.0, 2.0), "[0, 2] (damping ratio)"),
+            ("collision.friction", k.friction, within(k.friction, 0.0, 2.0), "[0, 2]"),
+            ("collision.thickness", k.thickness, within(k.thickness, 0.0, 0.1), "[0, 0.1] m"),
+            ("body.radius_scale", k.radius_scale, within(k.radius_scale, 0.1, 3.0), "[0.1, 3]"),
+            ("wind.strength", w.strength, within(w.strength, 0.0, 1000.0), "[0, 1000] N/m²"),
+            ("wind.direction", w.direction, w.direction.abs() <= 100.0, "[-100, 100] rad"),
+            ("wind.frequency", w.frequency, within(w.frequency, 0.0, 100.0), "[0, 100] Hz"),
+            ("wind.phase", w.phase, w.phase.abs() <= 100.0, "[-100, 100] rad"),
+        ]
     }
 }
 
