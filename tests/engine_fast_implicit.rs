@@ -123,12 +123,17 @@ fn contact_is_hard_for_a_sheet_leaning_on_a_bar() {
         let r = sim.step_frame(&scenes::zero_pose(), FRAME).unwrap();
         deepest = deepest.max(r.max_penetration);
     }
-    // Projected every iteration, the solved frames end with no particle inside the bar plus
-    // the skin. The impact frames, where the projected iteration does not settle, are redone
-    // by implicit_euler, whose penalty contact sinks a few mm: they must stay a minority.
+    // Contacts in the matrix: the iteration is descent on one convex energy, so every frame,
+    // the impact included, settles without falling back to implicit_euler, and ends with no
+    // particle inside the bar plus the skin.
     let st = sim.solver_stats();
-    assert!(st.fallbacks * 10 <= st.solves, "{st:?}");
-    assert!(deepest < 0.01, "deepest {deepest} m");
+    eprintln!("{st:?} deepest {deepest}");
+    assert_eq!(st.fallbacks, 0, "{st:?}");
+    assert!(
+        st.contact_updates > 0,
+        "the contacts entered the matrix: {st:?}"
+    );
+    assert!(deepest < 1e-4, "deepest {deepest} m");
     let last = sim.last_report();
     assert!(last.max_penetration < 1e-4, "{last:?}");
     // The sheet has reached the bar and, below it, swung on past it.

@@ -403,6 +403,8 @@ struct SkirtPoint {
     substeps_per_frame: f64,
     iterations_per_substep: f64,
     fallbacks: u64,
+    factorizations: u64,
+    contact_updates: u64,
     max_penetration: f64,
     rollbacks: u64,
 }
@@ -434,6 +436,8 @@ fn skirt_point(
         substeps_per_frame: 0.0,
         iterations_per_substep: 0.0,
         fallbacks: 0,
+        factorizations: 0,
+        contact_updates: 0,
         max_penetration: 0.0,
         rollbacks: 0,
     };
@@ -465,6 +469,11 @@ fn skirt_point(
         point.substeps_per_frame = st.substeps as f64 / frames as f64;
         point.iterations_per_substep = fs.iterations as f64 / fs.solves.max(1) as f64;
         point.fallbacks = fs.fallbacks;
+        point.factorizations = fs.factorizations;
+        point.contact_updates = fs.contact_updates;
+        if std::env::var_os("CLOTH_BENCH_DEBUG").is_some() {
+            eprintln!("{fs:?}");
+        }
         point.max_penetration = pen;
         point.rollbacks = st.non_finite_events;
     }
@@ -489,6 +498,8 @@ fn skirt_bench(
         "substeps/frame",
         "iterations/substep",
         "fallbacks",
+        "factorizations",
+        "contact updates",
         "max penetration m",
         "rollbacks",
     ]);
@@ -516,6 +527,8 @@ fn skirt_bench(
                 format!("{:.1}", p.substeps_per_frame),
                 format!("{:.2}", p.iterations_per_substep),
                 p.fallbacks.to_string(),
+                p.factorizations.to_string(),
+                p.contact_updates.to_string(),
                 format!("{:.2e}", p.max_penetration),
                 p.rollbacks.to_string(),
             ]);

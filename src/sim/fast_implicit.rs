@@ -66,6 +66,21 @@ pub const TOLERANCE: Real = 2e-5;
 /// A substep whose last iteration still moved a particle further than this is not trusted and
 /// is redone by `implicit_euler`, m.
 pub const UNSETTLED: Real = 5e-3;
+/// Contact weight in the system matrix, as a multiple of the particle's own diagonal
+/// (mass + h²Σk): the contact is a stiff attachment to its half-space, 1 + κ times stiffer than
+/// everything else holding the particle, so the solve leaves it about 1/(1 + κ) of the
+/// penetration the cloth alone would make; the final projection removes the rest.
+pub const CONTACT_WEIGHT: Real = 20.0;
+/// A candidate contact that the iterate penetrates deeper than this joins the matrix within
+/// the step, m.
+pub const CONTACT_JOIN: Real = 2e-3;
+/// A particle in contact last step keeps its contacts in the matrix while its prediction is
+/// within this of their planes, m (fewer factor updates; a contact that is not pressed exerts
+/// no force at the solution).
+pub const CONTACT_KEEP: Real = 1e-3;
+/// Rank-one factor updates before a full numeric refactorization (f32 round-off of updates
+/// and downdates accumulates).
+pub const UPDATE_LIMIT: usize = 512;
 /// Chebyshev spectral-radius estimate ρ (0 = no acceleration).
 pub const CHEBYSHEV_RHO: Real = 0.8;
 /// Plain iterations before Chebyshev starts.
@@ -101,6 +116,12 @@ pub struct SolverStats {
     pub last_update: Real,
     /// Particle–capsule candidate pairs in the last substep.
     pub last_pairs: usize,
+    /// Contacts in the matrix in the last substep.
+    pub last_contacts: usize,
+    /// Rank-one factor updates for contacts joining or leaving the matrix.
+    pub contact_updates: u64,
+    /// Contacts that joined the matrix within a step (the iterate pushed them in).
+    pub contact_joins: u64,
 }
 
 /// A candidate contact: particle `i` against capsule `c`, linearised at the start of the step
@@ -115,6 +136,8 @@ struct Pair {
     offset: Real,
     /// Axis parameter of the nearest point (friction: the capsule's velocity there).
     s: Real,
+    /// Weight of this contact in the system matrix (0: not in the matrix).
+    w: Real,
 }
 
 /// The sparse factor and its workspace.
@@ -124,11 +147,70 @@ struct Factor {
     stack: GlobalPodBuffer,
     /// Fill-reducing ordering: position k of the factor is free slot `perm[k]`.
     perm: Vec<u32>,
+    /// Free slot → factor position.
+    inv_perm: Vec<u32>,
+    /// Elimination tree: parent of each factor column (NONE at a root).
+    parent: Vec<u32>,
     /// Right-hand side in factor order, x y z interleaved (padded to 4 for SIMD).
     work: Vec<[Real; 4]>,
+    /// Rank-one update workspace (zero outside an update).
+    upd: Vec<f64>,
 }
 
 impl Factor {
+    /// `L Lᵀ ← L Lᵀ + w e_k e_kᵀ` for free slot `slot` (a downdate for `w < 0`): the
+    /// rank-one update of Davis & Hager (1999, CSparse `cs_updown`) along the elimination-tree
+    /// path from the slot's column. The pattern of `L` does not change (the diagonal is
+    /// already in it), so no allocation. Returns false if a downdate lost positive
+    /// definiteness; `L` is then unusable until refactored.
+    fn rank1(&mut self, slot: usize, w: Real) -> bool {
+        let SymbolicCholeskyRaw::Simplicial(sym) = self.symbolic.raw() else {
+            return false;
+        };
+        let (cp, ri, lv) = (sym.col_ptrs(), sym.row_indices(), &mut self.l_values[..]);
+        let up = w > 0.0;
+        let sigma = if up { 1.0 } else { -1.0 };
+        let ws = &mut self.upd[..];
+        let mut j = self.inv_perm[slot] as usize;
+        ws[j] = (w.abs() as f64).sqrt();
+        let mut beta = 1.0f64;
+        let mut ok = true;
+        while j != NONE as usize {
+            let p = cp[j] as usize;
+            let wj = ws[j];
+            ws[j] = 0.0;
+            if ok {
+                let alpha = wj / lv[p] as f64;
+                let beta2 = beta * beta + sigma * alpha * alpha;
+                if beta2 <= 0.0 {
+                    // Keep walking only to clear the workspace.
+                    ok = false;
+                } else {
+                    let beta2 = beta2.sqrt();
+                    let delta = if up { beta / beta2 } else { beta2 / beta };
+                    let gamma = sigma * alpha / (beta2 * beta);
+                    let d = lv[p] as f64;
+                    lv[p] = (delta * d + if up { gamma * wj } else { 0.0 }) as Real;
+                    beta = beta2;
+                    for q in p + 1..cp[j + 1] as usize {
+                        let r = ri[q] as usize;
+                        let (w1, l) = (ws[r], lv[q] as f64);
+                        let w2 = w1 - alpha * l;
+                        ws[r] = w2;
+                        lv[q] = (delta * l + gamma * if up { w1 } else { w2 }) as Real;
+                    }
+                    j = self.parent[j] as usize;
+                    continue;
+                }
+            }
+            for q in p + 1..cp[j + 1] as usize {
+                ws[ri[q] as usize] = 0.0;
+            }
+            j = self.parent[j] as usize;
+        }
+        ok
+    }
+
     /// Solve `L Lᵀ x = b` for the three coordinates at once, in place in `b` (free-slot order).
     /// One pass over the factor serves all three: each index load feeds three multiply-adds.
     fn solve3(&mut self, b: [&mut [Real]; 3]) {
@@ -200,6 +282,14 @@ pub struct FastImplicit {
     diag_pos: Vec<u32>,
     /// Value slot of each spring's off-diagonal entry (NONE unless both ends are free).
     spring_pos: Vec<u32>,
+    /// Per free slot: the matrix diagonal without contacts, and the contact weight the factor
+    /// holds now.
+    base_diag: Vec<Real>,
+    cw: Vec<Real>,
+    /// Per free slot: the contact weight this step wants (scratch).
+    want: Vec<Real>,
+    /// Rank-one updates since the last full factorization.
+    updates: usize,
     factor: Option<Factor>,
     /// Substep the factor was made for (0 = none); `dirty` forces a refactorization.
     factored_h: Real,
@@ -259,6 +349,9 @@ impl FastImplicit {
         self.touch = vec![(NONE, 0.0); n];
         self.rhs0 = v3(nf);
         self.rhs = v3(nf);
+        self.base_diag = vec![0.0; nf];
+        self.cw = vec![0.0; nf];
+        self.want = vec![0.0; nf];
         self.pairs = Vec::with_capacity(n * capsules);
         self.factor = None;
         self.failed = None;
@@ -407,9 +500,19 @@ impl FastImplicit {
             .map(|p| p.arrays())
             .ok_or_else(|| SolverError::Analysis("no fill-reducing ordering".into()))?;
         let perm: Vec<u32> = fwd.to_vec();
+        let mut inv_perm = vec![0u32; nf];
+        for (k, &f) in perm.iter().enumerate() {
+            inv_perm[f as usize] = k as u32;
+        }
+        let mut parent = vec![NONE; nf];
         let diagonal_first = match symbolic.raw() {
             SymbolicCholeskyRaw::Simplicial(sym) => {
                 let (cp, ri) = (sym.col_ptrs(), sym.row_indices());
+                for j in 0..nf {
+                    let (s, e) = (cp[j] as usize, cp[j + 1] as usize);
+                    // The etree parent: the first sub-diagonal row of the column.
+                    parent[j] = ri[(s + 1).min(e)..e].iter().copied().min().unwrap_or(NONE);
+                }
                 (0..nf).all(|j| cp[j] < cp[j + 1] && ri[cp[j] as usize] as usize == j)
             }
             SymbolicCholeskyRaw::Supernodal(_) => false,
@@ -424,7 +527,10 @@ impl FastImplicit {
             l_values,
             stack: GlobalPodBuffer::try_new(req).map_err(|e| err(&e))?,
             perm,
+            inv_perm,
+            parent,
             work: vec![[0.0; 4]; nf],
+            upd: vec![0.0; nf],
         })
     }
 
@@ -456,6 +562,11 @@ impl FastImplicit {
             }
         }
         let nf = self.free.len();
+        for f in 0..nf {
+            let d = &mut self.a_values[self.diag_pos[f] as usize];
+            self.base_diag[f] = *d;
+            *d += self.cw[f];
+        }
         let Some(fac) = self.factor.as_mut() else {
             return Ok(());
         };
@@ -476,7 +587,52 @@ impl FastImplicit {
             .map_err(|_| SolverError::NotPositiveDefinite)?;
         self.factored_h = h;
         self.dirty = false;
+        self.updates = 0;
         self.stats.factorizations += 1;
+        Ok(())
+    }
+
+    /// Change the contact weight of free slot `f` in the factor by `dw` (rank-one update or
+    /// downdate); false when the factor must be rebuilt instead.
+    fn update_weight(&mut self, f: usize, dw: Real) -> bool {
+        self.cw[f] += dw;
+        if self.updates >= UPDATE_LIMIT {
+            return false;
+        }
+        let Some(fac) = self.factor.as_mut() else {
+            return false;
+        };
+        self.updates += 1;
+        self.stats.contact_updates += 1;
+        fac.rank1(f, dw)
+    }
+
+    /// Bring the factor's contact weights to `want` (this step's contact set): rank-one
+    /// updates for the slots that changed, or one numeric refactorization when they are many,
+    /// an update failed, or updates have accumulated [`UPDATE_LIMIT`] round-offs.
+    pub(crate) fn sync_weights(
+        &mut self,
+        cloth: &Cloth,
+        mass: &[Real],
+        p: &SimParams,
+        h: Real,
+    ) -> Result<(), SolverError> {
+        let nf = self.free.len();
+        let changed = (0..nf).filter(|&f| self.want[f] != self.cw[f]).count();
+        let mut ok = self.updates + changed <= UPDATE_LIMIT && changed * 8 <= nf;
+        if ok {
+            for f in 0..nf {
+                let dw = self.want[f] - self.cw[f];
+                if dw != 0.0 && !self.update_weight(f, dw) {
+                    ok = false;
+                    break;
+                }
+            }
+        }
+        if !ok {
+            self.cw.copy_from_slice(&self.want);
+            self.refactor(cloth, mass, p, h)?;
+        }
         Ok(())
     }
 
@@ -560,3 +716,96 @@ pub fn substeps_for(frame_dt: f64, prev: &[Capsule], next: &[Capsule], active: &
 
 mod step;
 pub(crate) use step::step;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::{BodyModel, GarmentSpec, Integrator, Simulation, SkirtSpec};
+
+    fn solve(fi: &mut FastImplicit, b: &[[Real; 3]]) -> Vec<[Real; 3]> {
+        let nf = fi.free.len();
+        let mut r = v3(nf);
+        for f in 0..nf {
+            for a in 0..3 {
+                r[a][f] = b[f][a];
+            }
+        }
+        let [x, y, z] = &mut r;
+        fi.factor.as_mut().unwrap().solve3([x, y, z]);
+        (0..nf).map(|f| [r[0][f], r[1][f], r[2][f]]).collect()
+    }
+
+    fn worst(a: &[[Real; 3]], b: &[[Real; 3]]) -> Real {
+        let scale = b.iter().flatten().fold(0.0 as Real, |m, v| m.max(v.abs()));
+        let d = a.iter().flatten().zip(b.iter().flatten());
+        d.fold(0.0 as Real, |m, (p, q)| m.max((p - q).abs())) / scale
+    }
+
+    #[test]
+    fn rank_one_updates_match_a_fresh_factorization() {
+        let p = SimParams {
+            integrator: Integrator::FastImplicit,
+            ..Default::default()
+        };
+        let spec = GarmentSpec::Skirt(SkirtSpec::default());
+        let pose = crate::skeleton::demo::HulaDancer::default().pose_at(0.0);
+        let mut sim = Simulation::new(&spec, BodyModel::default_adult(), p.clone(), &pose).unwrap();
+        let mut fi = std::mem::take(&mut sim.fast);
+        let h = AUTO_DT;
+        fi.ensure_factor(sim.cloth(), &sim.mass, &p, h).unwrap();
+        let nf = fi.free.len();
+        let b: Vec<[Real; 3]> = (0..nf)
+            .map(|f| {
+                let t = f as Real;
+                [t.sin(), (0.3 * t).cos(), 1.0]
+            })
+            .collect();
+        let plain = solve(&mut fi, &b);
+        // Contacts on a scattered tenth of the particles, weighted as the solver weighs them.
+        let slots: Vec<usize> = (0..nf).step_by(10).collect();
+        for &f in &slots {
+            let w = CONTACT_WEIGHT * fi.base_diag[f];
+            assert!(fi.update_weight(f, w));
+        }
+        let updated = solve(&mut fi, &b);
+        fi.want.copy_from_slice(&fi.cw);
+        fi.refactor(sim.cloth(), &sim.mass, &p, h).unwrap();
+        let fresh = solve(&mut fi, &b);
+        assert!(
+            worst(&updated, &fresh) < 1e-4,
+            "{}",
+            worst(&updated, &fresh)
+        );
+        assert!(
+            worst(&plain, &fresh) > 1e-2,
+            "the contacts change the solution"
+        );
+        // Downdates back to no contact: the plain solution again.
+        for &f in &slots {
+            let w = fi.cw[f];
+            assert!(fi.update_weight(f, -w));
+        }
+        let back = solve(&mut fi, &b);
+        assert!(worst(&back, &plain) < 1e-4, "{}", worst(&back, &plain));
+        if std::env::var_os("DRIFT").is_some() {
+            fi.updates = 0;
+            for round in 0..100 {
+                for &f in &slots {
+                    let w = CONTACT_WEIGHT * fi.base_diag[f];
+                    fi.updates = 0;
+                    assert!(fi.update_weight(f, w));
+                }
+                for &f in &slots {
+                    let w = fi.cw[f];
+                    fi.updates = 0;
+                    assert!(fi.update_weight(f, -w));
+                }
+                if round % 10 == 9 {
+                    let e = worst(&solve(&mut fi, &b), &plain);
+                    eprintln!("after {} updates: {e:e}", (round + 1) * 2 * slots.len());
+                }
+            }
+        }
+        assert!(fi.updates <= UPDATE_LIMIT);
+    }
+}

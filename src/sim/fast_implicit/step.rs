@@ -1,7 +1,8 @@
 //! One substep of the local/global solve (see the parent module).
 
 use super::{
-    FastImplicit, Pair, CHEBYSHEV_DELAY, CHEBYSHEV_RHO, ITERATIONS, NONE, TOLERANCE, UNSETTLED,
+    FastImplicit, Pair, SolverError, CHEBYSHEV_DELAY, CHEBYSHEV_RHO, CONTACT_JOIN, CONTACT_KEEP,
+    CONTACT_WEIGHT, ITERATIONS, NONE, TOLERANCE, UNSETTLED,
 };
 use crate::sim::contact::point_capsule;
 use crate::sim::world::Simulation;
@@ -38,25 +39,43 @@ pub(crate) fn step(sim: &mut Simulation, h: Real, time: f64) {
 
 impl FastImplicit {
     /// Returns false (state untouched) when the last iteration still moved a particle more
-    /// than [`UNSETTLED`].
+    /// than [`UNSETTLED`] or a refactorization failed.
+    ///
+    /// Contacts are in the matrix (Bouaziz et al. 2014, "Projective Dynamics"): a contact
+    /// pair is the energy `½ w ‖x_i − P(x_i)‖²`, `P` the projection onto its half-space, with
+    /// weight `w` only on the particles in contact. The local step projects (`P(x_i)`), the
+    /// global step has `w` on the particle's diagonal; the whole iteration is then block
+    /// descent on one convex energy and cannot cycle. The contact set is chosen from the
+    /// inertial prediction and grows within the step when the iterate pushes a candidate in;
+    /// the factor follows by rank-one updates.
     fn solve(&mut self, sim: &mut Simulation, h: Real, time: f64) -> bool {
         self.predict(sim, h, time);
         self.find_pairs(sim, h);
+        if self.choose_contacts(sim, h).is_err() {
+            return false;
+        }
         let rho2 = CHEBYSHEV_RHO * CHEBYSHEV_RHO;
         let mut omega: Real = 1.0;
         let mut last = 0.0;
-        for it in 0..ITERATIONS {
+        // Iterations since the matrix last changed (Chebyshev restarts then).
+        let mut run = 0;
+        for _ in 0..ITERATIONS {
             self.global_step(h);
             // Chebyshev: x = ω (x̂ − x_{k−1}) + x_{k−1}.
-            omega = match it {
+            omega = match run {
                 k if k < CHEBYSHEV_DELAY => 1.0,
                 k if k == CHEBYSHEV_DELAY => 2.0 / (2.0 - rho2),
                 _ => 4.0 / (4.0 - rho2 * omega),
             };
-            last = self.accelerate(omega, it == 0);
-            self.project(sim, false);
+            last = self.accelerate(omega, run == 0);
+            run += 1;
             self.stats.iterations += 1;
-            if last < TOLERANCE {
+            match self.join_contacts(sim, h) {
+                Ok(0) => {}
+                Ok(_) => run = 0,
+                Err(_) => return false,
+            }
+            if last < TOLERANCE && run > 0 {
                 break;
             }
         }
@@ -64,10 +83,107 @@ impl FastImplicit {
         if last > UNSETTLED {
             return false;
         }
-        self.project(sim, true);
+        self.contact_budget(sim);
+        self.project(sim);
         self.friction(sim, h);
         self.finish(sim, h);
         true
+    }
+
+    /// Weight of a contact on free slot `f`: [`CONTACT_WEIGHT`] times its own diagonal.
+    fn contact_weight(&self, f: usize) -> Real {
+        CONTACT_WEIGHT * self.base_diag[f]
+    }
+
+    /// The step's contact set: candidates whose inertial prediction (the first iterate) is
+    /// behind their plane, and, so that a resting contact does not leave and rejoin the
+    /// matrix every step, those of a particle in the matrix last step that are within
+    /// [`CONTACT_KEEP`] of it. A particle's weight is shared by its contacts, so it changes
+    /// only when the particle enters or leaves contact; the factor follows by rank-one updates.
+    fn choose_contacts(&mut self, sim: &Simulation, h: Real) -> Result<(), SolverError> {
+        self.want.iter_mut().for_each(|w| *w = 0.0);
+        let mut count = 0;
+        for k in 0..self.pairs.len() {
+            let pr = self.pairs[k];
+            let i = pr.i as usize;
+            let f = self.slot[i] as usize;
+            let d = pr.n[0] * self.x[0][i] + pr.n[1] * self.x[1][i] + pr.n[2] * self.x[2][i];
+            let keep = if self.cw[f] > 0.0 { CONTACT_KEEP } else { 0.0 };
+            if pr.offset - d > -keep {
+                // Count the particle's contacts in `want` first.
+                self.pairs[k].w = 1.0;
+                self.want[f] += 1.0;
+                count += 1;
+            }
+        }
+        for k in 0..self.pairs.len() {
+            let pr = self.pairs[k];
+            if pr.w > 0.0 {
+                let f = self.slot[pr.i as usize] as usize;
+                self.pairs[k].w = self.contact_weight(f) / self.want[f];
+            }
+        }
+        for f in 0..self.want.len() {
+            if self.want[f] > 0.0 {
+                self.want[f] = self.contact_weight(f);
+            }
+        }
+        self.stats.last_contacts = count;
+        self.sync_weights(sim.cloth(), &sim.mass, sim.params(), h)
+    }
+
+    /// Candidates the iterate has pushed deeper than [`CONTACT_JOIN`] behind their plane
+    /// join the matrix (the set only grows within a step, so this ends). Returns how many
+    /// joined.
+    fn join_contacts(&mut self, sim: &Simulation, h: Real) -> Result<usize, SolverError> {
+        let mut joined = 0;
+        let mut rebuild = false;
+        for k in 0..self.pairs.len() {
+            let pr = self.pairs[k];
+            if pr.w > 0.0 {
+                continue;
+            }
+            let i = pr.i as usize;
+            let d = pr.n[0] * self.x[0][i] + pr.n[1] * self.x[1][i] + pr.n[2] * self.x[2][i];
+            if pr.offset - d > CONTACT_JOIN {
+                let f = self.slot[i] as usize;
+                let w = self.contact_weight(f);
+                self.pairs[k].w = w;
+                self.want[f] += w;
+                if !rebuild && !self.update_weight(f, w) {
+                    rebuild = true;
+                }
+                joined += 1;
+            }
+        }
+        if rebuild {
+            self.cw.copy_from_slice(&self.want);
+            self.refactor(sim.cloth(), &sim.mass, sim.params(), h)?;
+        }
+        self.stats.last_contacts += joined;
+        self.stats.contact_joins += joined as u64;
+        Ok(joined)
+    }
+
+    /// Each loaded contact's normal push over the step, `w·gap/m` (its impulse as a
+    /// displacement): the friction budget, with the contact's normal and capsule point.
+    fn contact_budget(&mut self, sim: &Simulation) {
+        for k in 0..self.pairs.len() {
+            let pr = self.pairs[k];
+            let i = pr.i as usize;
+            if pr.w <= 0.0 {
+                continue;
+            }
+            let d = pr.n[0] * self.x[0][i] + pr.n[1] * self.x[1][i] + pr.n[2] * self.x[2][i];
+            let gap = pr.offset - d;
+            if gap > 0.0 {
+                self.push[i] += pr.w * gap / sim.mass[i].max(1e-30);
+                self.touch[i] = (pr.c, pr.s);
+                for a in 0..3 {
+                    self.normal[a][i] = pr.n[a];
+                }
+            }
+        }
     }
 
     /// Start-of-step state, inertial prediction `y` (the first iterate) and the constant part
@@ -159,6 +275,19 @@ impl FastImplicit {
                 rz[f] -= w * d[2];
             }
         }
+        // Contacts: w P(x_i), the iterate projected onto the contact's half-space.
+        for pr in &self.pairs {
+            if pr.w <= 0.0 {
+                continue;
+            }
+            let i = pr.i as usize;
+            let p = [x[i], y[i], z[i]];
+            let gap = (pr.offset - (pr.n[0] * p[0] + pr.n[1] * p[1] + pr.n[2] * p[2])).max(0.0);
+            let f = self.slot[i] as usize;
+            rx[f] += pr.w * (p[0] + gap * pr.n[0]);
+            ry[f] += pr.w * (p[1] + gap * pr.n[1]);
+            rz[f] += pr.w * (p[2] + gap * pr.n[2]);
+        }
         let Some(fac) = self.factor.as_mut() else {
             return;
         };
@@ -243,37 +372,31 @@ impl FastImplicit {
                     n,
                     offset,
                     s: q.s,
+                    w: 0.0,
                 });
             }
         }
         self.stats.last_pairs = self.pairs.len();
     }
 
-    /// Keep candidate particles on the outer side of their contact planes; on the last pass
-    /// put any particle still inside a capsule (its curved surface beyond the plane) on it.
-    /// The normal correction of the last iteration is each contact's friction budget.
-    fn project(&mut self, sim: &Simulation, last: bool) {
+    /// Put any candidate particle still inside its capsule (plus the skin) on its surface:
+    /// the residue the contact weight leaves, and the capsule's curve beyond the plane. The
+    /// correction adds to the contact's friction budget.
+    fn project(&mut self, sim: &Simulation) {
         let skin = sim.params().collision.thickness;
         for k in 0..self.pairs.len() {
             let pr = self.pairs[k];
             let i = pr.i as usize;
             let p = [self.x[0][i], self.x[1][i], self.x[2][i]];
-            let (gap, n, s) = if last {
-                let q = point_capsule(&sim.cap_frames[pr.c as usize], p);
-                (skin - q.distance, q.normal, q.s)
-            } else {
-                let d = pr.n[0] * p[0] + pr.n[1] * p[1] + pr.n[2] * p[2];
-                (pr.offset - d, pr.n, pr.s)
-            };
+            let q = point_capsule(&sim.cap_frames[pr.c as usize], p);
+            let gap = skin - q.distance;
             if gap > 0.0 {
                 for a in 0..3 {
-                    self.x[a][i] += gap * n[a];
-                    // The projected place is the iterate Chebyshev continues from.
-                    self.prev[a][i] = self.x[a][i];
-                    self.normal[a][i] = n[a];
+                    self.x[a][i] += gap * q.normal[a];
+                    self.normal[a][i] = q.normal[a];
                 }
-                self.push[i] = if last { self.push[i] + gap } else { gap };
-                self.touch[i] = (pr.c, s);
+                self.push[i] += gap;
+                self.touch[i] = (pr.c, q.s);
             }
         }
     }
