@@ -152,7 +152,7 @@ struct Factor {
     /// Elimination tree: parent of each factor column (NONE at a root).
     parent: Vec<u32>,
     /// Right-hand side in factor order, x y z interleaved (padded to 4 for SIMD).
-    work: Vec<[Real; 4]>,
+    work: Vec<V4>,
     /// Rank-one update workspace (zero outside an update).
     upd: Vec<f64>,
 }
@@ -192,12 +192,16 @@ impl Factor {
                     let d = lv[p] as f64;
                     lv[p] = (delta * d + if up { gamma * wj } else { 0.0 }) as Real;
                     beta = beta2;
-                    for q in p + 1..cp[j + 1] as usize {
-                        let r = ri[q] as usize;
-                        let (w1, l) = (ws[r], lv[q] as f64);
+                    let (rows, col) = (&ri[p + 1..cp[j + 1] as usize], &mut lv[p + 1..]);
+                    for (&r, lq) in rows.iter().zip(col.iter_mut()) {
+                        // SAFETY: `analyse` checked every row index of the factor is below n.
+                        let t = unsafe { ws.get_unchecked_mut(r as usize) };
+                        let (w1, l) = (*t, *lq as f64);
                         let w2 = w1 - alpha * l;
-                        ws[r] = w2;
-                        lv[q] = (delta * l + gamma * if up { w1 } else { w2 }) as Real;
+                        *t = w2;
+                        // Update: the old workspace value; downdate: the new one.
+                        let wu = if up { w1 } else { w2 };
+                        *lq = (delta * l + gamma * wu) as Real;
                     }
                     j = self.parent[j] as usize;
                     continue;
@@ -212,53 +216,86 @@ impl Factor {
     }
 
     /// Solve `L Lᵀ x = b` for the three coordinates at once, in place in `b` (free-slot order).
-    /// One pass over the factor serves all three: each index load feeds three multiply-adds.
-    fn solve3(&mut self, b: [&mut [Real]; 3]) {
+    /// One pass over the factor serves all three: each index load feeds one 4-lane
+    /// multiply-subtract.
+    fn solve3(&mut self, b: &mut [V4]) {
         let SymbolicCholeskyRaw::Simplicial(sym) = self.symbolic.raw() else {
             return;
         };
         let (cp, ri, lv) = (sym.col_ptrs(), sym.row_indices(), &self.l_values[..]);
         let w = &mut self.work[..];
         let n = w.len();
-        for k in 0..n {
-            let f = self.perm[k] as usize;
-            w[k] = [b[0][f], b[1][f], b[2][f], 0.0];
+        for (wk, &f) in w.iter_mut().zip(&self.perm) {
+            *wk = b[f as usize];
         }
         // L y = b, column by column.
         for j in 0..n {
             let (s, e) = (cp[j] as usize, cp[j + 1] as usize);
-            let inv = 1.0 / lv[s];
-            let wj = [w[j][0] * inv, w[j][1] * inv, w[j][2] * inv, 0.0];
+            let wj = w[j].scale(1.0 / lv[s]);
             w[j] = wj;
-            for p in s + 1..e {
-                let (r, l) = (ri[p] as usize, lv[p]);
-                let t = &mut w[r];
-                for a in 0..4 {
-                    t[a] -= l * wj[a];
-                }
+            for (&r, &l) in ri[s + 1..e].iter().zip(&lv[s + 1..e]) {
+                // SAFETY: `analyse` checked every row index of the factor is below n.
+                let t = unsafe { w.get_unchecked_mut(r as usize) };
+                t.sub_scaled(l, wj);
             }
         }
         // Lᵀ x = y, columns in reverse.
         for j in (0..n).rev() {
             let (s, e) = (cp[j] as usize, cp[j + 1] as usize);
             let mut acc = w[j];
-            for p in s + 1..e {
-                let (r, l) = (ri[p] as usize, lv[p]);
-                let t = w[r];
-                for a in 0..4 {
-                    acc[a] -= l * t[a];
-                }
+            for (&r, &l) in ri[s + 1..e].iter().zip(&lv[s + 1..e]) {
+                // SAFETY: as above.
+                acc.sub_scaled(l, *unsafe { w.get_unchecked(r as usize) });
             }
-            let inv = 1.0 / lv[s];
-            w[j] = [acc[0] * inv, acc[1] * inv, acc[2] * inv, 0.0];
+            w[j] = acc.scale(1.0 / lv[s]);
         }
-        let [bx, by, bz] = b;
-        for k in 0..n {
-            let f = self.perm[k] as usize;
-            bx[f] = w[k][0];
-            by[f] = w[k][1];
-            bz[f] = w[k][2];
+        for (wk, &f) in w.iter().zip(&self.perm) {
+            b[f as usize] = *wk;
         }
+    }
+}
+
+/// Four lanes (x, y, z and padding) that the compiler keeps in one SIMD register.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(align(16))]
+pub(crate) struct V4(pub(crate) [Real; 4]);
+
+impl V4 {
+    #[inline(always)]
+    fn add_scaled(&mut self, l: Real, v: V4) {
+        let (a, b) = (&mut self.0, v.0);
+        a[0] += l * b[0];
+        a[1] += l * b[1];
+        a[2] += l * b[2];
+        a[3] += l * b[3];
+    }
+
+    #[inline(always)]
+    fn minus(self, v: V4) -> V4 {
+        let (a, b) = (self.0, v.0);
+        V4([a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]])
+    }
+
+    #[inline(always)]
+    fn norm2(self) -> Real {
+        let a = self.0;
+        a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
+    }
+
+    #[inline(always)]
+    fn scale(self, s: Real) -> V4 {
+        let a = self.0;
+        V4([a[0] * s, a[1] * s, a[2] * s, a[3] * s])
+    }
+
+    /// `self −= l·v`.
+    #[inline(always)]
+    fn sub_scaled(&mut self, l: Real, v: V4) {
+        let (a, b) = (&mut self.0, v.0);
+        a[0] -= l * b[0];
+        a[1] -= l * b[1];
+        a[2] -= l * b[2];
+        a[3] -= l * b[3];
     }
 }
 
@@ -308,8 +345,14 @@ pub struct FastImplicit {
     touch: Vec<(u32, Real)>,
     /// Per free slot: the constant part of the right-hand side.
     rhs0: [Vec<Real>; 3],
-    /// Per free slot: the right-hand side, then the solution.
-    rhs: [Vec<Real>; 3],
+    /// Per free slot: the right-hand side, then the solution (x y z interleaved).
+    rhs: Vec<V4>,
+    /// Per particle: the iterate, interleaved for the local step.
+    xp: Vec<V4>,
+    /// Per spring: the free slots of its ends (NONE if pinned) and `h² k L` of the factor.
+    fi: Vec<u32>,
+    fj: Vec<u32>,
+    kr: Vec<Real>,
     /// Candidate contacts of this step.
     pairs: Vec<Pair>,
     /// Counters.
@@ -348,7 +391,11 @@ impl FastImplicit {
         self.push = vec![0.0; n];
         self.touch = vec![(NONE, 0.0); n];
         self.rhs0 = v3(nf);
-        self.rhs = v3(nf);
+        self.rhs = vec![V4::default(); nf];
+        self.xp = vec![V4::default(); n];
+        self.fi = self.si.iter().map(|&i| self.slot[i as usize]).collect();
+        self.fj = self.sj.iter().map(|&j| self.slot[j as usize]).collect();
+        self.kr = vec![0.0; self.si.len()];
         self.base_diag = vec![0.0; nf];
         self.cw = vec![0.0; nf];
         self.want = vec![0.0; nf];
@@ -517,7 +564,15 @@ impl FastImplicit {
             }
             SymbolicCholeskyRaw::Supernodal(_) => false,
         };
-        if !diagonal_first {
+        let rows_in_bounds = match symbolic.raw() {
+            SymbolicCholeskyRaw::Simplicial(sym) => {
+                sym.row_indices().iter().all(|&r| (r as usize) < nf)
+                    && sym.col_ptrs().len() == nf + 1
+                    && sym.col_ptrs()[nf] as usize == symbolic.len_values()
+            }
+            SymbolicCholeskyRaw::Supernodal(_) => false,
+        };
+        if !diagonal_first || !rows_in_bounds {
             return Err(SolverError::Analysis(
                 "the factor is not simplicial with the diagonal first".into(),
             ));
@@ -529,7 +584,7 @@ impl FastImplicit {
             perm,
             inv_perm,
             parent,
-            work: vec![[0.0; 4]; nf],
+            work: vec![V4::default(); nf],
             upd: vec![0.0; nf],
         })
     }
@@ -550,6 +605,7 @@ impl FastImplicit {
                 mass[i] + h * p.cloth.air_drag * cloth.area[i];
         }
         for s in 0..self.si.len() {
+            self.kr[s] = h * h * self.k[s] * self.rest[s];
             let w = h * self.c[s] + h * h * self.k[s];
             for end in [self.si[s], self.sj[s]] {
                 let f = self.slot[end as usize];
@@ -723,16 +779,9 @@ mod tests {
     use crate::sim::{BodyModel, GarmentSpec, Integrator, Simulation, SkirtSpec};
 
     fn solve(fi: &mut FastImplicit, b: &[[Real; 3]]) -> Vec<[Real; 3]> {
-        let nf = fi.free.len();
-        let mut r = v3(nf);
-        for f in 0..nf {
-            for a in 0..3 {
-                r[a][f] = b[f][a];
-            }
-        }
-        let [x, y, z] = &mut r;
-        fi.factor.as_mut().unwrap().solve3([x, y, z]);
-        (0..nf).map(|f| [r[0][f], r[1][f], r[2][f]]).collect()
+        let mut r: Vec<V4> = b.iter().map(|v| V4([v[0], v[1], v[2], 0.0])).collect();
+        fi.factor.as_mut().unwrap().solve3(&mut r);
+        r.iter().map(|v| [v.0[0], v.0[1], v.0[2]]).collect()
     }
 
     fn worst(a: &[[Real; 3]], b: &[[Real; 3]]) -> Real {

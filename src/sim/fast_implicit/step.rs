@@ -1,7 +1,7 @@
 //! One substep of the local/global solve (see the parent module).
 
 use super::{
-    FastImplicit, Pair, SolverError, CHEBYSHEV_DELAY, CHEBYSHEV_RHO, CONTACT_JOIN, CONTACT_KEEP,
+    FastImplicit, Pair, V4, SolverError, CHEBYSHEV_DELAY, CHEBYSHEV_RHO, CONTACT_JOIN, CONTACT_KEEP,
     CONTACT_WEIGHT, ITERATIONS, NONE, TOLERANCE, UNSETTLED,
 };
 use crate::sim::contact::point_capsule;
@@ -60,7 +60,7 @@ impl FastImplicit {
         // Iterations since the matrix last changed (Chebyshev restarts then).
         let mut run = 0;
         for _ in 0..ITERATIONS {
-            self.global_step(h);
+            self.global_step();
             // Chebyshev: x = ω (x̂ − x_{k−1}) + x_{k−1}.
             omega = match run {
                 k if k < CHEBYSHEV_DELAY => 1.0,
@@ -246,33 +246,28 @@ impl FastImplicit {
     }
 
     /// Local step (spring directions at the current iterate) and global solve into `x`.
-    fn global_step(&mut self, h: Real) {
-        let hh = h * h;
-        for a in 0..3 {
-            self.rhs[a].copy_from_slice(&self.rhs0[a]);
+    fn global_step(&mut self) {
+        for (f, r) in self.rhs.iter_mut().enumerate() {
+            *r = V4([self.rhs0[0][f], self.rhs0[1][f], self.rhs0[2][f], 0.0]);
         }
         let [x, y, z] = &self.x;
-        let [rx, ry, rz] = &mut self.rhs;
-        for s in 0..self.si.len() {
-            let (i, j) = (self.si[s] as usize, self.sj[s] as usize);
-            let d = [x[i] - x[j], y[i] - y[j], z[i] - z[j]];
-            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            if len <= 1e-12 {
+        for (i, p) in self.xp.iter_mut().enumerate() {
+            *p = V4([x[i], y[i], z[i], 0.0]);
+        }
+        let (xp, rhs) = (&self.xp, &mut self.rhs);
+        let springs = self.si.iter().zip(&self.sj).zip(&self.kr);
+        for (((&i, &j), &kr), (&fi, &fj)) in springs.zip(self.fi.iter().zip(&self.fj)) {
+            let d = xp[i as usize].minus(xp[j as usize]);
+            let len2 = d.norm2();
+            if len2 <= 1e-24 {
                 continue;
             }
-            let w = hh * self.k[s] * self.rest[s] / len;
-            let (fi, fj) = (self.slot[i], self.slot[j]);
+            let w = kr / len2.sqrt();
             if fi != NONE {
-                let f = fi as usize;
-                rx[f] += w * d[0];
-                ry[f] += w * d[1];
-                rz[f] += w * d[2];
+                rhs[fi as usize].add_scaled(w, d);
             }
             if fj != NONE {
-                let f = fj as usize;
-                rx[f] -= w * d[0];
-                ry[f] -= w * d[1];
-                rz[f] -= w * d[2];
+                rhs[fj as usize].add_scaled(-w, d);
             }
         }
         // Contacts: w P(x_i), the iterate projected onto the contact's half-space.
@@ -281,21 +276,26 @@ impl FastImplicit {
                 continue;
             }
             let i = pr.i as usize;
-            let p = [x[i], y[i], z[i]];
+            let p = xp[i].0;
             let gap = (pr.offset - (pr.n[0] * p[0] + pr.n[1] * p[1] + pr.n[2] * p[2])).max(0.0);
-            let f = self.slot[i] as usize;
-            rx[f] += pr.w * (p[0] + gap * pr.n[0]);
-            ry[f] += pr.w * (p[1] + gap * pr.n[1]);
-            rz[f] += pr.w * (p[2] + gap * pr.n[2]);
+            let proj = V4([
+                p[0] + gap * pr.n[0],
+                p[1] + gap * pr.n[1],
+                p[2] + gap * pr.n[2],
+                0.0,
+            ]);
+            rhs[self.slot[i] as usize].add_scaled(pr.w, proj);
         }
         let Some(fac) = self.factor.as_mut() else {
             return;
         };
-        fac.solve3([rx, ry, rz]);
-        for a in 0..3 {
-            for (f, &i) in self.free.iter().enumerate() {
-                self.x[a][i as usize] = self.rhs[a][f];
-            }
+        fac.solve3(rhs);
+        for (f, &i) in self.free.iter().enumerate() {
+            let v = self.rhs[f].0;
+            let i = i as usize;
+            self.x[0][i] = v[0];
+            self.x[1][i] = v[1];
+            self.x[2][i] = v[2];
         }
     }
 
