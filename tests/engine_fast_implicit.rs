@@ -127,7 +127,6 @@ fn contact_is_hard_for_a_sheet_leaning_on_a_bar() {
     // the impact included, settles without falling back to implicit_euler, and ends with no
     // particle inside the bar plus the skin.
     let st = sim.solver_stats();
-    eprintln!("{st:?} deepest {deepest}");
     assert_eq!(st.fallbacks, 0, "{st:?}");
     assert!(
         st.contact_updates > 0,

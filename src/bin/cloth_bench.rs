@@ -471,9 +471,6 @@ fn skirt_point(
         point.fallbacks = fs.fallbacks;
         point.factorizations = fs.factorizations;
         point.contact_updates = fs.contact_updates;
-        if std::env::var_os("CLOTH_BENCH_DEBUG").is_some() {
-            eprintln!("{fs:?}");
-        }
         point.max_penetration = pen;
         point.rollbacks = st.non_finite_events;
     }

@@ -798,7 +798,7 @@ mod tests {
         };
         let spec = GarmentSpec::Skirt(SkirtSpec::default());
         let pose = crate::skeleton::demo::HulaDancer::default().pose_at(0.0);
-        let mut sim = Simulation::new(&spec, BodyModel::default_adult(), p.clone(), &pose).unwrap();
+        let mut sim = Simulation::new(&spec, BodyModel::default_adult(), p, &pose).unwrap();
         let mut fi = std::mem::take(&mut sim.fast);
         let h = AUTO_DT;
         fi.ensure_factor(sim.cloth(), &sim.mass, &p, h).unwrap();
@@ -836,25 +836,6 @@ mod tests {
         }
         let back = solve(&mut fi, &b);
         assert!(worst(&back, &plain) < 1e-4, "{}", worst(&back, &plain));
-        if std::env::var_os("DRIFT").is_some() {
-            fi.updates = 0;
-            for round in 0..100 {
-                for &f in &slots {
-                    let w = CONTACT_WEIGHT * fi.base_diag[f];
-                    fi.updates = 0;
-                    assert!(fi.update_weight(f, w));
-                }
-                for &f in &slots {
-                    let w = fi.cw[f];
-                    fi.updates = 0;
-                    assert!(fi.update_weight(f, -w));
-                }
-                if round % 10 == 9 {
-                    let e = worst(&solve(&mut fi, &b), &plain);
-                    eprintln!("after {} updates: {e:e}", (round + 1) * 2 * slots.len());
-                }
-            }
-        }
         assert!(fi.updates <= UPDATE_LIMIT);
     }
 }

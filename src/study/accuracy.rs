@@ -288,6 +288,63 @@ pub fn skirt_error(run: &[Vec<[f64; 3]>], reference: &[Vec<[f64; 3]>]) -> ErrorA
     e
 }
 
+/// RMS over the samples of the skirt's shape aggregates against the reference, m: the
+/// centroid (distance), the hem's mean height and the hem's mean radius about its own
+/// centroid. The skirt is chaotic (see [`skirt_reference`]), so these, not particle
+/// distances, say whether a run moves like the reference.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct ShapeError {
+    /// Centroid of all particles.
+    pub centroid_rms: f64,
+    /// Mean hem height.
+    pub hem_height_rms: f64,
+    /// Mean hem radius (horizontal, about the hem centroid).
+    pub hem_radius_rms: f64,
+}
+
+/// Centroid, hem height and hem radius of one sample (the skirt's hem is its last row:
+/// particles `p` with `p % rows == rows − 1`, around-major layout).
+fn shape(x: &[[f64; 3]], rows: usize) -> ([f64; 3], f64, f64) {
+    let n = x.len().max(1) as f64;
+    let mut c = [0.0; 3];
+    for p in x {
+        for a in 0..3 {
+            c[a] += p[a] / n;
+        }
+    }
+    let hem: Vec<&[f64; 3]> = x.iter().skip(rows - 1).step_by(rows).collect();
+    let m = hem.len().max(1) as f64;
+    let (hx, hy) = hem
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p[0] / m, b + p[1] / m));
+    let height = hem.iter().map(|p| p[2]).sum::<f64>() / m;
+    let radius = hem
+        .iter()
+        .map(|p| (p[0] - hx).hypot(p[1] - hy))
+        .sum::<f64>()
+        / m;
+    (c, height, radius)
+}
+
+/// [`ShapeError`] of a skirt run (default skirt rows) against reference samples.
+pub fn skirt_shape_error(run: &[Vec<[f64; 3]>], reference: &[Vec<[f64; 3]>]) -> ShapeError {
+    let rows = crate::sim::SkirtSpec::default().rows.max(1);
+    let (mut c2, mut h2, mut r2, mut k) = (0.0, 0.0, 0.0, 0.0);
+    for (a, b) in run.iter().zip(reference) {
+        let ((ca, ha, ra), (cb, hb, rb)) = (shape(a, rows), shape(b, rows));
+        c2 += (0..3).map(|i| (ca[i] - cb[i]).powi(2)).sum::<f64>();
+        h2 += (ha - hb).powi(2);
+        r2 += (ra - rb).powi(2);
+        k += 1.0;
+    }
+    let k: f64 = if k > 0.0 { k } else { 1.0 };
+    ShapeError {
+        centroid_rms: (c2 / k).sqrt(),
+        hem_height_rms: (h2 / k).sqrt(),
+        hem_radius_rms: (r2 / k).sqrt(),
+    }
+}
+
 /// Substeps per frame of the skirt reference (the finer of the pair).
 pub fn skirt_reference_substeps(bound: f64) -> usize {
     8 * (FRAME / bound).ceil() as usize
@@ -338,7 +395,11 @@ pub fn skirt_reference(dancer: &HulaDancer) -> Result<(Samples, Reference, f64),
 }
 
 /// The skirt sweep.
-pub fn skirt(runs: &mut Vec<Run>, log: &mut dyn FnMut(&str)) -> Result<Reference, StudyError> {
+pub fn skirt(
+    runs: &mut Vec<Run>,
+    shape_table: &mut Option<output::Table>,
+    log: &mut dyn FnMut(&str),
+) -> Result<Reference, StudyError> {
     let dancer = HulaDancer::default();
     let (reference, r, bound) = skirt_reference(&dancer)?;
     let n_bound = (FRAME / bound).ceil() as usize;
@@ -346,6 +407,15 @@ pub fn skirt(runs: &mut Vec<Run>, log: &mut dyn FnMut(&str)) -> Result<Reference
         "skirt: FB Euler bound {bound:.3e} s ({n_bound} substeps/frame); reference vs half its substeps RMS {:.2e} m, max {:.2e} m; vs itself nudged 1 µm RMS {:.2e} m, max {:.2e} m",
         r.self_rms, r.self_max, r.floor_rms, r.floor_max
     ));
+    let mut shapes = output::Table::new(&[
+        "integrator",
+        "substeps/frame",
+        "cpu s",
+        "pointwise RMS m",
+        "centroid RMS m",
+        "hem height RMS m",
+        "hem radius RMS m",
+    ]);
     for integ in Integrator::ALL {
         // Budget: backward Euler up to 16 substeps per frame, RK4 up to 2× below the bound.
         let list = match integ {
@@ -362,6 +432,16 @@ pub fn skirt(runs: &mut Vec<Run>, log: &mut dyn FnMut(&str)) -> Result<Reference
                 scenes::skirt_params(integ, dt_for_substeps(FRAME, n)),
             )?;
             let err = skirt_error(&out.samples, &reference);
+            let sh = skirt_shape_error(&out.samples, &reference);
+            shapes.push(vec![
+                integ.name().to_string(),
+                n.to_string(),
+                format!("{:.4}", out.cpu),
+                format!("{:.3e}", err.rms()),
+                format!("{:.3e}", sh.centroid_rms),
+                format!("{:.3e}", sh.hem_height_rms),
+                format!("{:.3e}", sh.hem_radius_rms),
+            ]);
             runs.push(Run::new(
                 "skirt",
                 integ.name(),
@@ -376,6 +456,7 @@ pub fn skirt(runs: &mut Vec<Run>, log: &mut dyn FnMut(&str)) -> Result<Reference
             ));
         }
     }
+    *shape_table = Some(shapes);
     Ok(r)
 }
 
@@ -394,9 +475,13 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<AccuracyResult, Stud
     oscillator(&mut runs, log)?;
     references.push(sheet("sheet", 1.0, &mut runs, log)?);
     references.push(sheet("stiff_sheet", STIFF_SCALE, &mut runs, log)?);
-    references.push(skirt(&mut runs, log)?);
+    let mut shapes = None;
+    references.push(skirt(&mut runs, &mut shapes, log)?);
     let result = AccuracyResult { runs, references };
     write(out, &result)?;
+    if let Some(t) = shapes {
+        output::write_text(&out.join("accuracy_skirt_shape.csv"), &t.csv())?;
+    }
     Ok(result)
 }
 

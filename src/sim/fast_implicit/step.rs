@@ -1,8 +1,8 @@
 //! One substep of the local/global solve (see the parent module).
 
 use super::{
-    FastImplicit, Pair, V4, SolverError, CHEBYSHEV_DELAY, CHEBYSHEV_RHO, CONTACT_JOIN, CONTACT_KEEP,
-    CONTACT_WEIGHT, ITERATIONS, NONE, TOLERANCE, UNSETTLED,
+    FastImplicit, Pair, SolverError, CHEBYSHEV_DELAY, CHEBYSHEV_RHO, CONTACT_JOIN, CONTACT_KEEP,
+    CONTACT_WEIGHT, ITERATIONS, NONE, TOLERANCE, UNSETTLED, V4,
 };
 use crate::sim::contact::point_capsule;
 use crate::sim::world::Simulation;
