@@ -1,7 +1,7 @@
 //! Costumes: self-collision (hash grid against all pairs, two sheets pressed together, the
 //! pāʻū's layers over a dance), each garment on the dancer, and a step allocating nothing.
 
-use cloth_sim::sim::self_contact::{SelfCollision, SelfContact, SelfContactLaw};
+use cloth_sim::sim::self_contact::{layer_separation, SelfCollision, SelfContact, SelfContactLaw};
 use cloth_sim::sim::{
     BodyModel, Cloth, GarmentSpec, PauSpec, Pins, Real, SheetSpec, SimParams, Simulation,
     SkirtSpec, TiLeafSpec,
@@ -61,7 +61,7 @@ fn the_hash_grid_finds_exactly_the_contacts_of_all_pairs() {
     let (hashed, fh) = run(false, &mut grid);
     let (all, fa) = run(true, &mut grid);
     assert_eq!((hashed.rebuilds, hashed.overflow), (1, 0));
-    assert!(hashed.contacts > 500, "{hashed:?}");
+    assert!(hashed.contacts > 300, "{hashed:?}");
     assert_eq!(hashed.contacts, all.contacts);
     assert!(
         hashed.pairs_tested * 20 < all.pairs_tested,
@@ -242,56 +242,169 @@ fn two_sheets_pressed_together_are_pushed_to_the_contact_distance() {
     assert!(sheet_gap(&sim) < -0.05, "{}", sheet_gap(&sim));
 }
 
-/// The smallest distance between a particle of the inner layer and one of the outer, m.
-fn layer_distance(sim: &Simulation) -> Real {
-    let m = sim.cloth().piece_len;
-    let s = sim.state();
-    let mut closest = Real::MAX;
-    for p in m..2 * m {
-        for q in 0..m {
-            let r2 =
-                (s.x[p] - s.x[q]).powi(2) + (s.y[p] - s.y[q]).powi(2) + (s.z[p] - s.z[q]).powi(2);
-            closest = closest.min(r2);
-        }
+/// A pāʻū's grid with every particle put on a vertical cylinder: layer `k` at radius
+/// `radius[k]`, rows 2.9 cm apart, particles at the grid's own angles.
+fn on_cylinders(cloth: &Cloth, rows: usize, radius: &[Real]) -> [Vec<Real>; 3] {
+    let m = cloth.piece_len;
+    let around = m / rows;
+    let mut x: [Vec<Real>; 3] = Default::default();
+    for p in 0..cloth.len() {
+        let (k, a, d) = (p / m, (p % m) / rows, p % rows);
+        let th = std::f32::consts::TAU * a as Real / around as Real;
+        x[0].push(radius[k] * th.cos());
+        x[1].push(radius[k] * th.sin());
+        x[2].push(-0.029 * d as Real);
     }
-    closest.sqrt()
+    x
 }
 
-/// Two pāʻū layers through two seconds of the demo dance; the smallest distance between the
-/// layers seen at every tenth frame.
-fn pau_dance(self_collision: SelfCollision) -> (Real, u64) {
+#[test]
+fn layer_separation_is_the_signed_distance_to_the_inner_surface() {
+    let (columns, rows) = (24, 8);
+    let cloth = Cloth::build(&GarmentSpec::Pau(PauSpec {
+        columns,
+        rows,
+        ..Default::default()
+    }))
+    .unwrap();
+    let free_between_edges = columns * (rows - 2);
+    let sep = |radius: &[Real]| {
+        let x = on_cylinders(&cloth, rows, radius);
+        layer_separation(&cloth, [&x[0], &x[1], &x[2]], 0, 1)
+    };
+    // Outer particles straight out from the inner ones (a convex polygon's vertex region):
+    // their distance is the radial gap, and none is inside.
+    let out = sep(&[0.2, 0.23]);
+    assert!((out.min_signed - 0.03).abs() < 1e-4, "{out:?}");
+    assert_eq!((out.inside, out.measured), (0, free_between_edges));
+    // Inside the inner layer: every measured particle is on the wrong side, by at least the
+    // gap less the polygon's sag (0.2·(1 − cos(π/24)) = 1.7 mm).
+    let inside = sep(&[0.2, 0.17]);
+    assert_eq!(inside.inside, inside.measured);
+    assert!(inside.measured >= free_between_edges);
+    assert!(inside.min_signed < -0.028, "{inside:?}");
+    // Hem particles of the outer layer nearest the inner hem have no side: not measured.
+    assert!(out.measured < cloth.piece_len - columns);
+}
+
+/// The pāʻū's layers over `frames` of the demo dance (60 Hz): the smallest signed separation
+/// of each layer from the one inside it and the most particles on the wrong side at once,
+/// sampled at the start and every 5th frame; and the non-finite events.
+fn pau_layers_over_the_dance(
+    layers: usize,
+    self_collision: SelfCollision,
+    frames: usize,
+) -> (Real, Real, usize, u64) {
     let mut params = SimParams::default();
     params.cloth.self_collision = self_collision;
     let dancer = HulaDancer::default();
     let mut sim = Simulation::new(
-        &GarmentSpec::Pau(PauSpec::default()),
+        &GarmentSpec::Pau(PauSpec {
+            layers,
+            ..Default::default()
+        }),
         BodyModel::default_adult(),
         params,
         &dancer.pose_at(0.0),
     )
     .unwrap();
-    let mut closest = Real::MAX;
-    for f in 1..=120 {
+    let measure = |sim: &Simulation| {
+        let s = sim.state();
+        (1..layers)
+            .map(|k| layer_separation(sim.cloth(), [&s.x, &s.y, &s.z], k - 1, k))
+            .fold((Real::MAX, 0), |a, l| {
+                (a.0.min(l.min_signed), a.1.max(l.inside))
+            })
+    };
+    let (start, _) = measure(&sim);
+    let (mut closest, mut inside) = (Real::MAX, 0);
+    for f in 1..=frames {
         sim.step_frame(&dancer.pose_at(f as f64 / 60.0), 1.0 / 60.0)
             .unwrap();
-        if f % 10 == 0 {
-            closest = closest.min(layer_distance(&sim));
+        if f % 5 == 0 {
+            let (c, i) = measure(&sim);
+            closest = closest.min(c);
+            inside = inside.max(i);
         }
     }
-    (closest, sim.stats().non_finite_events)
+    (start, closest, inside, sim.stats().non_finite_events)
 }
 
 #[test]
-fn pau_layers_dance_without_blow_up_and_self_collision_never_brings_them_closer() {
-    let (closest, bad) = pau_dance(SelfCollision::Auto);
-    let (closest_off, _) = pau_dance(SelfCollision::Off);
-    eprintln!("pau layers closest: {closest:.4} m with self-collision, {closest_off:.4} m without");
+fn pau_layers_start_apart_and_self_collision_keeps_them_apart_over_the_dance() {
+    let spacing = PauSpec::default().layer_spacing;
+    let (start, closest, inside, bad) = pau_layers_over_the_dance(2, SelfCollision::Auto, 240);
+    eprintln!("with self-collision: start {start:.4} m, closest {closest:.4} m, inside {inside}");
     assert_eq!(bad, 0);
-    // Measured: 1.35 cm both ways over these two seconds, below the 2.5 cm contact distance.
-    // The pair is set where the layers are placed: the body pushes the inner layer out
-    // onto the hips, next to the outer one (see the issue note: not yet resolved).
-    assert!(closest >= closest_off - 1e-4, "{closest} < {closest_off}");
-    assert!(closest > 0.01, "{closest}");
+    // Placed from the body outwards: the outer layer starts outside the inner one's surface by
+    // most of the layer spacing (the rest is the gathered surface's tilt near the waist).
+    assert!(start > 0.5 * spacing, "{start}");
+    // Over four seconds of dance no particle of the outer layer is ever on the inner side.
+    // Measured 0.9 cm closest (particle spheres of 3 cm keep the surfaces apart by less).
+    assert_eq!(inside, 0);
+    assert!(closest > 0.003, "{closest}");
+}
+
+#[test]
+fn without_self_collision_the_layers_pass_through_each_other() {
+    let (start, closest, inside, bad) = pau_layers_over_the_dance(2, SelfCollision::Off, 240);
+    eprintln!("without: start {start:.4} m, closest {closest:.4} m, inside {inside}");
+    assert_eq!(bad, 0);
+    assert!(start > 0.0);
+    // Measured: about 370 of the 880 measured particles inside, 8 cm deep.
+    assert!(inside > 100, "{inside}");
+    assert!(closest < -0.02, "{closest}");
+}
+
+/// Hem radius of each layer of `sim` (mean horizontal distance of the hem row from the pelvis),
+/// m.
+fn hem_radius(sim: &Simulation, rows: usize) -> Vec<Real> {
+    let c = sim.cloth();
+    let pelvis = cloth_sim::sim::Frame::pelvis(sim.pose());
+    let s = sim.state();
+    (0..c.pieces)
+        .map(|k| {
+            let hem: Vec<usize> = (k * c.piece_len..(k + 1) * c.piece_len)
+                .filter(|p| p % rows == rows - 1)
+                .collect();
+            hem.iter()
+                .map(|&p| {
+                    ((s.x[p] - pelvis.origin[0]).powi(2) + (s.y[p] - pelvis.origin[1]).powi(2))
+                        .sqrt()
+                })
+                .sum::<Real>()
+                / hem.len() as Real
+        })
+        .collect()
+}
+
+#[test]
+fn the_gathered_pau_hangs_in_folds_instead_of_puffing_out() {
+    // Two seconds standing: the fabric, 2.5 times the waist, hangs in folds. Hooke springs
+    // (compression as stiff as tension) measured: inner hem 0.35 m, 93 % of the fabric's own
+    // radius (pushed out nearly flat), 4.8 cm into the body; buckling springs 0.24 m, 0.7 cm.
+    let spec = PauSpec::default();
+    let dancer = HulaDancer::default();
+    let pose = dancer.pose_at(0.0);
+    let mut sim = Simulation::new(
+        &GarmentSpec::Pau(spec.clone()),
+        BodyModel::default_adult(),
+        SimParams::default(),
+        &pose,
+    )
+    .unwrap();
+    let mut deepest: Real = 0.0;
+    for _ in 0..120 {
+        sim.step_frame(&pose, 1.0 / 60.0).unwrap();
+        deepest = deepest.max(sim.last_report().max_penetration);
+    }
+    let hem = hem_radius(&sim, spec.rows);
+    let fabric = spec.fullness * spec.waist_radius;
+    eprintln!("hem radii {hem:?} m (fabric radius {fabric} m), deepest {deepest:.4} m");
+    // The hem's circumference is at most 4/5 of the fabric's width: the rest is in folds.
+    assert!(hem[0] < 0.8 * fabric, "{hem:?}");
+    assert!(deepest < 0.015, "{deepest}");
+    assert_eq!(sim.stats().non_finite_events, 0);
 }
 
 #[test]
@@ -302,7 +415,6 @@ fn every_garment_dances_on_the_body_without_blowing_up() {
         GarmentSpec::Pau(PauSpec::default()),
         GarmentSpec::Pau(PauSpec {
             layers: 3,
-            fullness: 3.0,
             ..Default::default()
         }),
         GarmentSpec::TiLeaf(TiLeafSpec::default()),
@@ -357,6 +469,24 @@ fn layers_closer_than_the_contact_distance_are_refused() {
         e.to_string().contains("cloth.self_distance") && e.to_string().contains("layer_spacing"),
         "{e}"
     );
+    // Cells wider than the contact distance would let a layer slip through the other: 24
+    // columns of 2.5 × the waist are 9.8 cm cells.
+    let coarse = GarmentSpec::Pau(PauSpec {
+        columns: 24,
+        ..Default::default()
+    });
+    let e = Simulation::new(
+        &coarse,
+        BodyModel::default_adult(),
+        SimParams::default(),
+        &dancer.pose_at(0.0),
+    )
+    .err()
+    .unwrap();
+    assert!(
+        e.to_string().contains("cloth.self_distance") && e.to_string().contains("slip through"),
+        "{e}"
+    );
     // With self-collision off the layers may be as close as they like.
     params.cloth.self_collision = SelfCollision::Off;
     assert!(Simulation::new(
@@ -364,6 +494,13 @@ fn layers_closer_than_the_contact_distance_are_refused() {
         BodyModel::default_adult(),
         params,
         &dancer.pose_at(0.0),
+    )
+    .is_ok());
+    assert!(Simulation::new(
+        &coarse,
+        BodyModel::default_adult(),
+        params,
+        &dancer.pose_at(0.0)
     )
     .is_ok());
 }

@@ -358,7 +358,8 @@ pub fn specs() -> Vec<ParameterSpec> {
         s(
             "garment.fullness",
             dec(pau.fullness),
-            "pau: fabric width over the waist circumference (gathered onto the waist)",
+            "pau: fabric width over the (inner) waist circumference, every layer cut as wide \
+             (gathered onto the waist)",
         )
         .float_range(1.0, 6.0, 0.0),
         s(

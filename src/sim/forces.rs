@@ -404,7 +404,7 @@ fn family_range<V: Vector>(
     }
 }
 
-/// `f = (k (L − L0) + c (Δv·d)) d` for the springs `(p, p + o)` of `V::LANES` lanes, written to
+/// `f = (k' (L − L0) + c (Δv·d)) d` (`k' = k·compression` below `L0`) for the springs `(p, p + o)` of `V::LANES` lanes, written to
 /// the scratch at `t + slot` (x), `+ stride` (y), `+ 2·stride` (z).
 ///
 /// # Safety
@@ -429,7 +429,12 @@ unsafe fn spring_vec<V: Vector>(
     let dv = (ld(job.vx, p + o) - ld(job.vx, p)) * dx
         + (ld(job.vy, p + o) - ld(job.vy, p)) * dy
         + (ld(job.vz, p + o) - ld(job.vz, p)) * dz;
-    let m = (ld(&fam.k, p) * (l - ld(&fam.rest, p)) + ld(&fam.c, p) * dv * inv) * inv;
+    // Below the rest length a buckling family's springs are softer (`springs` module docs);
+    // a factor of 1 gives the Hooke bits exactly.
+    let stretch = l - ld(&fam.rest, p);
+    let k = ld(&fam.k, p);
+    let k = V::select(stretch.lt(V::splat(0.0)), k * V::splat(fam.compression), k);
+    let m = (k * stretch + ld(&fam.c, p) * dv * inv) * inv;
     unsafe {
         (m * dx).store(t.add(off + slot));
         (m * dy).store(t.add(off + stride + slot));
@@ -700,6 +705,92 @@ mod tests {
                 differ == 0,
                 "{isa:?}: {differ} values differ from the scalar kernels"
             );
+        }
+    }
+
+    /// A gathered pāʻū (its compressed springs buckle: factor ≠ 1 in the kernel's select).
+    fn pau() -> Simulation {
+        Simulation::new(
+            &GarmentSpec::Pau(crate::sim::PauSpec::default()),
+            BodyModel::default_adult(),
+            SimParams::default(),
+            &HulaDancer::default().pose_at(0.0),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn buckling_springs_give_the_same_bits_on_every_instruction_set() {
+        let runs: Vec<Vec<u32>> = isas()
+            .into_iter()
+            .map(|isa| {
+                let mut sim = pau();
+                sim.isa = isa;
+                dance(&mut sim, 10);
+                bits(&sim)
+            })
+            .collect();
+        assert!(runs.iter().all(|r| *r == runs[0]));
+    }
+
+    /// The sweep's springs of a buckling garment against `springs::accumulate_spring_forces`
+    /// (no body, no self-collision: external forces and springs only).
+    #[test]
+    fn buckling_springs_in_the_sweep_match_the_plain_reference() {
+        let mut sim = Simulation::new(
+            &GarmentSpec::Pau(crate::sim::PauSpec::default()),
+            crate::study::scenes::no_body(),
+            SimParams {
+                cloth: crate::sim::params::ClothParams {
+                    self_collision: crate::sim::self_contact::SelfCollision::Off,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+            &crate::study::scenes::zero_pose(),
+        )
+        .unwrap();
+        let pose = sim.pose().clone();
+        for _ in 0..5 {
+            sim.step_frame(&pose, 1.0 / 60.0).unwrap();
+        }
+        assert!(sim
+            .cloth()
+            .springs
+            .families
+            .iter()
+            .any(|f| f.compression < 0.01));
+        sim.evaluate_forces(sim.time());
+        let n = sim.particle_count();
+        let (p, s) = (*sim.params(), sim.state().clone());
+        let (mut fx, mut fy, mut fz) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        for i in 0..n {
+            let (m, a, d) = (sim.mass[i], sim.cloth().area[i], p.cloth.air_drag);
+            fx[i] = m * p.gravity[0] - a * d * s.vx[i];
+            fy[i] = m * p.gravity[1] - a * d * s.vy[i];
+            fz[i] = m * p.gravity[2] - a * d * s.vz[i];
+        }
+        let mut fv = ForceView {
+            fx: &mut fx,
+            fy: &mut fy,
+            fz: &mut fz,
+        };
+        accumulate_spring_forces(
+            &sim.cloth().springs,
+            s.view(),
+            &mut fv,
+            &mut SpringScratch::new(n),
+        );
+        let scale = fx
+            .iter()
+            .chain(&fy)
+            .chain(&fz)
+            .fold(0.0f32, |m, v| m.max(v.abs()));
+        let f = &sim.forces;
+        for i in 0..n {
+            for (a, b) in [(f.fx[i], fx[i]), (f.fy[i], fy[i]), (f.fz[i], fz[i])] {
+                assert!((a - b).abs() <= 1e-5 * scale, "particle {i}: {a} vs {b}");
+            }
         }
     }
 

@@ -75,7 +75,9 @@ pub struct PauSpec {
     pub length: Real,
     /// Height of the waist ring above the pelvis joint, m.
     pub waist_height: Real,
-    /// Fabric width over waist circumference, [1, 6] (2–3 for a real pāʻū).
+    /// Fabric width over the inner waist's circumference, [1, 6] (2–3 for a real pāʻū). Every
+    /// layer is cut from the same width (as a pāʻū's panels are), so outer layers, on a longer
+    /// waist, are gathered a little less, and every layer has the same fabric cells.
     pub fullness: Real,
     /// Layers, 1–3.
     pub layers: usize,
@@ -94,7 +96,7 @@ impl Default for PauSpec {
             waist_height: 0.08,
             fullness: 2.5,
             layers: 2,
-            layer_spacing: 0.03,
+            layer_spacing: 0.035,
         }
     }
 }
@@ -298,6 +300,40 @@ impl Cloth {
         }
     }
 
+    /// Place the layers from the body outwards: after the body has pushed the inner layers out
+    /// (`Simulation::reset_on_body`), each free particle of layer `k ≥ 1` is moved out along its
+    /// placement's radial direction (in `frame`, the anchor frame) until it is at least the
+    /// layer gap outside the same particle of layer `k − 1`, so the layers start separated.
+    /// Garments without layers are left alone.
+    pub fn separate_layers(&self, frame: &crate::sim::Frame, x: [&mut [Real]; 3]) {
+        let Some(gap) = self.layer_gap else { return };
+        let [x, y, z] = x;
+        let m = self.piece_len;
+        let ax = frame.axes;
+        for p in m..self.len() {
+            if self.pinned[p] {
+                continue;
+            }
+            let (lx, ly) = (self.rest[p][0], self.rest[p][1]);
+            let h = (lx * lx + ly * ly).sqrt();
+            if h <= 0.0 {
+                continue;
+            }
+            let d = [0, 1, 2].map(|k| (lx * ax[0][k] + ly * ax[1][k]) / h);
+            let radial = |i: usize, x: &[Real], y: &[Real], z: &[Real]| {
+                (x[i] - frame.origin[0]) * d[0]
+                    + (y[i] - frame.origin[1]) * d[1]
+                    + (z[i] - frame.origin[2]) * d[2]
+            };
+            let short = radial(p - m, x, y, z) + gap - radial(p, x, y, z);
+            if short > 0.0 {
+                x[p] += short * d[0];
+                y[p] += short * d[1];
+                z[p] += short * d[2];
+            }
+        }
+    }
+
     /// Grid coordinates `(a, b)` of particle `p` inside its piece (`a` = grid row: around a
     /// tube, across a leaf, down a sheet; `b` = grid column), for topological neighbourhoods.
     pub fn grid_coords(&self, p: usize) -> (usize, usize) {
@@ -409,14 +445,31 @@ fn build_pau(s: &PauSpec) -> Result<Cloth, GarmentError> {
             s.length
         )));
     }
+    // Every layer is cut from fabric `fullness` times the inner waist: the outer layer's waist
+    // must be shorter than that, and no layer is placed wider than its fabric (the flare is
+    // cut down where the outer layer's hem would need more).
+    let fabric_radius = s.fullness * s.waist_radius;
+    let outer = (s.layers - 1) as Real * s.layer_spacing;
+    if s.waist_radius + outer > fabric_radius {
+        return Err(GarmentError::Invalid(format!(
+            "pau: the outer layer's waist (radius {} m) is longer than its fabric (fullness {} \
+             × the inner waist {} m); raise garment.fullness or lower garment.layers or \
+             garment.layer_spacing",
+            s.waist_radius + outer,
+            s.fullness,
+            s.waist_radius
+        )));
+    }
+    let dr = dr.min(fabric_radius - outer - s.waist_radius);
     let drop = (s.length * s.length - dr * dr).sqrt();
     let (c, r) = (s.columns, s.rows);
     let mut pieces = Vec::with_capacity(s.layers);
     for layer in 0..s.layers {
         let out = layer as Real * s.layer_spacing;
         let rw = s.waist_radius + out;
-        // The fabric laid flat and closed into a tube: a cylinder of its own circumference.
-        let rf = s.fullness * rw;
+        // The fabric laid flat and closed into a tube: a cylinder of its own circumference,
+        // the same for every layer.
+        let rf = s.fullness * s.waist_radius;
         let mut rest = Vec::with_capacity(c * r);
         let mut pattern = Vec::with_capacity(c * r);
         for col in 0..c {
@@ -438,7 +491,10 @@ fn build_pau(s: &PauSpec) -> Result<Cloth, GarmentError> {
         pieces.push(piece);
     }
     let gap = (s.layers > 1).then_some(s.layer_spacing);
-    concat(pieces, gap)
+    let mut cloth = concat(pieces, gap)?;
+    // Gathered fabric rests compressed: its springs buckle (`springs` module docs).
+    cloth.springs.buckles = true;
+    Ok(cloth)
 }
 
 fn build_ti_leaf(s: &TiLeafSpec) -> Result<Cloth, GarmentError> {
@@ -548,6 +604,7 @@ fn concat(pieces: Vec<Cloth>, gap: Option<Real>) -> Result<Cloth, GarmentError> 
         la.factor.extend_from_slice(&lp.factor);
         la.k.extend_from_slice(&lp.k);
         la.c.extend_from_slice(&lp.c);
+        la.compression.extend_from_slice(&lp.compression);
         all.triangles
             .extend(piece.triangles.iter().map(|t| t.map(|v| v + base as u32)));
         all.rest.extend_from_slice(&piece.rest);
@@ -716,6 +773,7 @@ fn grid_cloth(
         list.factor.push(factor);
         list.k.push(0.0);
         list.c.push(0.0);
+        list.compression.push(1.0);
     };
     // Each stencil: (row step, column step, kind).
     let stencils: [(usize, isize, SpringKind); 6] = [
@@ -740,6 +798,7 @@ fn grid_cloth(
             factor: vec![0.0; len],
             k: vec![0.0; len],
             c: vec![0.0; len],
+            compression: 1.0,
         };
         for p in 0..n {
             let (r, c) = (p / cols, p % cols);
@@ -825,7 +884,11 @@ fn grid_cloth(
         area,
         pinned,
         anchor,
-        springs: Springs { families, list },
+        springs: Springs {
+            families,
+            list,
+            buckles: false,
+        },
         triangles,
         pattern: pattern.to_vec(),
         uv: vec![[0.0; 2]; n],
@@ -1032,9 +1095,11 @@ mod tests {
         assert!(springs.iter().all(|s| s.0 / (c * r) == s.1 / (c * r)));
         for layer in 0..3 {
             let rw = spec.waist_radius + layer as Real * spec.layer_spacing;
-            let width = spec.fullness * std::f32::consts::TAU * rw;
-            // Around: a chord of the fabric's own circumference (fullness × the waist).
-            let chord = 2.0 * spec.fullness * rw * (std::f32::consts::PI / c as Real).sin();
+            // Every layer is cut as wide: fullness × the inner waist.
+            let width = spec.fullness * std::f32::consts::TAU * spec.waist_radius;
+            // Around: a chord of the fabric's own circumference.
+            let chord =
+                2.0 * spec.fullness * spec.waist_radius * (std::f32::consts::PI / c as Real).sin();
             let down = spec.length / (r - 1) as Real;
             for &(i, j, l0, kind) in &springs {
                 if i / (c * r) != layer || kind != SpringKind::Stretch {
@@ -1043,7 +1108,8 @@ mod tests {
                 let expect = if i % r == j % r { chord } else { down };
                 assert!((l0 - expect).abs() < 1e-5, "{i}-{j}: {l0} vs {expect}");
             }
-            // The waist ring is gathered: it is `fullness` times shorter than the fabric.
+            // The waist ring is gathered: `fullness · inner waist / this waist` times shorter
+            // than the fabric.
             let ring: Real = (0..c)
                 .map(|a| {
                     dist(
@@ -1052,13 +1118,24 @@ mod tests {
                     )
                 })
                 .sum();
-            assert!((ring * spec.fullness - c as Real * chord).abs() < 1e-3 * width);
+            let gather = spec.fullness * spec.waist_radius / rw;
+            assert!((ring * gather - c as Real * chord).abs() < 1e-3 * width);
             // Area of the fabric, not of the gathered placement.
             let area: Real = cloth.area[layer * c * r..(layer + 1) * c * r].iter().sum();
             assert!((area - c as Real * chord * spec.length).abs() < 1e-3 * area);
         }
-        // In place the gathered waist pushes: the placement is not at rest.
-        assert!(max_spring_force(&cloth, &cloth.rest) > 1.0);
+        // In place the gathered fabric is compressed: Hooke springs would push hard, the
+        // pāʻū's buckle and push only as its bend springs do (bend sheet value 1 N/m here; what
+        // is left is mostly the fold seed's slight stretch of the top warp springs, in tension).
+        assert!(cloth.springs.buckles);
+        let pushes = max_spring_force(&cloth, &cloth.rest);
+        let mut hooke = cloth.clone();
+        hooke.springs.buckles = false;
+        let hooke = max_spring_force(&hooke, &hooke.rest);
+        assert!(
+            hooke > 1.0 && pushes > 1e-3 && pushes < 0.05 * hooke,
+            "{pushes} {hooke}"
+        );
         assert_eq!(cloth.layer_gap, Some(spec.layer_spacing));
     }
 
@@ -1154,6 +1231,14 @@ mod tests {
         }))
         .unwrap_err();
         assert!(e.to_string().contains("layer_spacing"), "{e}");
+        // Three layers 3.5 cm apart need a fabric longer than the outer waist (0.22 m radius).
+        let e = Cloth::build(&GarmentSpec::Pau(PauSpec {
+            fullness: 1.4,
+            layers: 3,
+            ..Default::default()
+        }))
+        .unwrap_err();
+        assert!(e.to_string().contains("outer layer's waist"), "{e}");
         // 2π·0.15 m = 0.94 m of band holds 26 leaves of 3.5 cm, not 30.
         let e = Cloth::build(&GarmentSpec::TiLeaf(TiLeafSpec {
             strips: 30,

@@ -97,7 +97,7 @@ impl ClothParams {
             damping: 0.05,
             air_drag: 0.05,
             self_collision: SelfCollision::Auto,
-            self_distance: 0.025,
+            self_distance: 0.03,
         }
     }
 }

@@ -375,6 +375,269 @@ fn pair_force(
     true
 }
 
+/// The widest hole in the fabric a particle of another layer could pass: half the longest edge
+/// of a triangle of the pattern (the half-diagonal of a grid cell, the distance from its centre
+/// to its corners), m. Contact between particles stops a particle crossing a cell only where it
+/// comes within `d` of a corner, everywhere on the cell if this is below `d`.
+pub fn widest_cell(cloth: &Cloth) -> Real {
+    let p = &cloth.pattern;
+    cloth
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| p[v as usize]);
+            let e = |u: [Real; 3], v: [Real; 3]| norm(sub(u, v));
+            0.5 * e(a, b).max(e(b, c)).max(e(c, a))
+        })
+        .fold(0.0, Real::max)
+}
+
+/// Layers need cells narrower than the contact distance (see [`widest_cell`]); garments
+/// without layers are not checked (their self-contact keeps leaves or folds apart, with no
+/// layer to cross).
+pub fn check_cells(cloth: &Cloth, distance: Real) -> Result<(), String> {
+    if cloth.layer_gap.is_none() {
+        return Ok(());
+    }
+    let h = widest_cell(cloth);
+    if h > distance {
+        return Err(format!(
+            "the fabric's cells reach {h:.4} m from their centre to their corners, more than \
+             cloth.self_distance = {distance} m: a particle of one layer would slip through a \
+             cell of the other; use more garment.columns (or garment.rows), less \
+             garment.fullness, or a larger cloth.self_distance"
+        ));
+    }
+    Ok(())
+}
+
+/// How far one layer lies outside another ([`layer_separation`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LayerSeparation {
+    /// Smallest signed distance of a measured particle of the outer layer to the inner layer's
+    /// surface, m (negative: that particle is on the inner side, the layers crossed there).
+    pub min_signed: Real,
+    /// Measured particles on the inner side.
+    pub inside: usize,
+    /// Particles measured (those whose closest inner point is not on the inner layer's edge).
+    pub measured: usize,
+}
+
+/// Signed distance of every free particle of piece `outer` to the surface (triangles) of
+/// piece `inner`, positive on the outer side (away from the anchor's vertical axis, judged on
+/// the rest shape, so either triangle winding works). The sign comes from angle-weighted pseudonormals
+/// (Bærentzen & Aanæs 2005, "Signed distance computation using the angle weighted
+/// pseudonormal"), so it is right whether the closest point is inside a triangle, on an edge
+/// or at a vertex of a folded surface. A particle whose closest point is on the inner layer's
+/// open edge (waist or hem row) has no side and is not measured. Independent of the contact
+/// pass (triangles, not particle spheres), for tests and studies; it allocates.
+pub fn layer_separation(
+    cloth: &Cloth,
+    x: [&[Real]; 3],
+    inner: usize,
+    outer: usize,
+) -> LayerSeparation {
+    let m = cloth.piece_len;
+    let pos = |i: usize| [x[0][i], x[1][i], x[2][i]];
+    let tris: Vec<[usize; 3]> = cloth
+        .triangles
+        .iter()
+        .map(|t| t.map(|v| v as usize))
+        .filter(|t| t[0] / m == inner)
+        .collect();
+    // Pseudonormals: faces, edges (sum of the two faces), vertices (angle-weighted).
+    let mut vn = vec![[0.0 as Real; 3]; cloth.len()];
+    let mut en: std::collections::HashMap<(usize, usize), [Real; 3]> = Default::default();
+    let mut edge_faces: std::collections::HashMap<(usize, usize), u8> = Default::default();
+    let fnorm: Vec<[Real; 3]> = tris
+        .iter()
+        .map(|t| {
+            let n = cross(sub(pos(t[1]), pos(t[0])), sub(pos(t[2]), pos(t[0])));
+            scale(n, 1.0 / norm(n).max(1e-20))
+        })
+        .collect();
+    for (t, n) in tris.iter().zip(&fnorm) {
+        for k in 0..3 {
+            let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+            let (u, v) = (sub(pos(b), pos(a)), sub(pos(c), pos(a)));
+            let cos = dot(u, v) / (norm(u) * norm(v)).max(1e-20);
+            let angle = cos.clamp(-1.0, 1.0).acos();
+            vn[a] = add(vn[a], scale(*n, angle));
+            let e = (a.min(b), a.max(b));
+            let s = en.entry(e).or_insert([0.0; 3]);
+            *s = add(*s, *n);
+            *edge_faces.entry(e).or_insert(0) += 1;
+        }
+    }
+    // The open edge: edges of one face and their vertices.
+    let mut on_edge = vec![false; cloth.len()];
+    for (&(a, b), &k) in &edge_faces {
+        if k < 2 {
+            on_edge[a] = true;
+            on_edge[b] = true;
+        }
+    }
+    // Which way the triangles face: outward is away from the anchor's vertical axis where the
+    // garment was placed (its rest shape, in the anchor frame).
+    let outward: Real = tris
+        .iter()
+        .map(|t| {
+            let r = |i: usize| cloth.rest[t[i]];
+            let n = cross(sub(r(1), r(0)), sub(r(2), r(0)));
+            let c = add(add(r(0), r(1)), r(2));
+            n[0] * c[0] + n[1] * c[1]
+        })
+        .sum();
+    let facing = if outward < 0.0 { -1.0 } else { 1.0 };
+    let mut out = LayerSeparation {
+        min_signed: Real::MAX,
+        inside: 0,
+        measured: 0,
+    };
+    for p in outer * m..(outer + 1) * m {
+        if cloth.pinned[p] {
+            continue;
+        }
+        let q = pos(p);
+        let mut best = (Real::MAX, Feature::Face(0));
+        for (f, t) in tris.iter().enumerate() {
+            let (d2, feat) = closest_on_triangle(q, [pos(t[0]), pos(t[1]), pos(t[2])]);
+            if d2 < best.0 {
+                let feat = match feat {
+                    Region::Face => Feature::Face(f),
+                    Region::Vertex(k) => Feature::Vertex(t[k]),
+                    Region::Edge(k) => {
+                        let (a, b) = (t[k], t[(k + 1) % 3]);
+                        Feature::Edge(a.min(b), a.max(b))
+                    }
+                };
+                best = (d2, feat);
+            }
+        }
+        let (normal, open) = match best.1 {
+            Feature::Face(f) => (fnorm[f], false),
+            Feature::Edge(a, b) => (en[&(a, b)], edge_faces[&(a, b)] < 2),
+            Feature::Vertex(v) => (vn[v], on_edge[v]),
+        };
+        if open {
+            continue;
+        }
+        let nearest = closest_point(q, &tris, &best.1, pos);
+        let side = facing * dot(sub(q, nearest), normal);
+        let signed = best.0.sqrt() * if side < 0.0 { -1.0 } else { 1.0 };
+        out.measured += 1;
+        out.min_signed = out.min_signed.min(signed);
+        if signed < 0.0 {
+            out.inside += 1;
+        }
+    }
+    out
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Feature {
+    Face(usize),
+    Edge(usize, usize),
+    Vertex(usize),
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Region {
+    Face,
+    /// Edge from corner k to corner k + 1.
+    Edge(usize),
+    Vertex(usize),
+}
+
+fn sub(a: [Real; 3], b: [Real; 3]) -> [Real; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn add(a: [Real; 3], b: [Real; 3]) -> [Real; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+fn scale(a: [Real; 3], s: Real) -> [Real; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+fn dot(a: [Real; 3], b: [Real; 3]) -> Real {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn norm(a: [Real; 3]) -> Real {
+    dot(a, a).sqrt()
+}
+fn cross(a: [Real; 3], b: [Real; 3]) -> [Real; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// Squared distance from `p` to triangle `t` and the region of its closest point (Ericson,
+/// "Real-Time Collision Detection" §5.1.5). A degenerate triangle reports its corners or edges.
+fn closest_on_triangle(p: [Real; 3], t: [[Real; 3]; 3]) -> (Real, Region) {
+    let (a, b, c) = (t[0], t[1], t[2]);
+    let (ab, ac, ap) = (sub(b, a), sub(c, a), sub(p, a));
+    let d2 = |q: [Real; 3]| dot(sub(p, q), sub(p, q));
+    let (d1, d2_) = (dot(ab, ap), dot(ac, ap));
+    if d1 <= 0.0 && d2_ <= 0.0 {
+        return (d2(a), Region::Vertex(0));
+    }
+    let bp = sub(p, b);
+    let (d3, d4) = (dot(ab, bp), dot(ac, bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return (d2(b), Region::Vertex(1));
+    }
+    let vc = d1 * d4 - d3 * d2_;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (d2(add(a, scale(ab, v))), Region::Edge(0));
+    }
+    let cp = sub(p, c);
+    let (d5, d6) = (dot(ab, cp), dot(ac, cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return (d2(c), Region::Vertex(2));
+    }
+    let vb = d5 * d2_ - d1 * d6;
+    if vb <= 0.0 && d2_ >= 0.0 && d6 <= 0.0 {
+        let w = d2_ / (d2_ - d6);
+        return (d2(add(a, scale(ac, w))), Region::Edge(2));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (d2(add(b, scale(sub(c, b), w))), Region::Edge(1));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let (v, w) = (vb * denom, vc * denom);
+    (d2(add(a, add(scale(ab, v), scale(ac, w)))), Region::Face)
+}
+
+/// The closest point itself, on the feature found.
+fn closest_point(
+    p: [Real; 3],
+    tris: &[[usize; 3]],
+    feature: &Feature,
+    pos: impl Fn(usize) -> [Real; 3],
+) -> [Real; 3] {
+    match *feature {
+        Feature::Vertex(v) => pos(v),
+        Feature::Edge(a, b) => {
+            let (a, b) = (pos(a), pos(b));
+            let ab = sub(b, a);
+            let t = (dot(sub(p, a), ab) / dot(ab, ab).max(1e-20)).clamp(0.0, 1.0);
+            add(a, scale(ab, t))
+        }
+        Feature::Face(f) => {
+            // Project onto the face's plane (the closest point is inside it).
+            let t = tris[f];
+            let (a, b, c) = (pos(t[0]), pos(t[1]), pos(t[2]));
+            let n = cross(sub(b, a), sub(c, a));
+            let n = scale(n, 1.0 / norm(n).max(1e-20));
+            sub(p, scale(n, dot(sub(p, a), n)))
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -8,8 +8,19 @@
 //! where column `C-1` joins column `0`) go to a plain index list. Missing springs of a family
 //! (at a sheet's edge) have `k = c = 0`, which contributes exactly nothing.
 //!
-//! Force on `p` from spring (p, q): `f = (k (L - L0) + c (Δv·d)) d`, with `d = (x_q - x_p)/L`.
+//! Force on `p` from spring (p, q): `f = (k' (L - L0) + c (Δv·d)) d`, with `d = (x_q - x_p)/L`,
+//! `k' = k` in tension and `k' = k·compression` below the rest length (1 for Hooke springs).
 //! A zero-length spring has no direction and contributes no force (guarded, never NaN).
+//!
+//! Compression: real cloth buckles under the smallest compressive load (its Euler load is set by
+//! the bending rigidity, orders below the tensile modulus), so a compressed cloth spring that
+//! pushes back as hard as it pulls makes gathered fabric puff out instead of folding. Choi & Ko
+//! 2002 ("Stable but responsive cloth", SIGGRAPH) model the post-buckling response: once
+//! buckled, the compressive force is of the order of the bending resistance. A garment whose
+//! springs rest compressed ([`Springs::buckles`], the gathered pāʻū) therefore gets, per family,
+//! `compression = bend / own sheet stiffness` (at most 1): a compressed stretch or shear spring
+//! resists as a bend spring of its length would, a bend spring is unchanged. Other garments keep
+//! `compression = 1`, bit for bit the Hooke springs of the seed paper.
 
 use crate::sim::Real;
 
@@ -35,7 +46,7 @@ impl SpringKind {
 }
 
 /// Springs `(p, p + offset)` for `p in 0..len()`.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct SpringFamily {
     /// Index distance between the two ends.
     pub offset: usize,
@@ -50,6 +61,22 @@ pub struct SpringFamily {
     pub k: Vec<Real>,
     /// Dashpot coefficient, N·s/m (derived from the damping ratio).
     pub c: Vec<Real>,
+    /// Factor on `k` below the rest length (1 = Hooke; derived in [`Springs::set_stiffness`]).
+    pub compression: Real,
+}
+
+impl Default for SpringFamily {
+    fn default() -> Self {
+        SpringFamily {
+            offset: 0,
+            kind: None,
+            rest: Vec::new(),
+            factor: Vec::new(),
+            k: Vec::new(),
+            c: Vec::new(),
+            compression: 1.0,
+        }
+    }
 }
 
 impl SpringFamily {
@@ -81,6 +108,8 @@ pub struct SpringList {
     pub k: Vec<Real>,
     /// Dashpot coefficient, N·s/m.
     pub c: Vec<Real>,
+    /// Factor on `k` below the rest length (see [`SpringFamily::compression`]).
+    pub compression: Vec<Real>,
 }
 
 /// All springs of a garment.
@@ -90,6 +119,29 @@ pub struct Springs {
     pub families: Vec<SpringFamily>,
     /// Everything else.
     pub list: SpringList,
+    /// The springs buckle under compression (a garment resting compressed: see the module
+    /// docs); false keeps them Hooke both ways.
+    pub buckles: bool,
+}
+
+/// Factor on a compressed spring's constant: bend over the spring's own sheet stiffness when
+/// the garment buckles (at most 1), else 1.
+pub fn compression_factor(buckles: bool, own: Real, bend: Real) -> Real {
+    if buckles && own > 0.0 {
+        (bend / own).clamp(0.0, 1.0)
+    } else {
+        1.0
+    }
+}
+
+/// `k` below the rest length (`stretch < 0`), `k` otherwise.
+#[inline(always)]
+fn effective_k(k: Real, stretch: Real, compression: Real) -> Real {
+    if stretch < 0.0 {
+        k * compression
+    } else {
+        k
+    }
 }
 
 /// Scratch buffers for the family kernel, owned by the simulation so a step allocates nothing.
@@ -151,8 +203,10 @@ impl Springs {
                 (false, false) => 0.0,
             }
         };
+        let bend = sheet[SpringKind::Bend.index()];
         for fam in &mut self.families {
             let s = fam.kind.map_or(0.0, |k| sheet[k.index()]);
+            fam.compression = compression_factor(self.buckles, s, bend);
             for p in 0..fam.len() {
                 let k = s * fam.factor[p];
                 fam.k[p] = k;
@@ -161,8 +215,11 @@ impl Springs {
             }
         }
         let l = &mut self.list;
+        l.compression.resize(l.i.len(), 1.0);
         for s in 0..l.i.len() {
-            let k = sheet[l.kind[s].index()] * l.factor[s];
+            let own = sheet[l.kind[s].index()];
+            l.compression[s] = compression_factor(self.buckles, own, bend);
+            let k = own * l.factor[s];
             l.k[s] = k;
             let mu = reduced(mass[l.i[s] as usize], mass[l.j[s] as usize]);
             l.c[s] = 2.0 * damping_ratio * (k * mu).sqrt();
@@ -201,14 +258,16 @@ impl Springs {
         let mut e = 0.0f64;
         for fam in &self.families {
             for p in 0..fam.len() {
-                let d = (len(p, p + fam.offset) - fam.rest[p]) as f64;
-                e += 0.5 * fam.k[p] as f64 * d * d;
+                let d = len(p, p + fam.offset) - fam.rest[p];
+                let k = effective_k(fam.k[p], d, fam.compression) as f64;
+                e += 0.5 * k * (d as f64) * (d as f64);
             }
         }
         let l = &self.list;
         for s in 0..l.i.len() {
-            let d = (len(l.i[s] as usize, l.j[s] as usize) - l.rest[s]) as f64;
-            e += 0.5 * l.k[s] as f64 * d * d;
+            let d = len(l.i[s] as usize, l.j[s] as usize) - l.rest[s];
+            let k = effective_k(l.k[s], d, list_compression(l, s)) as f64;
+            e += 0.5 * k * (d as f64) * (d as f64);
         }
         e
     }
@@ -281,6 +340,7 @@ fn accumulate_family(
         &fam.k[..n],
         &fam.c[..n],
         &fam.rest[..n],
+        fam.compression,
         o,
         tx,
         ty,
@@ -308,12 +368,13 @@ fn family_kernel(
     k: &[Real],
     c: &[Real],
     rest: &[Real],
+    compression: Real,
     o: usize,
     tx: &mut [Real],
     ty: &mut [Real],
     tz: &mut [Real],
 ) {
-    family_kernel_body(x, y, z, u, v, w, k, c, rest, o, tx, ty, tz)
+    family_kernel_body(x, y, z, u, v, w, k, c, rest, compression, o, tx, ty, tz)
 }
 
 #[inline(always)]
@@ -328,6 +389,7 @@ fn family_kernel_body(
     k: &[Real],
     c: &[Real],
     rest: &[Real],
+    compression: Real,
     o: usize,
     tx: &mut [Real],
     ty: &mut [Real],
@@ -349,7 +411,8 @@ fn family_kernel_body(
         let l = (dx * dx + dy * dy + dz * dz).sqrt();
         let inv = 1.0 / l.max(MIN_SPRING_LENGTH);
         let dv = (u1[p] - u0[p]) * dx + (v1[p] - v0[p]) * dy + (w1[p] - w0[p]) * dz;
-        let m = (k[p] * (l - rest[p]) + c[p] * dv * inv) * inv;
+        let stretch = l - rest[p];
+        let m = (effective_k(k[p], stretch, compression) * stretch + c[p] * dv * inv) * inv;
         tx[p] = m * dx;
         ty[p] = m * dy;
         tz[p] = m * dz;
@@ -364,6 +427,11 @@ fn sub_assign(a: &mut [Real], b: &[Real]) {
     a.iter_mut().zip(b).for_each(|(a, b)| *a -= *b);
 }
 
+/// A list spring's compression factor (1 before [`Springs::set_stiffness`] has set them).
+fn list_compression(l: &SpringList, s: usize) -> Real {
+    l.compression.get(s).copied().unwrap_or(1.0)
+}
+
 fn accumulate_list(l: &SpringList, s: StateView<'_>, f: &mut ForceView<'_>) {
     for sp in 0..l.i.len() {
         let (i, j) = (l.i[sp] as usize, l.j[sp] as usize);
@@ -373,7 +441,9 @@ fn accumulate_list(l: &SpringList, s: StateView<'_>, f: &mut ForceView<'_>) {
         let len = (dx * dx + dy * dy + dz * dz).sqrt();
         let inv = 1.0 / len.max(MIN_SPRING_LENGTH);
         let dv = (s.vx[j] - s.vx[i]) * dx + (s.vy[j] - s.vy[i]) * dy + (s.vz[j] - s.vz[i]) * dz;
-        let m = (l.k[sp] * (len - l.rest[sp]) + l.c[sp] * dv * inv) * inv;
+        let stretch = len - l.rest[sp];
+        let k = effective_k(l.k[sp], stretch, list_compression(l, sp));
+        let m = (k * stretch + l.c[sp] * dv * inv) * inv;
         f.fx[i] += m * dx;
         f.fy[i] += m * dy;
         f.fz[i] += m * dz;
@@ -398,7 +468,9 @@ mod tests {
                 factor: vec![1.0],
                 k: vec![k],
                 c: vec![0.0],
+                compression: vec![1.0],
             },
+            buckles: false,
         }
     }
 
@@ -424,6 +496,56 @@ mod tests {
         accumulate_spring_forces(&sp, s, &mut f, &mut SpringScratch::new(2));
         assert!((fx[0] - 5.0).abs() < 1e-6 && (fx[1] + 5.0).abs() < 1e-6);
         assert_eq!((fy, fz), ([0.0; 2], [0.0; 2]));
+    }
+
+    /// Force on particle 0 and elastic energy of a lone list spring of `kind` at length `len`.
+    fn lone_spring(kind: SpringKind, buckles: bool, len: Real) -> (Real, f64) {
+        let mut sp = two_particle_list(1.0, 0.0);
+        sp.list.kind[0] = kind;
+        sp.buckles = buckles;
+        sp.set_stiffness([2000.0, 50.0, 0.3], 0.0, &[1e-3, 1e-3]);
+        let (x, y, z) = ([0.0, len], [0.0; 2], [0.0; 2]);
+        let zero = [0.0; 2];
+        let (mut fx, mut fy, mut fz) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        let s = StateView {
+            x: &x,
+            y: &y,
+            z: &z,
+            vx: &zero,
+            vy: &zero,
+            vz: &zero,
+        };
+        let mut f = ForceView {
+            fx: &mut fx,
+            fy: &mut fy,
+            fz: &mut fz,
+        };
+        accumulate_spring_forces(&sp, s, &mut f, &mut SpringScratch::new(2));
+        (fx[0], sp.energy(&x, &y, &z))
+    }
+
+    #[test]
+    fn buckling_springs_resist_compression_as_bend_springs_and_tension_as_before() {
+        // Sheet stiffnesses 2000 (stretch), 50 (shear), 0.3 (bend) N/m, factor 1.
+        for (kind, k) in [
+            (SpringKind::Stretch, 2000.0),
+            (SpringKind::Shear, 50.0),
+            (SpringKind::Bend, 0.3),
+        ] {
+            // Stretched by 0.2: Hooke, buckling or not.
+            for buckles in [false, true] {
+                let (f, e) = lone_spring(kind, buckles, 1.2);
+                assert!((f - k * 0.2).abs() < 1e-4 * k, "{kind:?} {f}");
+                assert!((e - 0.5 * k as f64 * 0.04).abs() < 1e-4 * k as f64);
+            }
+            // Compressed by 0.4: Hooke pushes back with k; a buckling spring with the bend
+            // stiffness (a bend spring is unchanged).
+            let (f, _) = lone_spring(kind, false, 0.6);
+            assert!((f + k * 0.4).abs() < 1e-4 * k, "{kind:?} {f}");
+            let (f, e) = lone_spring(kind, true, 0.6);
+            assert!((f + 0.3 * 0.4).abs() < 1e-5, "{kind:?} buckling {f}");
+            assert!((e - 0.5 * 0.3 * 0.16).abs() < 1e-6, "{kind:?} {e}");
+        }
     }
 
     #[test]
@@ -461,10 +583,12 @@ mod tests {
             factor: vec![1.0; 3],
             k: vec![7.0; 3],
             c: vec![0.3; 3],
+            compression: 1.0,
         };
         let a = Springs {
             families: vec![fam],
             list: SpringList::default(),
+            buckles: false,
         };
         let b = Springs {
             families: vec![],
@@ -476,7 +600,9 @@ mod tests {
                 factor: vec![1.0; 3],
                 k: vec![7.0; 3],
                 c: vec![0.3; 3],
+                compression: vec![1.0; 3],
             },
+            buckles: false,
         };
         let x = [0.0, 0.6, 1.0, 1.7];
         let y = [0.0, 0.1, -0.1, 0.2];

@@ -298,6 +298,10 @@ fn check_layer_gap(cloth: &Cloth, p: &SimParams) -> Result<(), SimError> {
                           distance would start pressed into each other)",
             }))
         }
+        _ if p.cloth.self_collision.enabled_for(cloth) => {
+            crate::sim::self_contact::check_cells(cloth, p.cloth.self_distance)
+                .map_err(|e| SimError::Garment(GarmentError::Invalid(e)))
+        }
         _ => Ok(()),
     }
 }
@@ -554,10 +558,13 @@ impl Simulation {
         for (dst, src) in self.sweep_families.iter_mut().zip(&springs.families) {
             dst.k.copy_from_slice(&src.k);
             dst.c.copy_from_slice(&src.c);
+            dst.compression = src.compression;
         }
         for (s, &(f, slot)) in self.seam_slots.iter().enumerate() {
             self.sweep_families[f].k[slot] = springs.list.k[s];
             self.sweep_families[f].c[slot] = springs.list.c[s];
+            // A seam family holds one kind, so one factor.
+            self.sweep_families[f].compression = springs.list.compression[s];
         }
         self.bound = stability::per_particle_bound(
             &self.cloth,
@@ -631,6 +638,9 @@ impl Simulation {
         );
         self.caps_prev.copy_from_slice(&self.caps_next);
         self.push_out_of_body();
+        let s = &mut self.state;
+        self.cloth
+            .separate_layers(&frame, [&mut s.x, &mut s.y, &mut s.z]);
         self.snapshot.copy_from(&self.state);
         self.consecutive_bad = 0;
         self.stats.resets += 1;

@@ -1,0 +1,166 @@
+//! costume_study: whether a layered garment's layers pass through each other, on the demo dance
+//! or a real motion-capture clip.
+//!
+//! ```text
+//! cargo bench --bench costume_study -- (--demo | CLIP.bvh) [--seconds S] [--every N]
+//!     [--scale F] [--ros-args -p name:=value ...]
+//! ```
+//!
+//! Runs the node's garment and parameters (`-p garment.type:=pau -p garment.layers:=3`, ...):
+//! the demo dancer through the engine at 60 Hz, or every frame of a BVH clip through the node's
+//! driver (body fit, filter). Every `N`-th frame (default 5) it measures, for each layer and the
+//! one inside it, the signed distance of the outer layer's particles to the inner layer's
+//! surface (`sim::self_contact::layer_separation`: triangles and pseudonormals, negative on the
+//! inner side). Prints one JSON object: the smallest separation, the most particles on the wrong
+//! side at once, the frames with any, the deepest body penetration and the CPU time.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{anyhow, bail, Result};
+use cloth_sim::app::clip::ClipSource;
+use cloth_sim::app::params;
+use cloth_sim::app::Driver;
+use cloth_sim::ros::args::RosArgs;
+use cloth_sim::ros::param_file::collect_overrides;
+use cloth_sim::sim::self_contact::layer_separation;
+use cloth_sim::sim::{Real, Simulation};
+use cloth_sim::skeleton::bvh::BvhOptions;
+use cloth_sim::skeleton::demo::HulaDancer;
+
+#[derive(Default)]
+struct Layers {
+    min_signed: Vec<Real>,
+    most_inside: Vec<usize>,
+    frames_crossed: u64,
+    samples: u64,
+    max_penetration: Real,
+    self_contacts: u64,
+    rebuilds: u64,
+    frames: u64,
+}
+
+impl Layers {
+    fn record(&mut self, sim: &Simulation, measure: bool) {
+        self.frames += 1;
+        let r = sim.last_report();
+        self.max_penetration = self.max_penetration.max(r.max_penetration);
+        self.self_contacts += r.self_contacts;
+        self.rebuilds += r.self_list_rebuilds;
+        if !measure {
+            return;
+        }
+        let c = sim.cloth();
+        let s = sim.state();
+        let pairs = c.pieces.saturating_sub(1);
+        self.min_signed.resize(pairs, Real::MAX);
+        self.most_inside.resize(pairs, 0);
+        self.samples += 1;
+        let mut crossed = false;
+        for k in 1..c.pieces {
+            let l = layer_separation(c, [&s.x, &s.y, &s.z], k - 1, k);
+            self.min_signed[k - 1] = self.min_signed[k - 1].min(l.min_signed);
+            self.most_inside[k - 1] = self.most_inside[k - 1].max(l.inside);
+            crossed |= l.inside > 0;
+        }
+        self.frames_crossed += crossed as u64;
+    }
+}
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let split = args.iter().position(|a| a == "--ros-args");
+    let (own, ros) = match split {
+        Some(k) => (&args[..k], &args[k..]),
+        None => (&args[..], &[][..]),
+    };
+    let mut clip_path: Option<PathBuf> = None;
+    let mut demo = false;
+    let mut opts = BvhOptions::default();
+    let mut seconds = f64::INFINITY;
+    let mut every = 5usize;
+    let mut it = own.iter().filter(|a| *a != "--bench");
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--demo" => demo = true,
+            "--scale" => opts.scale = it.next().ok_or(anyhow!("--scale F"))?.parse()?,
+            "--seconds" => seconds = it.next().ok_or(anyhow!("--seconds S"))?.parse()?,
+            "--every" => {
+                every = it
+                    .next()
+                    .ok_or(anyhow!("--every N"))?
+                    .parse::<usize>()?
+                    .max(1)
+            }
+            f if f.starts_with('-') => bail!("unknown option {f}"),
+            p => clip_path = Some(p.into()),
+        }
+    }
+    let (ros, _) = RosArgs::parse(ros.iter().cloned()).map_err(|e| anyhow!("{e}"))?;
+    let overrides = collect_overrides(&ros, "cloth_sim", "/cloth_sim").map_err(|e| anyhow!(e))?;
+    let mut store = params::store().map_err(|e| anyhow!(e))?;
+    params::apply_startup(&mut store, overrides.into_iter().collect()).map_err(|e| anyhow!(e))?;
+    let node = params::node_config(store.values()).map_err(|e| anyhow!(e))?;
+    let mut layers = Layers::default();
+    let mut particles = 0;
+    let cpu = Instant::now();
+    let source = if demo {
+        let dancer = HulaDancer::default();
+        let d = &node.driver;
+        let mut sim = Simulation::new(&d.garment, d.body.clone(), d.sim, &dancer.pose_at(0.0))?;
+        particles = sim.particle_count();
+        layers.record(&sim, true);
+        let n = if seconds.is_finite() {
+            (seconds * 60.0) as usize
+        } else {
+            600
+        };
+        for f in 1..=n {
+            sim.step_frame(&dancer.pose_at(f as f64 / 60.0), 1.0 / 60.0)?;
+            layers.record(&sim, f % every == 0);
+        }
+        "demo dance (60 Hz)".to_string()
+    } else {
+        let path = clip_path.ok_or(anyhow!("usage: costume_study (--demo | CLIP.bvh)"))?;
+        let clip = ClipSource::open(&path, opts, &node.skeleton.naming)?;
+        let mut driver = Driver::new(node.driver.clone())?;
+        let dt = clip.clip().frame_time();
+        let n = if seconds.is_finite() {
+            ((seconds / dt).floor() as usize + 1).min(clip.frames())
+        } else {
+            clip.frames()
+        };
+        let mut k_sim = 0usize;
+        for k in 0..n {
+            let t = k as f64 * dt;
+            driver.push(&clip.sample(t, t), &mut |e, sim| {
+                if e.report.substeps == 0 {
+                    return;
+                }
+                particles = sim.particle_count();
+                k_sim += 1;
+                layers.record(sim, k_sim % every == 0);
+            });
+        }
+        path.display().to_string()
+    };
+    let wall = cpu.elapsed().as_secs_f64();
+    let out = serde_json::json!({
+        "source": source,
+        "garment": node.driver.garment.type_name(),
+        "self_collision": node.driver.sim.cloth.self_collision.name(),
+        "self_distance_m": node.driver.sim.cloth.self_distance,
+        "particles": particles,
+        "frames": layers.frames,
+        "samples": layers.samples,
+        "layer_min_signed_m": layers.min_signed,
+        "layer_most_inside": layers.most_inside,
+        "samples_with_a_crossing": layers.frames_crossed,
+        "max_penetration_m": layers.max_penetration,
+        "self_contacts_per_frame": layers.self_contacts as f64 / layers.frames.max(1) as f64,
+        "self_list_rebuilds_per_frame": layers.rebuilds as f64 / layers.frames.max(1) as f64,
+        "wall_s_with_measuring": wall,
+    });
+    println!("{}", serde_json::to_string_pretty(&out)?);
+    Ok(())
+}
