@@ -132,8 +132,16 @@ fn the_pair_list_is_kept_until_a_particle_moves_half_its_skin() {
         assert_eq!(listed.contacts, all.contacts);
         x = before;
     }
-    // Moving one particle 16 mm forces a rebuild.
-    x[0][5] += 0.016;
+    // The whole garment moving together (the dancer stepping 10 cm) keeps the list: no pair
+    // came closer.
+    for xk in x.iter_mut() {
+        xk.iter_mut().for_each(|v| *v += 0.1);
+    }
+    let moved = step(&x, false, &mut grid);
+    assert_eq!(moved.rebuilds, 0);
+    assert_eq!(moved.contacts, step(&x, true, &mut grid).contacts);
+    // One particle moving 31 mm against the rest (more than the 30 mm skin) forces a rebuild.
+    x[0][5] += 0.031;
     let c = step(&x, false, &mut grid);
     assert_eq!(c.rebuilds, 1);
     assert_eq!(c.contacts, step(&x, true, &mut grid).contacts);

@@ -14,7 +14,8 @@
 //! counts only when its own cell is the one searched, so no pair is found twice. The grid is not
 //! rebuilt every force evaluation: it lists the pairs closer than `d + skin` (a Verlet list,
 //! skin = `d`), and the list is rebuilt only when some particle has moved more than half the
-//! skin since, so no pair can have come within `d` unlisted. Buffers are sized when the garment
+//! skin since, relative to the garment's common motion (the centre of all displacements), so
+//! no pair can have come within `d` unlisted and a dancer's jump does not rebuild it. Buffers are sized when the garment
 //! is built (the list holds up to [`PAIRS_PER_PARTICLE`] pairs a particle; pairs past that are
 //! counted as `overflow`, never allocated): a step allocates nothing. The pass is serial and in
 //! index order, so results are deterministic.
@@ -218,17 +219,32 @@ impl SelfContact {
         count
     }
 
-    /// True when some particle is further than `limit` from where the list was built.
+    /// True when the particles may have moved more than `2·limit` relative to each other since
+    /// the list was built. A pair's relative displacement is `(Δx_i − t) − (Δx_j − t)` for any
+    /// common `t`, so it is at most `2·max |Δx − t|`; `t` is the centre of the displacements'
+    /// box, so the whole garment moving with the dancer (a jump, a step) keeps the list.
     fn moved_more_than(&self, x: [&[Real]; 3], limit: Real) -> bool {
+        let n = self.built_at[0].len();
+        let mut centre = [0.0; 3];
+        for k in 0..3 {
+            let (mut lo, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
+            for (a, b) in x[k][..n].iter().zip(&self.built_at[k]) {
+                let d = a - b;
+                lo = lo.min(d);
+                hi = hi.max(d);
+            }
+            centre[k] = 0.5 * (lo + hi);
+        }
         let [bx, by, bz] = &self.built_at;
-        let n = bx.len();
         let mut worst: Real = 0.0;
         for i in 0..n {
-            let (dx, dy, dz) = (x[0][i] - bx[i], x[1][i] - by[i], x[2][i] - bz[i]);
+            let dx = x[0][i] - bx[i] - centre[0];
+            let dy = x[1][i] - by[i] - centre[1];
+            let dz = x[2][i] - bz[i] - centre[2];
             worst = worst.max(dx * dx + dy * dy + dz * dz);
         }
         // NaN positions count as moved (the rebuild then finds no pair; rollback follows).
-        worst.is_nan() || worst > limit * limit
+        worst.is_nan() || centre.iter().any(|c| c.is_nan()) || worst > limit * limit
     }
 
     /// The pairs closer than `reach` that share no spring, from the hash grid of cell `reach`;
@@ -437,6 +453,27 @@ pub fn layer_separation(
     inner: usize,
     outer: usize,
 ) -> LayerSeparation {
+    let mut out = LayerSeparation {
+        min_signed: Real::MAX,
+        inside: 0,
+        measured: 0,
+    };
+    for d in layer_signed_distances(cloth, x, inner, outer).into_iter().flatten() {
+        out.measured += 1;
+        out.min_signed = out.min_signed.min(d);
+        out.inside += (d < 0.0) as usize;
+    }
+    out
+}
+
+/// The signed distance of each particle of piece `outer` (in order) to piece `inner`'s
+/// surface, `None` where not measured ([`layer_separation`] summarises it).
+pub fn layer_signed_distances(
+    cloth: &Cloth,
+    x: [&[Real]; 3],
+    inner: usize,
+    outer: usize,
+) -> Vec<Option<Real>> {
     let m = cloth.piece_len;
     let pos = |i: usize| [x[0][i], x[1][i], x[2][i]];
     let tris: Vec<[usize; 3]> = cloth
@@ -489,11 +526,7 @@ pub fn layer_separation(
         })
         .sum();
     let facing = if outward < 0.0 { -1.0 } else { 1.0 };
-    let mut out = LayerSeparation {
-        min_signed: Real::MAX,
-        inside: 0,
-        measured: 0,
-    };
+    let mut out = vec![None; m];
     for p in outer * m..(outer + 1) * m {
         if cloth.pinned[p] {
             continue;
@@ -524,12 +557,7 @@ pub fn layer_separation(
         }
         let nearest = closest_point(q, &tris, &best.1, pos);
         let side = facing * dot(sub(q, nearest), normal);
-        let signed = best.0.sqrt() * if side < 0.0 { -1.0 } else { 1.0 };
-        out.measured += 1;
-        out.min_signed = out.min_signed.min(signed);
-        if signed < 0.0 {
-            out.inside += 1;
-        }
+        out[p - outer * m] = Some(best.0.sqrt() * if side < 0.0 { -1.0 } else { 1.0 });
     }
     out
 }
