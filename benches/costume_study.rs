@@ -12,7 +12,7 @@
 //! one inside it, the signed distance of the outer layer's particles to the inner layer's
 //! surface (`sim::self_contact::layer_separation`: triangles and pseudonormals, negative on the
 //! inner side). Prints one JSON object: the smallest separation, the most particles on the wrong
-//! side at once, the frames with any, the deepest body penetration and the CPU time.
+//! side at once, the samples with any, those particles by row, the deepest body penetration and the CPU time.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -23,7 +23,7 @@ use cloth_sim::app::params;
 use cloth_sim::app::Driver;
 use cloth_sim::ros::args::RosArgs;
 use cloth_sim::ros::param_file::collect_overrides;
-use cloth_sim::sim::self_contact::layer_separation;
+use cloth_sim::sim::self_contact::layer_signed_distances;
 use cloth_sim::sim::{Real, Simulation};
 use cloth_sim::skeleton::bvh::BvhOptions;
 use cloth_sim::skeleton::demo::HulaDancer;
@@ -33,6 +33,8 @@ struct Layers {
     min_signed: Vec<Real>,
     most_inside: Vec<usize>,
     frames_crossed: u64,
+    /// Particle-samples on the wrong side, by row (0 = waist).
+    inside_by_row: Vec<u64>,
     samples: u64,
     max_penetration: Real,
     self_contacts: u64,
@@ -57,11 +59,22 @@ impl Layers {
         self.most_inside.resize(pairs, 0);
         self.samples += 1;
         let mut crossed = false;
+        // A tube's particles are around-major: the row is the index in the grid row.
+        let rows = c.columns;
+        self.inside_by_row.resize(rows, 0);
         for k in 1..c.pieces {
-            let l = layer_separation(c, [&s.x, &s.y, &s.z], k - 1, k);
-            self.min_signed[k - 1] = self.min_signed[k - 1].min(l.min_signed);
-            self.most_inside[k - 1] = self.most_inside[k - 1].max(l.inside);
-            crossed |= l.inside > 0;
+            let d = layer_signed_distances(c, [&s.x, &s.y, &s.z], k - 1, k);
+            let mut inside = 0;
+            for (q, d) in d.iter().enumerate() {
+                let Some(d) = *d else { continue };
+                self.min_signed[k - 1] = self.min_signed[k - 1].min(d);
+                if d < 0.0 {
+                    inside += 1;
+                    self.inside_by_row[q % rows] += 1;
+                }
+            }
+            self.most_inside[k - 1] = self.most_inside[k - 1].max(inside);
+            crossed |= inside > 0;
         }
         self.frames_crossed += crossed as u64;
     }
@@ -156,6 +169,7 @@ fn main() -> Result<()> {
         "layer_min_signed_m": layers.min_signed,
         "layer_most_inside": layers.most_inside,
         "samples_with_a_crossing": layers.frames_crossed,
+        "inside_by_row": layers.inside_by_row,
         "max_penetration_m": layers.max_penetration,
         "self_contacts_per_frame": layers.self_contacts as f64 / layers.frames.max(1) as f64,
         "self_list_rebuilds_per_frame": layers.rebuilds as f64 / layers.frames.max(1) as f64,

@@ -458,7 +458,10 @@ pub fn layer_separation(
         inside: 0,
         measured: 0,
     };
-    for d in layer_signed_distances(cloth, x, inner, outer).into_iter().flatten() {
+    for d in layer_signed_distances(cloth, x, inner, outer)
+        .into_iter()
+        .flatten()
+    {
         out.measured += 1;
         out.min_signed = out.min_signed.min(d);
         out.inside += (d < 0.0) as usize;
