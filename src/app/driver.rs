@@ -182,7 +182,8 @@ impl Driver {
     pub fn new(config: DriverConfig) -> Result<Self, DriverError> {
         config.sim.validate().map_err(SimError::from)?;
         check_rate(config.rate_hz)?;
-        crate::sim::Cloth::build(&config.garment).map_err(SimError::from)?;
+        let cloth = crate::sim::Cloth::build(&config.garment).map_err(SimError::from)?;
+        crate::sim::world::check_layer_gap(&cloth, &config.sim)?;
         let filter = SampleFilter::new(config.filter.clone())?;
         Ok(Driver {
             filter,
@@ -285,8 +286,9 @@ impl Driver {
         let rebuild = config.garment != self.config.garment
             || config.body != self.config.body
             || config.fit != self.config.fit;
-        if rebuild {
-            crate::sim::Cloth::build(&config.garment).map_err(SimError::from)?;
+        if rebuild || config.sim != self.config.sim {
+            let cloth = crate::sim::Cloth::build(&config.garment).map_err(SimError::from)?;
+            crate::sim::world::check_layer_gap(&cloth, &config.sim)?;
         }
         if let Some(sim) = &mut self.sim {
             if rebuild {

@@ -483,6 +483,14 @@ mod tests {
                 rows: 5,
                 ..Default::default()
             }),
+            // 16 columns are too coarse for self-collision between the layers (refused).
+            sim: crate::sim::SimParams {
+                cloth: crate::sim::ClothParams {
+                    self_collision: crate::sim::self_contact::SelfCollision::Off,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
             ..Default::default()
         };
         let mut d = Driver::new(cfg).unwrap();

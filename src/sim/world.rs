@@ -287,8 +287,10 @@ fn fill_capsules(
     out[nb..].copy_from_slice(obstacles);
 }
 
-/// Layers closer than the self-contact distance would start pressed into each other.
-fn check_layer_gap(cloth: &Cloth, p: &SimParams) -> Result<(), SimError> {
+/// Layers closer than the self-contact distance would start pressed into each other, and cells
+/// wider than it would let one layer slip through the other (checked before a garment is built
+/// by whoever must refuse it: `Simulation::new`, the node's driver).
+pub fn check_layer_gap(cloth: &Cloth, p: &SimParams) -> Result<(), SimError> {
     match cloth.layer_gap {
         Some(gap) if p.cloth.self_collision.enabled_for(cloth) && gap < p.cloth.self_distance => {
             Err(SimError::Param(ParamError {
