@@ -308,7 +308,8 @@ pub fn specs() -> Vec<ParameterSpec> {
             "Garment: skirt (a tube), pau (gathered, garment.fullness, 1-3 garment.layers), \
              ti_leaf (garment.strips leaves from a band) (a change rebuilds the cloth)"),
         row("garment.fullness", dec(pau.fullness), Floats(1.0, 6.0),
-            "pau: fabric width over the waist circumference (gathered onto the waist)"),
+            "pau: fabric width over the (inner) waist circumference, every layer cut as wide \
+             (gathered onto the waist)"),
         row("garment.layers", pau.layers as i64, Ints(1, 3),
             "pau: layers of fabric, inner to outer"),
         row("garment.layer_spacing", dec(pau.layer_spacing), Floats(0.005, 0.2),

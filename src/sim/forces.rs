@@ -36,6 +36,8 @@ pub(crate) struct SweepFamily {
     pub k: Lanes,
     /// Dashpot coefficient, N·s/m.
     pub c: Lanes,
+    /// Factor on `k` below the rest length (1: Hooke both ways; `springs` module docs).
+    pub compression: Real,
 }
 
 impl SweepFamily {
@@ -67,6 +69,7 @@ impl SweepSprings {
                 rest: Lanes::from_slice(&f.rest),
                 k: Lanes::zeros(f.len()),
                 c: Lanes::zeros(f.len()),
+                compression: 1.0,
             })
             .collect();
         let first = families.len();
@@ -95,6 +98,7 @@ impl SweepSprings {
                 rest,
                 k: Lanes::zeros(len),
                 c: Lanes::zeros(len),
+                compression: 1.0,
             });
         }
         let list_slots: Vec<(usize, usize)> = where_.iter().map(|&(f, p)| (first + f, p)).collect();
@@ -114,10 +118,13 @@ impl SweepSprings {
         for (dst, src) in self.families.iter_mut().zip(&springs.families) {
             dst.k.copy_from_slice(&src.k);
             dst.c.copy_from_slice(&src.c);
+            dst.compression = src.compression;
         }
         for (s, &(f, p)) in self.list_slots.iter().enumerate() {
             self.families[f].k[p] = springs.list.k[s];
             self.families[f].c[p] = springs.list.c[s];
+            // A seam family holds springs of one offset, hence of one kind: one factor.
+            self.families[f].compression = springs.list.compression[s];
         }
     }
 
@@ -667,7 +674,7 @@ fn family_range<V: Vector>(
     }
 }
 
-/// `f = (k (L − L0) + c (Δv·d)) d` for the springs `(p, p + o)` of `V::LANES` lanes, written to
+/// `f = (k' (L − L0) + c (Δv·d)) d` (`k' = k·compression` below `L0`) for the springs `(p, p + o)` of `V::LANES` lanes, written to
 /// the scratch at `t + slot` (x), `+ stride` (y), `+ 2·stride` (z).
 ///
 /// # Safety
@@ -692,7 +699,12 @@ unsafe fn spring_vec<V: Vector>(
     let dv = (ld(job.vx, p + o) - ld(job.vx, p)) * dx
         + (ld(job.vy, p + o) - ld(job.vy, p)) * dy
         + (ld(job.vz, p + o) - ld(job.vz, p)) * dz;
-    let m = (ld(&fam.k, p) * (l - ld(&fam.rest, p)) + ld(&fam.c, p) * dv * inv) * inv;
+    // Below the rest length a buckling family's springs are softer (`springs` module docs);
+    // a factor of 1 gives the Hooke bits exactly.
+    let stretch = l - ld(&fam.rest, p);
+    let k = ld(&fam.k, p);
+    let k = V::select(stretch.lt(V::splat(0.0)), k * V::splat(fam.compression), k);
+    let m = (k * stretch + ld(&fam.c, p) * dv * inv) * inv;
     unsafe {
         (m * dx).store(t.add(off + slot));
         (m * dy).store(t.add(off + stride + slot));
@@ -970,6 +982,84 @@ mod tests {
         }
     }
 
+    /// A gathered pāʻū (its compressed springs buckle: factor ≠ 1 in the kernel's select).
+    fn pau() -> Simulation {
+        Simulation::new(
+            &GarmentSpec::Pau(crate::sim::PauSpec::default()),
+            BodyModel::default_adult(),
+            SimParams::default(),
+            &HulaDancer::default().pose_at(0.0),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn buckling_springs_give_the_same_bits_on_every_instruction_set() {
+        let runs: Vec<Vec<u32>> = isas()
+            .into_iter()
+            .map(|isa| {
+                let mut sim = pau();
+                sim.isa = isa;
+                dance(&mut sim, 10);
+                bits(&sim)
+            })
+            .collect();
+        assert!(runs.iter().all(|r| *r == runs[0]));
+    }
+
+    /// The sweep's springs of a buckling garment against the formula (`reference_springs`)
+    /// (no body, no self-collision: external forces and springs only).
+    #[test]
+    #[allow(clippy::needless_range_loop)] // Particle i indexes several arrays.
+    fn buckling_springs_in_the_sweep_match_the_plain_reference() {
+        let mut sim = Simulation::new(
+            &GarmentSpec::Pau(crate::sim::PauSpec::default()),
+            crate::study::scenes::no_body(),
+            SimParams {
+                cloth: crate::sim::params::ClothParams {
+                    self_collision: crate::sim::self_contact::SelfCollision::Off,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+            &crate::study::scenes::zero_pose(),
+        )
+        .unwrap();
+        let pose = sim.pose().clone();
+        for _ in 0..5 {
+            sim.step_frame(&pose, 1.0 / 60.0).unwrap();
+        }
+        assert!(sim
+            .cloth()
+            .springs
+            .families
+            .iter()
+            .any(|f| f.compression < 0.01));
+        sim.evaluate_forces(sim.time());
+        let n = sim.particle_count();
+        let (p, s) = (*sim.params(), sim.state().clone());
+        let mut r = [vec![0.0f64; n], vec![0.0f64; n], vec![0.0f64; n]];
+        for i in 0..n {
+            let (m, a, d) = (sim.mass[i], sim.cloth().area[i], p.cloth.air_drag);
+            r[0][i] = (m * p.gravity[0] - a * d * s.vx[i]) as f64;
+            r[1][i] = (m * p.gravity[1] - a * d * s.vy[i]) as f64;
+            r[2][i] = (m * p.gravity[2] - a * d * s.vz[i]) as f64;
+        }
+        reference_springs(&sim.cloth().springs, &s, &mut r);
+        let [fx, fy, fz] = r.map(|a| a.into_iter().map(|v| v as Real).collect::<Vec<_>>());
+        let scale = fx
+            .iter()
+            .chain(&fy)
+            .chain(&fz)
+            .fold(0.0f32, |m, v| m.max(v.abs()));
+        let f = &sim.forces;
+        for i in 0..n {
+            for (a, b) in [(f.fx[i], fx[i]), (f.fy[i], fy[i]), (f.fz[i], fz[i])] {
+                assert!((a - b).abs() <= 1e-5 * scale, "particle {i}: {a} vs {b}");
+            }
+        }
+    }
+
     #[test]
     fn any_block_split_gives_the_same_bits() {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -1015,7 +1105,8 @@ mod tests {
     /// Every spring of the garment by its formula, in f64: `(k (L − L0) + c (Δv·d̂)) d̂` on p,
     /// the opposite on q.
     fn reference_springs(sp: &Springs, s: &crate::sim::State, f: &mut [Vec<f64>; 3]) {
-        let mut one = |p: usize, q: usize, k: Real, c: Real, rest: Real| {
+        // `comp`: the factor on k below the rest length (springs module docs).
+        let mut one = |p: usize, q: usize, k: Real, c: Real, rest: Real, comp: Real| {
             let d = [s.x[q] - s.x[p], s.y[q] - s.y[p], s.z[q] - s.z[p]].map(|a| a as f64);
             let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
             if l < 1e-9 {
@@ -1023,7 +1114,9 @@ mod tests {
             }
             let dv = [s.vx[q] - s.vx[p], s.vy[q] - s.vy[p], s.vz[q] - s.vz[p]];
             let vn = (0..3).map(|a| dv[a] as f64 * d[a]).sum::<f64>() / l;
-            let m = (k as f64 * (l - rest as f64) + c as f64 * vn) / l;
+            let stretch = l - rest as f64;
+            let k = if stretch < 0.0 { k * comp } else { k } as f64;
+            let m = (k * stretch + c as f64 * vn) / l;
             for a in 0..3 {
                 f[a][p] += m * d[a];
                 f[a][q] -= m * d[a];
@@ -1031,12 +1124,27 @@ mod tests {
         };
         for fam in &sp.families {
             for p in 0..fam.len() {
-                one(p, p + fam.offset, fam.k[p], fam.c[p], fam.rest[p]);
+                one(
+                    p,
+                    p + fam.offset,
+                    fam.k[p],
+                    fam.c[p],
+                    fam.rest[p],
+                    fam.compression,
+                );
             }
         }
         let l = &sp.list;
         for s in 0..l.i.len() {
-            one(l.i[s] as usize, l.j[s] as usize, l.k[s], l.c[s], l.rest[s]);
+            let comp = l.compression.get(s).copied().unwrap_or(1.0);
+            one(
+                l.i[s] as usize,
+                l.j[s] as usize,
+                l.k[s],
+                l.c[s],
+                l.rest[s],
+                comp,
+            );
         }
     }
 

@@ -247,8 +247,10 @@ fn fill_capsules(
     out[nb..].copy_from_slice(obstacles);
 }
 
-/// Layers closer than the self-contact distance would start pressed into each other.
-fn check_layer_gap(cloth: &Cloth, p: &SimParams) -> Result<(), SimError> {
+/// Layers closer than the self-contact distance would start pressed into each other, and cells
+/// wider than it would let one layer slip through the other (checked before a garment is built
+/// by whoever must refuse it: `Simulation::new`, the node's driver).
+pub fn check_layer_gap(cloth: &Cloth, p: &SimParams) -> Result<(), SimError> {
     match cloth.layer_gap {
         Some(gap) if p.cloth.self_collision.enabled_for(cloth) && gap < p.cloth.self_distance => {
             Err(SimError::Param(ParamError {
@@ -257,6 +259,10 @@ fn check_layer_gap(cloth: &Cloth, p: &SimParams) -> Result<(), SimError> {
                 allowed: "at most garment.layer_spacing (layers closer than the self-contact \
                           distance would start pressed into each other)",
             }))
+        }
+        _ if p.cloth.self_collision.enabled_for(cloth) => {
+            crate::sim::self_contact::check_cells(cloth, p.cloth.self_distance)
+                .map_err(|e| SimError::Garment(GarmentError::Invalid(e)))
         }
         _ => Ok(()),
     }
@@ -581,6 +587,9 @@ impl Simulation {
         self.caps_prev.copy_from_slice(&self.caps_next);
         self.caps_placed = None;
         self.push_out_of_body();
+        let s = &mut self.state;
+        self.cloth
+            .separate_layers(&frame, [&mut s.x, &mut s.y, &mut s.z]);
         self.snapshot.copy_from(&self.state);
         self.consecutive_bad = 0;
         self.stats.resets += 1;
