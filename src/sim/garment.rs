@@ -700,39 +700,45 @@ enum Wrap {
     Rows,
 }
 
-/// Springs, areas and triangles of a grid (`rows × cols`, row-major indices): rest lengths,
-/// spacings and areas from the fabric's `pattern`, `placement` where the particles start.
-fn grid_cloth(
+/// A grid's shape and its fabric: neighbours (wrapping where it closes) and local spacings.
+struct Grid<'a> {
     rows: usize,
     cols: usize,
     wrap: Wrap,
-    placement: Vec<[Real; 3]>,
-    pattern: &[[Real; 3]],
-    pinned: Vec<bool>,
-    anchor: Anchor,
-) -> Cloth {
-    let rest = pattern;
-    let n = rows * cols;
-    let id = |r: usize, c: usize| r * cols + c;
-    // Neighbours; None past an edge, wrapping where the grid closes.
-    let col_step = |c: usize, d: isize| -> Option<usize> {
+    /// The fabric's flat pattern: rest lengths, spacings and areas come from it.
+    rest: &'a [[Real; 3]],
+}
+
+impl Grid<'_> {
+    fn id(&self, r: usize, c: usize) -> usize {
+        r * self.cols + c
+    }
+
+    /// Column `c + d`; None past an edge.
+    fn col_step(&self, c: usize, d: isize) -> Option<usize> {
         let cc = c as isize + d;
-        (cc >= 0 && (cc as usize) < cols).then_some(cc as usize)
-    };
-    let row_step = |r: usize, d: usize| -> Option<usize> {
-        if wrap == Wrap::Rows {
-            Some((r + d) % rows)
+        (cc >= 0 && (cc as usize) < self.cols).then_some(cc as usize)
+    }
+
+    /// Row `r + d`; None past an edge, wrapping where the grid closes.
+    fn row_step(&self, r: usize, d: usize) -> Option<usize> {
+        if self.wrap == Wrap::Rows {
+            Some((r + d) % self.rows)
         } else {
-            (r + d < rows).then_some(r + d)
+            (r + d < self.rows).then_some(r + d)
         }
-    };
-    // Local spacings around a particle (averaged over the available neighbours).
-    let hspace = |r: usize, c: usize| -> Real {
-        let mut s = 0.0;
-        let mut k = 0.0;
+    }
+
+    fn dist(&self, p: usize, q: usize) -> Real {
+        dist(self.rest[p], self.rest[q])
+    }
+
+    /// Spacing along the row around a particle (averaged over the available neighbours).
+    fn hspace(&self, r: usize, c: usize) -> Real {
+        let (mut s, mut k) = (0.0, 0.0);
         for d in [-1isize, 1] {
-            if let Some(cc) = col_step(c, d) {
-                s += dist(rest[id(r, c)], rest[id(r, cc)]);
+            if let Some(cc) = self.col_step(c, d) {
+                s += self.dist(self.id(r, c), self.id(r, cc));
                 k += 1.0;
             }
         }
@@ -741,55 +747,73 @@ fn grid_cloth(
         } else {
             0.0
         }
-    };
-    let vspace = |r: usize, c: usize| -> Real {
-        let mut s = 0.0;
-        let mut k = 0.0;
+    }
+
+    /// Spacing along the column around a particle (the row's spacing for a one-row grid).
+    fn vspace(&self, r: usize, c: usize) -> Real {
+        let (mut s, mut k) = (0.0, 0.0);
         let prev = if r > 0 {
             Some(r - 1)
-        } else if wrap == Wrap::Rows {
-            Some(rows - 1)
+        } else if self.wrap == Wrap::Rows {
+            Some(self.rows - 1)
         } else {
             None
         };
-        for rr in [prev, row_step(r, 1)].into_iter().flatten() {
-            s += dist(rest[id(r, c)], rest[id(rr, c)]);
+        for rr in [prev, self.row_step(r, 1)].into_iter().flatten() {
+            s += self.dist(self.id(r, c), self.id(rr, c));
             k += 1.0;
         }
         if k > 0.0 {
             s / k
         } else {
-            hspace(r, c)
+            self.hspace(r, c)
         }
-    };
+    }
 
-    let mut families = Vec::new();
-    let mut list = SpringList::default();
-    let push_list = |i: usize, j: usize, kind: SpringKind, factor: Real, list: &mut SpringList| {
-        list.i.push(i as u32);
-        list.j.push(j as u32);
-        list.kind.push(kind);
-        list.rest.push(dist(rest[i], rest[j]));
-        list.factor.push(factor);
-        list.k.push(0.0);
-        list.c.push(0.0);
-        list.compression.push(1.0);
-    };
-    // Each stencil: (row step, column step, kind).
-    let stencils: [(usize, isize, SpringKind); 6] = [
-        (0, 1, SpringKind::Stretch),
-        (1, 0, SpringKind::Stretch),
-        (1, 1, SpringKind::Shear),
-        (1, -1, SpringKind::Shear),
-        (0, 2, SpringKind::Bend),
-        (2, 0, SpringKind::Bend),
-    ];
-    for (dr, dc, kind) in stencils {
-        let offset = dr * cols as isize as usize;
-        let offset = (offset as isize + dc) as usize;
-        if offset == 0 || offset >= n {
-            continue;
+    /// The width a spring of `kind` along (dr, ·) stands for, over its rest length `l0`: the
+    /// strip's width (rows' spacing along a row, columns' along a column); shear by area.
+    fn factor(
+        &self,
+        kind: SpringKind,
+        dr: usize,
+        (r, c): (usize, usize),
+        q: usize,
+        l0: Real,
+    ) -> Real {
+        let (rr, cc) = (q / self.cols, q % self.cols);
+        let hx = 0.5 * (self.hspace(r, c) + self.hspace(rr, cc));
+        let hy = 0.5 * (self.vspace(r, c) + self.vspace(rr, cc));
+        match (kind, dr) {
+            (SpringKind::Shear, _) => {
+                if hx * hy > 0.0 {
+                    l0 * l0 / (2.0 * hx * hy)
+                } else {
+                    0.0
+                }
+            }
+            (_, 0) => {
+                if self.rows > 1 {
+                    hy / l0
+                } else {
+                    1.0
+                }
+            }
+            _ => hx / l0,
         }
+    }
+
+    /// One stencil's family (springs at its offset); the seam's springs go to `list`.
+    fn family(
+        &self,
+        (dr, dc, kind): (usize, isize, SpringKind),
+        list: &mut SpringList,
+    ) -> Option<SpringFamily> {
+        let n = self.rows * self.cols;
+        let offset = (dr * self.cols) as isize + dc;
+        if offset <= 0 || offset as usize >= n {
+            return None;
+        }
+        let offset = offset as usize;
         let len = n - offset;
         let mut fam = SpringFamily {
             offset,
@@ -801,81 +825,116 @@ fn grid_cloth(
             compression: 1.0,
         };
         for p in 0..n {
-            let (r, c) = (p / cols, p % cols);
-            let Some(rr) = row_step(r, dr) else { continue };
-            let Some(cc) = col_step(c, dc) else { continue };
-            let q = id(rr, cc);
-            if q == p {
+            let (r, c) = (p / self.cols, p % self.cols);
+            let Some(rr) = self.row_step(r, dr) else {
                 continue;
-            }
-            let l0 = dist(rest[p], rest[q]);
+            };
+            let Some(cc) = self.col_step(c, dc) else {
+                continue;
+            };
+            let q = self.id(rr, cc);
+            let l0 = if q == p { 0.0 } else { self.dist(p, q) };
             if l0 <= 0.0 {
                 continue;
             }
-            let hx = 0.5 * (hspace(r, c) + hspace(rr, cc));
-            let hy = 0.5 * (vspace(r, c) + vspace(rr, cc));
-            let factor = match (kind, dr) {
-                (SpringKind::Shear, _) => {
-                    if hx * hy > 0.0 {
-                        l0 * l0 / (2.0 * hx * hy)
-                    } else {
-                        0.0
-                    }
-                }
-                // Along a row the strip's width is the row spacing; along a column, the column spacing.
-                (_, 0) => {
-                    if rows > 1 {
-                        hy / l0
-                    } else {
-                        1.0
-                    }
-                }
-                _ => hx / l0,
-            };
+            let factor = self.factor(kind, dr, (r, c), q, l0);
             if q == p + offset {
                 fam.rest[p] = l0;
                 fam.factor[p] = factor;
             } else {
                 // A tube's seam (the wrap): not at the family's offset.
-                push_list(p, q, kind, factor, &mut list);
+                list.i.push(p as u32);
+                list.j.push(q as u32);
+                list.kind.push(kind);
+                list.rest.push(l0);
+                list.factor.push(factor);
+                list.k.push(0.0);
+                list.c.push(0.0);
+                list.compression.push(1.0);
             }
         }
-        families.push(fam);
+        Some(fam)
     }
 
-    // Areas: each quad's area split equally among its 4 corners.
-    let mut area = vec![0.0; n];
-    let mut triangles = Vec::new();
-    let quad_rows = if wrap == Wrap::Rows {
-        rows
-    } else {
-        rows.saturating_sub(1)
-    };
-    for r in 0..quad_rows {
-        let r1 = (r + 1) % rows;
-        for c in 0..cols {
-            let Some(c1) = col_step(c, 1) else { continue };
-            let (a, b, d, e) = (id(r, c), id(r, c1), id(r1, c), id(r1, c1));
-            // Average of the two triangulations: exact for planar quads, symmetric otherwise.
-            let t1 = tri_area(rest[a], rest[d], rest[b]) + tri_area(rest[b], rest[d], rest[e]);
-            let t2 = tri_area(rest[a], rest[d], rest[e]) + tri_area(rest[a], rest[e], rest[b]);
-            let quad = 0.5 * (t1 + t2);
-            for v in [a, b, d, e] {
-                area[v] += quad / 4.0;
-            }
-            triangles.push([a as u32, d as u32, b as u32]);
-            triangles.push([b as u32, d as u32, e as u32]);
-        }
-    }
-    if rows == 1 {
-        // A one-row garment: a strip; give each particle its share of a nominal strip.
-        let h = if cols > 1 {
-            dist(rest[0], rest[1])
+    /// Areas (each quad's split equally among its 4 corners) and the mesh's triangles.
+    fn areas(&self) -> (Vec<Real>, Vec<[u32; 3]>) {
+        let (rows, rest) = (self.rows, self.rest);
+        let mut area = vec![0.0; rows * self.cols];
+        let mut triangles = Vec::new();
+        let quad_rows = if self.wrap == Wrap::Rows {
+            rows
         } else {
-            0.01
+            rows.saturating_sub(1)
         };
-        area.iter_mut().for_each(|a| *a = h * h);
+        for r in 0..quad_rows {
+            let r1 = (r + 1) % rows;
+            for c in 0..self.cols {
+                let Some(c1) = self.col_step(c, 1) else {
+                    continue;
+                };
+                let (a, b, d, e) = (
+                    self.id(r, c),
+                    self.id(r, c1),
+                    self.id(r1, c),
+                    self.id(r1, c1),
+                );
+                // Average of the two triangulations: exact for planar quads, symmetric otherwise.
+                let t1 = tri_area(rest[a], rest[d], rest[b]) + tri_area(rest[b], rest[d], rest[e]);
+                let t2 = tri_area(rest[a], rest[d], rest[e]) + tri_area(rest[a], rest[e], rest[b]);
+                let quad = 0.5 * (t1 + t2);
+                for v in [a, b, d, e] {
+                    area[v] += quad / 4.0;
+                }
+                triangles.push([a as u32, d as u32, b as u32]);
+                triangles.push([b as u32, d as u32, e as u32]);
+            }
+        }
+        if rows == 1 {
+            // A one-row garment: a strip; give each particle its share of a nominal strip.
+            let h = if self.cols > 1 {
+                dist(rest[0], rest[1])
+            } else {
+                0.01
+            };
+            area.iter_mut().for_each(|a| *a = h * h);
+        }
+        (area, triangles)
     }
+}
+
+/// Springs, areas and triangles of a grid (`rows × cols`, row-major indices): rest lengths,
+/// spacings and areas from the fabric's `pattern`, `placement` where the particles start.
+fn grid_cloth(
+    rows: usize,
+    cols: usize,
+    wrap: Wrap,
+    placement: Vec<[Real; 3]>,
+    pattern: &[[Real; 3]],
+    pinned: Vec<bool>,
+    anchor: Anchor,
+) -> Cloth {
+    let grid = Grid {
+        rows,
+        cols,
+        wrap,
+        rest: pattern,
+    };
+    let n = rows * cols;
+    // Each stencil: (row step, column step, kind).
+    let stencils: [(usize, isize, SpringKind); 6] = [
+        (0, 1, SpringKind::Stretch),
+        (1, 0, SpringKind::Stretch),
+        (1, 1, SpringKind::Shear),
+        (1, -1, SpringKind::Shear),
+        (0, 2, SpringKind::Bend),
+        (2, 0, SpringKind::Bend),
+    ];
+    let mut list = SpringList::default();
+    let families = stencils
+        .into_iter()
+        .filter_map(|st| grid.family(st, &mut list))
+        .collect();
+    let (area, triangles) = grid.areas();
     Cloth {
         rows,
         columns: cols,
