@@ -771,7 +771,6 @@ pub fn substeps_for(frame_dt: f64, prev: &[Capsule], next: &[Capsule], active: &
 }
 
 mod step;
-pub(crate) use step::step;
 
 #[cfg(test)]
 mod tests {

@@ -345,7 +345,7 @@ crate::sim::simd::simd_dispatch! {
     /// FB Euler (symplectic Euler) over all particles: `v += f·(1/m)·h`, then `x += v·h`.
     pub(crate) fn fb_euler(
         s: &mut crate::sim::State,
-        f: &crate::sim::world::Forces,
+        f: &crate::sim::state::Forces,
         inv_mass: &[Real],
         h: Real,
     ) -> () => fb_euler_with
@@ -354,7 +354,7 @@ crate::sim::simd::simd_dispatch! {
 #[inline(always)]
 fn fb_euler_with<V: Vector>(
     s: &mut crate::sim::State,
-    f: &crate::sim::world::Forces,
+    f: &crate::sim::state::Forces,
     im: &[Real],
     h: Real,
 ) {
@@ -413,7 +413,7 @@ crate::sim::simd::simd_dispatch! {
         s: &mut crate::sim::State,
         base: &crate::sim::State,
         acc: &mut crate::sim::State,
-        f: &crate::sim::world::Forces,
+        f: &crate::sim::state::Forces,
         inv_mass: &[Real],
         st: Rk4Stage,
     ) -> () => rk4_stage_with
@@ -454,7 +454,7 @@ fn rk4_stage_with<V: Vector>(
     s: &mut crate::sim::State,
     base: &crate::sim::State,
     acc: &mut crate::sim::State,
-    f: &crate::sim::world::Forces,
+    f: &crate::sim::state::Forces,
     im: &[Real],
     st: Rk4Stage,
 ) {

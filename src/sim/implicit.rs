@@ -15,7 +15,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::sim::contact::point_capsule;
-use crate::sim::world::{Simulation, TILE};
+use crate::sim::forces::TILE;
+use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
 use crate::sim::Real;
 
 /// CG iteration cap per substep.
@@ -91,7 +92,7 @@ impl Workspace {
 /// `out = a_m M w + Σ_springs [β n nᵀ + γ (I − n nᵀ)](w_i − w_j) + contact blocks · w` with
 /// `β = a_c c + a_k k`, `γ = a_k k α`; pinned rows zeroed.
 fn apply(
-    sim: &Simulation,
+    sim: &SolverView<'_>,
     ws: &Workspace,
     w: &[Vec<Real>; 3],
     out: &mut [Vec<Real>; 3],
@@ -100,7 +101,6 @@ fn apply(
     a_k: Real,
 ) {
     let n = sim.particle_count();
-    let springs = &sim.cloth().springs;
     let k_c = sim.params().collision.stiffness;
     let zc = sim.params().collision.damping;
     for i in 0..n {
@@ -112,6 +112,25 @@ fn apply(
         out[1][i] = a_m * m * y + coef * (c[3][i] * x + c[1][i] * y + c[5][i] * z);
         out[2][i] = a_m * m * z + coef * (c[4][i] * x + c[5][i] * y + c[2][i] * z);
     }
+    apply_springs(&sim.cloth().springs, ws, w, out, a_c, a_k);
+    for i in 0..n {
+        if sim.inv_mass[i] == 0.0 {
+            out[0][i] = 0.0;
+            out[1][i] = 0.0;
+            out[2][i] = 0.0;
+        }
+    }
+}
+
+/// The springs' part of [`apply`]: `out += Σ [β n nᵀ + γ (I − n nᵀ)](w_i − w_j)`.
+fn apply_springs(
+    springs: &crate::sim::springs::Springs,
+    ws: &Workspace,
+    w: &[Vec<Real>; 3],
+    out: &mut [Vec<Real>; 3],
+    a_c: Real,
+    a_k: Real,
+) {
     let term = |i: usize,
                 j: usize,
                 k: Real,
@@ -168,13 +187,6 @@ fn apply(
             out,
         );
     }
-    for i in 0..n {
-        if sim.inv_mass[i] == 0.0 {
-            out[0][i] = 0.0;
-            out[1][i] = 0.0;
-            out[2][i] = 0.0;
-        }
-    }
 }
 
 fn dot3(a: &[Vec<Real>; 3], b: &[Vec<Real>; 3]) -> f64 {
@@ -189,69 +201,93 @@ fn dot3(a: &[Vec<Real>; 3], b: &[Vec<Real>; 3]) -> f64 {
     s
 }
 
-/// One backward Euler substep of length `h` (capsules already placed at the substep's end).
-pub(crate) fn step(sim: &mut Simulation, h: Real, time: f64) {
-    sim.evaluate_forces(time);
-    let mut ws = std::mem::take(&mut sim.implicit);
-    let n = sim.particle_count();
-    // Spring directions and transverse factors at x₀.
-    {
-        let s = sim.state();
-        let springs = &sim.cloth().springs;
-        let fill = |i: usize, j: usize, rest: Real, out: &mut [Vec<Real>; 4], slot: usize| {
-            let d = [s.x[j] - s.x[i], s.y[j] - s.y[i], s.z[j] - s.z[i]];
-            let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            let inv = 1.0 / l.max(1e-9);
-            out[0][slot] = d[0] * inv;
-            out[1][slot] = d[1] * inv;
-            out[2][slot] = d[2] * inv;
-            out[3][slot] = if l > 1e-9 {
-                (1.0 - rest / l).max(0.0)
-            } else {
-                0.0
-            };
+impl SubstepSolver for Workspace {
+    /// One backward Euler substep of length `h` (capsules already placed at the substep's
+    /// end). Always carries the substep.
+    fn substep<H: SolverHost>(&mut self, host: &mut H, h: Real, time: f64) -> bool {
+        host.evaluate_forces(time);
+        let mut sim = host.view();
+        step(&mut sim, self, h);
+        true
+    }
+}
+
+/// The substep once the forces at its start are known.
+fn step(sim: &mut SolverView<'_>, ws: &mut Workspace, h: Real) {
+    linearize_springs(sim, ws);
+    contact_normals(sim, ws);
+    right_hand_side(sim, ws, h);
+    preconditioner(sim, ws, h);
+    ws.last_iterations = conjugate_gradients(sim, ws, h);
+    advance(sim, ws, h);
+}
+
+/// Spring directions and transverse factors at x₀.
+fn linearize_springs(sim: &SolverView<'_>, ws: &mut Workspace) {
+    let s = sim.state();
+    let springs = &sim.cloth().springs;
+    let fill = |i: usize, j: usize, rest: Real, out: &mut [Vec<Real>; 4], slot: usize| {
+        let d = [s.x[j] - s.x[i], s.y[j] - s.y[i], s.z[j] - s.z[i]];
+        let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let inv = 1.0 / l.max(1e-9);
+        out[0][slot] = d[0] * inv;
+        out[1][slot] = d[1] * inv;
+        out[2][slot] = d[2] * inv;
+        out[3][slot] = if l > 1e-9 {
+            (1.0 - rest / l).max(0.0)
+        } else {
+            0.0
         };
-        for (f, coef) in springs.families.iter().zip(ws.fam.iter_mut()) {
-            for p in 0..f.len() {
-                fill(p, p + f.offset, f.rest[p], coef, p);
-            }
+    };
+    for (f, coef) in springs.families.iter().zip(ws.fam.iter_mut()) {
+        for p in 0..f.len() {
+            fill(p, p + f.offset, f.rest[p], coef, p);
         }
-        let l = &springs.list;
-        for sp in 0..l.i.len() {
-            fill(
-                l.i[sp] as usize,
-                l.j[sp] as usize,
-                l.rest[sp],
-                &mut ws.list,
-                sp,
-            );
+    }
+    let l = &springs.list;
+    for sp in 0..l.i.len() {
+        fill(
+            l.i[sp] as usize,
+            l.j[sp] as usize,
+            l.rest[sp],
+            &mut ws.list,
+            sp,
+        );
+    }
+}
+
+/// Σ n nᵀ of the capsules each particle touches at x₀.
+fn contact_normals(sim: &SolverView<'_>, ws: &mut Workspace) {
+    let n = sim.particle_count();
+    let s = sim.state();
+    ws.contact
+        .iter_mut()
+        .for_each(|c| c.iter_mut().for_each(|v| *v = 0.0));
+    let skin = sim.params().collision.thickness;
+    for (c, frame) in sim.cap_frames.iter().enumerate() {
+        if !sim.active_capsules()[c] {
+            continue;
         }
-        // Contact normals of touching particles.
-        ws.contact
-            .iter_mut()
-            .for_each(|c| c.iter_mut().for_each(|v| *v = 0.0));
-        let skin = sim.params().collision.thickness;
-        for (c, frame) in sim.cap_frames.iter().enumerate() {
-            if !sim.active_capsules()[c] {
-                continue;
-            }
-            for t in 0..n.div_ceil(TILE) {
-                for i in t * TILE..((t + 1) * TILE).min(n) {
-                    let k = point_capsule(frame, [s.x[i], s.y[i], s.z[i]]);
-                    if k.distance - skin < 0.0 {
-                        let nn = k.normal;
-                        ws.contact[0][i] += nn[0] * nn[0];
-                        ws.contact[1][i] += nn[1] * nn[1];
-                        ws.contact[2][i] += nn[2] * nn[2];
-                        ws.contact[3][i] += nn[0] * nn[1];
-                        ws.contact[4][i] += nn[0] * nn[2];
-                        ws.contact[5][i] += nn[1] * nn[2];
-                    }
+        for t in 0..n.div_ceil(TILE) {
+            for i in t * TILE..((t + 1) * TILE).min(n) {
+                let k = point_capsule(frame, [s.x[i], s.y[i], s.z[i]]);
+                if k.distance - skin < 0.0 {
+                    let nn = k.normal;
+                    ws.contact[0][i] += nn[0] * nn[0];
+                    ws.contact[1][i] += nn[1] * nn[1];
+                    ws.contact[2][i] += nn[2] * nn[2];
+                    ws.contact[3][i] += nn[0] * nn[1];
+                    ws.contact[4][i] += nn[0] * nn[2];
+                    ws.contact[5][i] += nn[1] * nn[2];
                 }
             }
         }
     }
-    // b = h (f₀ + h K v₀), and K v₀ = −apply(v₀; a_k = 1).
+}
+
+/// b = h (f₀ + h K v₀), and K v₀ = −apply(v₀; a_k = 1).
+fn right_hand_side(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
+    let n = sim.particle_count();
     let mut kv = std::mem::take(&mut ws.ap);
     {
         let s = sim.state();
@@ -261,10 +297,10 @@ pub(crate) fn step(sim: &mut Simulation, h: Real, time: f64) {
             ws.p[2][i] = s.vz[i];
         }
     }
-    apply(sim, &ws, &ws.p, &mut kv, 0.0, 0.0, 1.0);
+    apply(sim, ws, &ws.p, &mut kv, 0.0, 0.0, 1.0);
     for i in 0..n {
         let free = sim.inv_mass[i] > 0.0;
-        let f = &sim.forces;
+        let f = sim.forces;
         let fv = [f.fx[i], f.fy[i], f.fz[i]];
         for a in 0..3 {
             ws.b[a][i] = if free {
@@ -275,65 +311,66 @@ pub(crate) fn step(sim: &mut Simulation, h: Real, time: f64) {
         }
     }
     ws.ap = kv;
-    // Jacobi preconditioner: diagonal of A.
-    {
-        let springs = &sim.cloth().springs;
-        let k_c = sim.params().collision.stiffness;
-        let zc = sim.params().collision.damping;
-        for i in 0..n {
-            let m = sim.mass[i];
-            let coef = h * 2.0 * zc * (k_c * m).sqrt() + h * h * k_c;
-            ws.diag[0][i] = m + coef * ws.contact[0][i];
-            ws.diag[1][i] = m + coef * ws.contact[1][i];
-            ws.diag[2][i] = m + coef * ws.contact[2][i];
+}
+
+/// Jacobi preconditioner: diagonal of A.
+fn preconditioner(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
+    let n = sim.particle_count();
+    let springs = &sim.cloth().springs;
+    let k_c = sim.params().collision.stiffness;
+    let zc = sim.params().collision.damping;
+    for i in 0..n {
+        let m = sim.mass[i];
+        let coef = h * 2.0 * zc * (k_c * m).sqrt() + h * h * k_c;
+        ws.diag[0][i] = m + coef * ws.contact[0][i];
+        ws.diag[1][i] = m + coef * ws.contact[1][i];
+        ws.diag[2][i] = m + coef * ws.contact[2][i];
+    }
+    let add = |i: usize,
+               j: usize,
+               k: Real,
+               c: Real,
+               nrm: [Real; 3],
+               alpha: Real,
+               diag: &mut [Vec<Real>; 3]| {
+        let beta = h * c + h * h * k;
+        let gamma = h * h * k * alpha;
+        for a in 0..3 {
+            let v = gamma + (beta - gamma) * nrm[a] * nrm[a];
+            diag[a][i] += v;
+            diag[a][j] += v;
         }
-        let add = |i: usize,
-                   j: usize,
-                   k: Real,
-                   c: Real,
-                   nrm: [Real; 3],
-                   alpha: Real,
-                   diag: &mut [Vec<Real>; 3]| {
-            let beta = h * c + h * h * k;
-            let gamma = h * h * k * alpha;
-            for a in 0..3 {
-                let v = gamma + (beta - gamma) * nrm[a] * nrm[a];
-                diag[a][i] += v;
-                diag[a][j] += v;
-            }
-        };
-        for (f, coef) in springs.families.iter().zip(&ws.fam) {
-            for p in 0..f.len() {
-                add(
-                    p,
-                    p + f.offset,
-                    f.k[p],
-                    f.c[p],
-                    [coef[0][p], coef[1][p], coef[2][p]],
-                    coef[3][p],
-                    &mut ws.diag,
-                );
-            }
-        }
-        let l = &springs.list;
-        for sp in 0..l.i.len() {
-            let nrm = [ws.list[0][sp], ws.list[1][sp], ws.list[2][sp]];
+    };
+    for (f, coef) in springs.families.iter().zip(&ws.fam) {
+        for p in 0..f.len() {
             add(
-                l.i[sp] as usize,
-                l.j[sp] as usize,
-                l.k[sp],
-                l.c[sp],
-                nrm,
-                ws.list[3][sp],
+                p,
+                p + f.offset,
+                f.k[p],
+                f.c[p],
+                [coef[0][p], coef[1][p], coef[2][p]],
+                coef[3][p],
                 &mut ws.diag,
             );
         }
     }
-    // CG from Δv = 0.
-    for a in 0..3 {
-        ws.dv[a].iter_mut().for_each(|v| *v = 0.0);
-        ws.r[a].copy_from_slice(&ws.b[a]);
+    let l = &springs.list;
+    for sp in 0..l.i.len() {
+        let nrm = [ws.list[0][sp], ws.list[1][sp], ws.list[2][sp]];
+        add(
+            l.i[sp] as usize,
+            l.j[sp] as usize,
+            l.k[sp],
+            l.c[sp],
+            nrm,
+            ws.list[3][sp],
+            &mut ws.diag,
+        );
     }
+}
+
+/// `z = r / diag` (0 where the diagonal is not positive).
+fn precondition(ws: &mut Workspace, n: usize) {
     for a in 0..3 {
         for i in 0..n {
             ws.z[a][i] = if ws.diag[a][i] > 0.0 {
@@ -342,6 +379,18 @@ pub(crate) fn step(sim: &mut Simulation, h: Real, time: f64) {
                 0.0
             };
         }
+    }
+}
+
+/// Preconditioned CG on `A Δv = b` from Δv = 0; returns the iterations taken.
+fn conjugate_gradients(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) -> usize {
+    let n = sim.particle_count();
+    for a in 0..3 {
+        ws.dv[a].iter_mut().for_each(|v| *v = 0.0);
+        ws.r[a].copy_from_slice(&ws.b[a]);
+    }
+    precondition(ws, n);
+    for a in 0..3 {
         ws.p[a].copy_from_slice(&ws.z[a]);
     }
     let b_norm = dot3(&ws.b, &ws.b).sqrt();
@@ -351,7 +400,7 @@ pub(crate) fn step(sim: &mut Simulation, h: Real, time: f64) {
         let mut ap = std::mem::take(&mut ws.ap);
         for it in 0..CG_MAX_ITERATIONS {
             iterations = it + 1;
-            apply(sim, &ws, &ws.p, &mut ap, 1.0, h, h * h);
+            apply(sim, ws, &ws.p, &mut ap, 1.0, h, h * h);
             let pap = dot3(&ws.p, &ap);
             if pap <= 0.0 || !pap.is_finite() {
                 break;
@@ -366,15 +415,7 @@ pub(crate) fn step(sim: &mut Simulation, h: Real, time: f64) {
             if dot3(&ws.r, &ws.r).sqrt() <= CG_TOLERANCE as f64 * b_norm {
                 break;
             }
-            for a in 0..3 {
-                for i in 0..n {
-                    ws.z[a][i] = if ws.diag[a][i] > 0.0 {
-                        ws.r[a][i] / ws.diag[a][i]
-                    } else {
-                        0.0
-                    };
-                }
-            }
+            precondition(ws, n);
             let rz_new = dot3(&ws.r, &ws.z);
             let beta = (rz_new / rz) as Real;
             rz = rz_new;
@@ -386,7 +427,12 @@ pub(crate) fn step(sim: &mut Simulation, h: Real, time: f64) {
         }
         ws.ap = ap;
     }
-    ws.last_iterations = iterations;
+    iterations
+}
+
+/// `v₁ = v₀ + Δv`, `x₁ = x₀ + h v₁` on the free particles.
+fn advance(sim: &mut SolverView<'_>, ws: &Workspace, h: Real) {
+    let n = sim.particle_count();
     let s = &mut sim.state;
     for i in 0..n {
         if sim.inv_mass[i] == 0.0 {
@@ -399,5 +445,4 @@ pub(crate) fn step(sim: &mut Simulation, h: Real, time: f64) {
         s.y[i] += h * s.vy[i];
         s.z[i] += h * s.vz[i];
     }
-    sim.implicit = ws;
 }

@@ -11,6 +11,9 @@
 //! - [`params`]: all parameters, with units, defaults and validation;
 //! - [`self_contact`]: particle–particle contact between layers and leaves (spatial hash);
 //! - [`stability`]: stability bounds and the automatic substep;
+//! - [`state`]: the particle state and force accumulators;
+//! - `solver`: the interface an implicit integrator implements (`SubstepSolver`) and the view of
+//!   the simulation it gets (`SolverHost`);
 //! - [`world`]: the [`Simulation`] and its integrators; [`implicit`]: backward Euler (Newton +
 //!   CG); [`fast_implicit`]: backward Euler by local/global iterations on a prefactored system.
 //!
@@ -29,8 +32,10 @@ pub mod projection;
 pub mod scene;
 pub mod self_contact;
 mod simd;
+pub(crate) mod solver;
 pub mod springs;
 pub mod stability;
+pub mod state;
 pub mod world;
 
 /// The one scalar type of the engine.

@@ -18,7 +18,9 @@ use crate::sim::garment::{Anchor, Cloth, GarmentError, GarmentSpec};
 use crate::sim::params::{Integrator, ParamError, SimParams};
 use crate::sim::self_contact::{SelfContact, SelfContactLaw};
 use crate::sim::simd::{Isa, Lanes};
-use crate::sim::springs::StateView;
+use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
+pub(crate) use crate::sim::state::Forces;
+pub use crate::sim::state::{State, ABSURD_POSITION};
 use crate::sim::{fast_implicit, implicit, projection, stability, Real};
 use crate::skeleton::Pose;
 
@@ -28,9 +30,6 @@ pub const TILE: usize = forces::TILE;
 /// Fewest particles a force-evaluation thread gets: below this a fork–join (a few µs) costs more
 /// than the thread saves (a 64² evaluation takes ≈50 µs on one core; README § Speed).
 pub const MIN_PARTICLES_PER_THREAD: usize = 4096;
-
-/// Positions beyond this magnitude count as a blow-up, m.
-pub const ABSURD_POSITION: Real = 1.0e4;
 
 /// Errors building or reconfiguring a simulation.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -44,73 +43,6 @@ pub enum SimError {
     /// A pose with non-finite joints.
     #[error("pose has a non-finite joint ({0})")]
     BadPose(&'static str),
-}
-
-/// Structure-of-arrays particle state (each array cache-line aligned for the kernels).
-#[derive(Clone, Debug, Default)]
-pub struct State {
-    /// Positions, m.
-    pub x: Lanes,
-    /// Positions, m.
-    pub y: Lanes,
-    /// Positions, m.
-    pub z: Lanes,
-    /// Velocities, m/s.
-    pub vx: Lanes,
-    /// Velocities, m/s.
-    pub vy: Lanes,
-    /// Velocities, m/s.
-    pub vz: Lanes,
-}
-
-impl State {
-    fn new(n: usize) -> Self {
-        State {
-            x: Lanes::zeros(n),
-            y: Lanes::zeros(n),
-            z: Lanes::zeros(n),
-            vx: Lanes::zeros(n),
-            vy: Lanes::zeros(n),
-            vz: Lanes::zeros(n),
-        }
-    }
-    fn copy_from(&mut self, o: &State) {
-        self.x.copy_from_slice(&o.x);
-        self.y.copy_from_slice(&o.y);
-        self.z.copy_from_slice(&o.z);
-        self.vx.copy_from_slice(&o.vx);
-        self.vy.copy_from_slice(&o.vy);
-        self.vz.copy_from_slice(&o.vz);
-    }
-    /// Borrowed view.
-    pub fn view(&self) -> StateView<'_> {
-        StateView {
-            x: &self.x,
-            y: &self.y,
-            z: &self.z,
-            vx: &self.vx,
-            vy: &self.vy,
-            vz: &self.vz,
-        }
-    }
-    fn is_sane(&self) -> bool {
-        let mut ok = true;
-        for a in [&self.x, &self.y, &self.z] {
-            ok &= a.iter().all(|v| v.abs() < ABSURD_POSITION);
-        }
-        for a in [&self.vx, &self.vy, &self.vz] {
-            ok &= a.iter().all(|v| v.is_finite());
-        }
-        ok
-    }
-}
-
-/// Force accumulators.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct Forces {
-    pub fx: Lanes,
-    pub fy: Lanes,
-    pub fz: Lanes,
 }
 
 /// What one frame did.
@@ -998,14 +930,21 @@ impl Simulation {
             Integrator::ImplicitEuler => {
                 self.place_capsules(t1, h, dtau);
                 self.place_pins(t0, h, dtau);
-                implicit::step(self, h, time0 + h as f64);
+                self.implicit_substep(h, time0 + h as f64);
                 self.place_pins(t1, h, dtau);
             }
             Integrator::FastImplicit => {
                 // Pins and capsules at the end of the substep: the solve is for that time.
                 self.place_capsules(t1, h, dtau);
                 self.place_pins(t1, h, dtau);
-                fast_implicit::step(self, h, time0 + h as f64);
+                let mut fast = std::mem::take(&mut self.fast);
+                let solved = fast.substep(self, h, time0 + h as f64);
+                self.fast = fast;
+                if !solved {
+                    // Backward Euler by Newton–CG, with the contacts in its matrix, carries
+                    // this substep from the untouched start state.
+                    self.implicit_substep(h, time0 + h as f64);
+                }
             }
         }
         if self.params.collision.projection {
@@ -1124,6 +1063,34 @@ impl Simulation {
             return;
         }
         self.snapshot.copy_from(&self.state);
+    }
+
+    /// One backward Euler substep by Newton–CG, its workspace lent to it for the substep.
+    fn implicit_substep(&mut self, h: Real, time: f64) {
+        let mut ws = std::mem::take(&mut self.implicit);
+        ws.substep(self, h, time);
+        self.implicit = ws;
+    }
+}
+
+impl SolverHost for Simulation {
+    fn evaluate_forces(&mut self, time: f64) {
+        Simulation::evaluate_forces(self, time);
+    }
+
+    fn view(&mut self) -> SolverView<'_> {
+        SolverView {
+            params: &self.params,
+            cloth: &self.cloth,
+            mass: &self.mass,
+            inv_mass: &self.inv_mass,
+            state: &mut self.state,
+            forces: &self.forces,
+            cap_frames: &self.cap_frames,
+            cap_vel: &self.cap_vel,
+            active: &self.cap_active,
+            penetration: &mut self.penetration,
+        }
     }
 }
 

@@ -5,35 +5,30 @@ use super::{
     CONTACT_WEIGHT, ITERATIONS, NONE, TOLERANCE, UNSETTLED, V4,
 };
 use crate::sim::contact::point_capsule;
-use crate::sim::world::Simulation;
-use crate::sim::{implicit, Real};
+use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
+use crate::sim::Real;
 
-/// Advance `sim` by `h`: capsules and pins must already be at the end of the substep.
-/// `time` is the end-of-step time (wind).
-pub(crate) fn step(sim: &mut Simulation, h: Real, time: f64) {
-    if h <= 0.0 {
-        return;
-    }
-    let mut fi = std::mem::take(&mut sim.fast);
-    if fi.free.is_empty() {
-        // Everything is pinned: nothing to solve.
-        sim.fast = fi;
-        return;
-    }
-    let solved = fi
-        .ensure_factor(sim.cloth(), &sim.mass, sim.params(), h)
-        .is_ok()
-        && fi.solve(sim, h, time);
-    if solved {
-        fi.stats.solves += 1;
-        sim.fast = fi;
-    } else {
-        // No factor, or the iteration did not settle (a violent impact on a thin capsule can
-        // make the projected iteration cycle): backward Euler by Newton–CG, with the contacts
-        // in its matrix, carries this substep from the untouched start state.
-        fi.stats.fallbacks += 1;
-        sim.fast = fi;
-        implicit::step(sim, h, time);
+impl SubstepSolver for FastImplicit {
+    /// Advance the host by `h`: capsules and pins must already be at the end of the substep.
+    /// `time` is the end-of-step time (wind). False when there is no factor or the iteration
+    /// did not settle (a violent impact on a thin capsule can make the projected iteration
+    /// cycle): the state is untouched and the caller carries the substep by Newton–CG.
+    fn substep<H: SolverHost>(&mut self, host: &mut H, h: Real, time: f64) -> bool {
+        if h <= 0.0 || self.free.is_empty() {
+            // Nothing to advance, or everything is pinned: nothing to solve.
+            return true;
+        }
+        let mut sim = host.view();
+        let solved = self
+            .ensure_factor(sim.cloth(), sim.mass, sim.params(), h)
+            .is_ok()
+            && self.solve(&mut sim, h, time);
+        if solved {
+            self.stats.solves += 1;
+        } else {
+            self.stats.fallbacks += 1;
+        }
+        solved
     }
 }
 
@@ -48,7 +43,7 @@ impl FastImplicit {
     /// descent on one convex energy and cannot cycle. The contact set is chosen from the
     /// inertial prediction and grows within the step when the iterate pushes a candidate in;
     /// the factor follows by rank-one updates.
-    fn solve(&mut self, sim: &mut Simulation, h: Real, time: f64) -> bool {
+    fn solve(&mut self, sim: &mut SolverView<'_>, h: Real, time: f64) -> bool {
         self.predict(sim, h, time);
         self.find_pairs(sim, h);
         if self.choose_contacts(sim, h).is_err() {
@@ -100,7 +95,7 @@ impl FastImplicit {
     /// matrix every step, those of a particle in the matrix last step that are within
     /// [`CONTACT_KEEP`] of it. A particle's weight is shared by its contacts, so it changes
     /// only when the particle enters or leaves contact; the factor follows by rank-one updates.
-    fn choose_contacts(&mut self, sim: &Simulation, h: Real) -> Result<(), SolverError> {
+    fn choose_contacts(&mut self, sim: &SolverView<'_>, h: Real) -> Result<(), SolverError> {
         self.want.iter_mut().for_each(|w| *w = 0.0);
         let mut count = 0;
         for k in 0..self.pairs.len() {
@@ -135,7 +130,7 @@ impl FastImplicit {
     /// Candidates the iterate has pushed deeper than [`CONTACT_JOIN`] behind their plane
     /// join the matrix (the set only grows within a step, so this ends). Returns how many
     /// joined.
-    fn join_contacts(&mut self, sim: &Simulation, h: Real) -> Result<usize, SolverError> {
+    fn join_contacts(&mut self, sim: &SolverView<'_>, h: Real) -> Result<usize, SolverError> {
         let mut joined = 0;
         let mut rebuild = false;
         for k in 0..self.pairs.len() {
@@ -167,7 +162,7 @@ impl FastImplicit {
 
     /// Each loaded contact's normal push over the step, `w·gap/m` (its impulse as a
     /// displacement): the friction budget, with the contact's normal and capsule point.
-    fn contact_budget(&mut self, sim: &Simulation) {
+    fn contact_budget(&mut self, sim: &SolverView<'_>) {
         for k in 0..self.pairs.len() {
             let pr = self.pairs[k];
             let i = pr.i as usize;
@@ -188,7 +183,7 @@ impl FastImplicit {
 
     /// Start-of-step state, inertial prediction `y` (the first iterate) and the constant part
     /// of the right-hand side.
-    fn predict(&mut self, sim: &Simulation, h: Real, time: f64) {
+    fn predict(&mut self, sim: &SolverView<'_>, h: Real, time: f64) {
         let s = sim.state();
         let p = sim.params();
         let cloth = sim.cloth();
@@ -325,7 +320,7 @@ impl FastImplicit {
 
     /// Candidate particle–capsule pairs: particles whose start or predicted place lies in an
     /// active capsule's box grown by how far the cloth can move in the step.
-    fn find_pairs(&mut self, sim: &Simulation, h: Real) {
+    fn find_pairs(&mut self, sim: &SolverView<'_>, h: Real) {
         self.pairs.clear();
         let mut travel: Real = 0.0;
         for i in 0..self.x[0].len() {
@@ -382,7 +377,7 @@ impl FastImplicit {
     /// Put any candidate particle still inside its capsule (plus the skin) on its surface:
     /// the residue the contact weight leaves, and the capsule's curve beyond the plane. The
     /// correction adds to the contact's friction budget.
-    fn project(&mut self, sim: &Simulation) {
+    fn project(&mut self, sim: &SolverView<'_>) {
         let skin = sim.params().collision.thickness;
         for k in 0..self.pairs.len() {
             let pr = self.pairs[k];
@@ -403,7 +398,7 @@ impl FastImplicit {
 
     /// Coulomb friction: slip relative to the moving capsule's surface over the step is
     /// removed up to `μ` times the contact's last normal correction (position-based friction).
-    fn friction(&mut self, sim: &Simulation, h: Real) {
+    fn friction(&mut self, sim: &SolverView<'_>, h: Real) {
         let mu = sim.params().collision.friction;
         for &i in &self.free {
             let i = i as usize;
@@ -433,7 +428,7 @@ impl FastImplicit {
     }
 
     /// Velocities and the state write-back; penetration for the report.
-    fn finish(&mut self, sim: &mut Simulation, h: Real) {
+    fn finish(&mut self, sim: &mut SolverView<'_>, h: Real) {
         let inv_h = 1.0 / h;
         let skin = sim.params().collision.thickness;
         let mut pen: Real = 0.0;

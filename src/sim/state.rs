@@ -1,0 +1,75 @@
+//! The particle state and force accumulators: the data every integrator reads and writes.
+
+use crate::sim::simd::Lanes;
+use crate::sim::springs::StateView;
+use crate::sim::Real;
+
+/// Positions beyond this magnitude count as a blow-up, m.
+pub const ABSURD_POSITION: Real = 1.0e4;
+
+/// Structure-of-arrays particle state (each array cache-line aligned for the kernels).
+#[derive(Clone, Debug, Default)]
+pub struct State {
+    /// Positions, m.
+    pub x: Lanes,
+    /// Positions, m.
+    pub y: Lanes,
+    /// Positions, m.
+    pub z: Lanes,
+    /// Velocities, m/s.
+    pub vx: Lanes,
+    /// Velocities, m/s.
+    pub vy: Lanes,
+    /// Velocities, m/s.
+    pub vz: Lanes,
+}
+
+impl State {
+    pub(crate) fn new(n: usize) -> Self {
+        State {
+            x: Lanes::zeros(n),
+            y: Lanes::zeros(n),
+            z: Lanes::zeros(n),
+            vx: Lanes::zeros(n),
+            vy: Lanes::zeros(n),
+            vz: Lanes::zeros(n),
+        }
+    }
+    pub(crate) fn copy_from(&mut self, o: &State) {
+        self.x.copy_from_slice(&o.x);
+        self.y.copy_from_slice(&o.y);
+        self.z.copy_from_slice(&o.z);
+        self.vx.copy_from_slice(&o.vx);
+        self.vy.copy_from_slice(&o.vy);
+        self.vz.copy_from_slice(&o.vz);
+    }
+    /// Borrowed view.
+    pub fn view(&self) -> StateView<'_> {
+        StateView {
+            x: &self.x,
+            y: &self.y,
+            z: &self.z,
+            vx: &self.vx,
+            vy: &self.vy,
+            vz: &self.vz,
+        }
+    }
+    pub(crate) fn is_sane(&self) -> bool {
+        let mut ok = true;
+        for a in [&self.x, &self.y, &self.z] {
+            ok &= a.iter().all(|v| v.abs() < ABSURD_POSITION);
+        }
+        for a in [&self.vx, &self.vy, &self.vz] {
+            ok &= a.iter().all(|v| v.is_finite());
+        }
+        ok
+    }
+}
+
+/// Force accumulators.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Forces {
+    pub fx: Lanes,
+    pub fy: Lanes,
+    pub fz: Lanes,
+}
