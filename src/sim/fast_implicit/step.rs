@@ -124,7 +124,7 @@ impl FastImplicit {
             }
         }
         self.stats.last_contacts = count;
-        self.sync_weights(sim.cloth(), &sim.mass, sim.params(), h)
+        self.sync_weights(sim.cloth(), sim.mass, sim.params(), h)
     }
 
     /// Candidates the iterate has pushed deeper than [`CONTACT_JOIN`] behind their plane
@@ -153,7 +153,7 @@ impl FastImplicit {
         }
         if rebuild {
             self.cw.copy_from_slice(&self.want);
-            self.refactor(sim.cloth(), &sim.mass, sim.params(), h)?;
+            self.refactor(sim.cloth(), sim.mass, sim.params(), h)?;
         }
         self.stats.last_contacts += joined;
         self.stats.contact_joins += joined as u64;
