@@ -26,6 +26,10 @@ bash launch_scripts/setup_python.sh
 step "Rust build (patched rustdds)"
 bash launch_scripts/build.sh
 
+# Issue 13: no function over about 80 lines in src/, declarative tables excepted.
+step "Function lengths (launch_scripts/fn_lengths.py)"
+"$ROOT/.venv/bin/python" launch_scripts/fn_lengths.py src
+
 step "Rust tests"
 CLOTH_SIM_PYTHON="$ROOT/.venv/bin/python" bash launch_scripts/cargo_patched.sh test --release --locked
 

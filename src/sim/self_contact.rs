@@ -478,66 +478,111 @@ pub fn layer_signed_distances(
     outer: usize,
 ) -> Vec<Option<Real>> {
     let m = cloth.piece_len;
-    let pos = |i: usize| [x[0][i], x[1][i], x[2][i]];
-    let tris: Vec<[usize; 3]> = cloth
-        .triangles
-        .iter()
-        .map(|t| t.map(|v| v as usize))
-        .filter(|t| t[0] / m == inner)
-        .collect();
-    // Pseudonormals: faces, edges (sum of the two faces), vertices (angle-weighted).
-    let mut vn = vec![[0.0 as Real; 3]; cloth.len()];
-    let mut en: std::collections::HashMap<(usize, usize), [Real; 3]> = Default::default();
-    let mut edge_faces: std::collections::HashMap<(usize, usize), u8> = Default::default();
-    let fnorm: Vec<[Real; 3]> = tris
-        .iter()
-        .map(|t| {
-            let n = cross(sub(pos(t[1]), pos(t[0])), sub(pos(t[2]), pos(t[0])));
-            scale(n, 1.0 / norm(n).max(1e-20))
+    let surface = LayerSurface::new(cloth, x, inner);
+    (outer * m..(outer + 1) * m)
+        .map(|p| {
+            if cloth.pinned[p] {
+                None
+            } else {
+                surface.signed_distance([x[0][p], x[1][p], x[2][p]])
+            }
         })
-        .collect();
-    for (t, n) in tris.iter().zip(&fnorm) {
-        for k in 0..3 {
-            let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
-            let (u, v) = (sub(pos(b), pos(a)), sub(pos(c), pos(a)));
-            let cos = dot(u, v) / (norm(u) * norm(v)).max(1e-20);
-            let angle = cos.clamp(-1.0, 1.0).acos();
-            vn[a] = add(vn[a], scale(*n, angle));
-            let e = (a.min(b), a.max(b));
-            let s = en.entry(e).or_insert([0.0; 3]);
-            *s = add(*s, *n);
-            *edge_faces.entry(e).or_insert(0) += 1;
+        .collect()
+}
+
+type EdgeMap<T> = std::collections::HashMap<(usize, usize), T>;
+
+/// One layer's triangles with their pseudonormals (Bærentzen & Aanæs 2005): faces, edges
+/// (sum of the two faces), vertices (angle-weighted), and which of them lie on the open edge.
+struct LayerSurface<'a> {
+    x: [&'a [Real]; 3],
+    tris: Vec<[usize; 3]>,
+    fnorm: Vec<[Real; 3]>,
+    vn: Vec<[Real; 3]>,
+    en: EdgeMap<[Real; 3]>,
+    edge_faces: EdgeMap<u8>,
+    on_edge: Vec<bool>,
+    /// +1 if the triangles face outward, −1 if inward.
+    facing: Real,
+}
+
+impl<'a> LayerSurface<'a> {
+    fn new(cloth: &Cloth, x: [&'a [Real]; 3], inner: usize) -> Self {
+        let m = cloth.piece_len;
+        let pos = |i: usize| [x[0][i], x[1][i], x[2][i]];
+        let tris: Vec<[usize; 3]> = cloth
+            .triangles
+            .iter()
+            .map(|t| t.map(|v| v as usize))
+            .filter(|t| t[0] / m == inner)
+            .collect();
+        let mut vn = vec![[0.0 as Real; 3]; cloth.len()];
+        let mut en: EdgeMap<[Real; 3]> = Default::default();
+        let mut edge_faces: EdgeMap<u8> = Default::default();
+        let fnorm: Vec<[Real; 3]> = tris
+            .iter()
+            .map(|t| {
+                let n = cross(sub(pos(t[1]), pos(t[0])), sub(pos(t[2]), pos(t[0])));
+                scale(n, 1.0 / norm(n).max(1e-20))
+            })
+            .collect();
+        for (t, n) in tris.iter().zip(&fnorm) {
+            for k in 0..3 {
+                let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+                let (u, v) = (sub(pos(b), pos(a)), sub(pos(c), pos(a)));
+                let cos = dot(u, v) / (norm(u) * norm(v)).max(1e-20);
+                let angle = cos.clamp(-1.0, 1.0).acos();
+                vn[a] = add(vn[a], scale(*n, angle));
+                let e = (a.min(b), a.max(b));
+                let s = en.entry(e).or_insert([0.0; 3]);
+                *s = add(*s, *n);
+                *edge_faces.entry(e).or_insert(0) += 1;
+            }
+        }
+        // The open edge: edges of one face and their vertices.
+        let mut on_edge = vec![false; cloth.len()];
+        for (&(a, b), &k) in &edge_faces {
+            if k < 2 {
+                on_edge[a] = true;
+                on_edge[b] = true;
+            }
+        }
+        // Which way the triangles face: outward is away from the anchor's vertical axis where
+        // the garment was placed (its rest shape, in the anchor frame).
+        let outward: Real = tris
+            .iter()
+            .map(|t| {
+                let r = |i: usize| cloth.rest[t[i]];
+                let n = cross(sub(r(1), r(0)), sub(r(2), r(0)));
+                let c = add(add(r(0), r(1)), r(2));
+                n[0] * c[0] + n[1] * c[1]
+            })
+            .sum();
+        let facing = if outward < 0.0 { -1.0 } else { 1.0 };
+        LayerSurface {
+            x,
+            tris,
+            fnorm,
+            vn,
+            en,
+            edge_faces,
+            on_edge,
+            facing,
         }
     }
-    // The open edge: edges of one face and their vertices.
-    let mut on_edge = vec![false; cloth.len()];
-    for (&(a, b), &k) in &edge_faces {
-        if k < 2 {
-            on_edge[a] = true;
-            on_edge[b] = true;
-        }
+
+    fn pos(&self, i: usize) -> [Real; 3] {
+        [self.x[0][i], self.x[1][i], self.x[2][i]]
     }
-    // Which way the triangles face: outward is away from the anchor's vertical axis where the
-    // garment was placed (its rest shape, in the anchor frame).
-    let outward: Real = tris
-        .iter()
-        .map(|t| {
-            let r = |i: usize| cloth.rest[t[i]];
-            let n = cross(sub(r(1), r(0)), sub(r(2), r(0)));
-            let c = add(add(r(0), r(1)), r(2));
-            n[0] * c[0] + n[1] * c[1]
-        })
-        .sum();
-    let facing = if outward < 0.0 { -1.0 } else { 1.0 };
-    let mut out = vec![None; m];
-    for p in outer * m..(outer + 1) * m {
-        if cloth.pinned[p] {
-            continue;
-        }
-        let q = pos(p);
+
+    /// Signed distance of `q` to the surface (negative inside); None where the nearest
+    /// feature is on the open edge (no side there).
+    fn signed_distance(&self, q: [Real; 3]) -> Option<Real> {
+        let tris = &self.tris;
         let mut best = (Real::MAX, Feature::Face(0));
         for (f, t) in tris.iter().enumerate() {
-            let (d2, feat) = closest_on_triangle(q, [pos(t[0]), pos(t[1]), pos(t[2])]);
+            let tri = [self.pos(t[0]), self.pos(t[1]), self.pos(t[2])];
+            let (d2, feat) = closest_on_triangle(q, tri);
             if d2 < best.0 {
                 let feat = match feat {
                     Region::Face => Feature::Face(f),
@@ -551,18 +596,17 @@ pub fn layer_signed_distances(
             }
         }
         let (normal, open) = match best.1 {
-            Feature::Face(f) => (fnorm[f], false),
-            Feature::Edge(a, b) => (en[&(a, b)], edge_faces[&(a, b)] < 2),
-            Feature::Vertex(v) => (vn[v], on_edge[v]),
+            Feature::Face(f) => (self.fnorm[f], false),
+            Feature::Edge(a, b) => (self.en[&(a, b)], self.edge_faces[&(a, b)] < 2),
+            Feature::Vertex(v) => (self.vn[v], self.on_edge[v]),
         };
         if open {
-            continue;
+            return None;
         }
-        let nearest = closest_point(q, &tris, &best.1, pos);
-        let side = facing * dot(sub(q, nearest), normal);
-        out[p - outer * m] = Some(best.0.sqrt() * if side < 0.0 { -1.0 } else { 1.0 });
+        let nearest = closest_point(q, tris, &best.1, |i| self.pos(i));
+        let side = self.facing * dot(sub(q, nearest), normal);
+        Some(best.0.sqrt() * if side < 0.0 { -1.0 } else { 1.0 })
     }
-    out
 }
 
 #[derive(Clone, Copy, Debug)]

@@ -599,6 +599,27 @@ impl Simulation {
         self.caps_placed = None;
         self.penetration.iter_mut().for_each(|p| *p = 0.0);
 
+        let (n, h) = self.substep_count(frame_dt);
+        for i in 0..self.cloth.len() {
+            self.m_over_dt[i] = if h > 0.0 { self.mass[i] / h } else { 0.0 };
+        }
+        for s in 0..n {
+            let (t0, t1) = (s as Real / n as Real, (s + 1) as Real / n as Real);
+            self.substep(h, t0, t1);
+        }
+        self.time += frame_dt;
+        self.pose.clone_from(target);
+        self.pose.time = target.time;
+        self.stats.frames += 1;
+        self.stats.substeps += n as u64;
+        self.keep_or_roll_back();
+        self.report.max_penetration = self.penetration.iter().copied().fold(0.0, Real::max);
+        Ok(self.report)
+    }
+
+    /// The frame's substeps and their length (reported): from the stability bound, or for
+    /// fast_implicit with automatic dt from how fast the limbs move; capped at max_substeps.
+    fn substep_count(&mut self, frame_dt: f64) -> (usize, Real) {
         let dt = self.substep_dt() as f64;
         let mut n = if self.params.integrator == Integrator::FastImplicit && self.params.dt == 0.0 {
             fast_implicit::substeps_for(
@@ -623,18 +644,12 @@ impl Simulation {
         };
         self.report.substeps = n;
         self.report.dt = h;
-        for i in 0..self.cloth.len() {
-            self.m_over_dt[i] = if h > 0.0 { self.mass[i] / h } else { 0.0 };
-        }
-        for s in 0..n {
-            let (t0, t1) = (s as Real / n as Real, (s + 1) as Real / n as Real);
-            self.substep(h, t0, t1);
-        }
-        self.time += frame_dt;
-        self.pose.clone_from(target);
-        self.pose.time = target.time;
-        self.stats.frames += 1;
-        self.stats.substeps += n as u64;
+        (n, h)
+    }
+
+    /// After a frame: a state gone non-finite is rolled back to the last good one (at rest;
+    /// after 3 in a row the cloth is reset onto the body), else it becomes the last good one.
+    fn keep_or_roll_back(&mut self) {
         if !self.state.is_sane() {
             self.state.copy_from(&self.snapshot);
             for v in [&mut self.state.vx, &mut self.state.vy, &mut self.state.vz] {
@@ -652,8 +667,6 @@ impl Simulation {
             // The last good state, for the next rollback.
             self.snapshot.copy_from(&self.state);
         }
-        self.report.max_penetration = self.penetration.iter().copied().fold(0.0, Real::max);
-        Ok(self.report)
     }
 
     /// Scene-level culling: a capsule is left out for the frame when its swept box cannot meet
