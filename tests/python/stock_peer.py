@@ -11,7 +11,8 @@ callers, test_stock_client.py and test_two_hosts.py, start it in a clean environ
   set_parameters_atomically; a describe_parameters reply over 64 KB (every name repeated);
 - ~/reset and ~/pause;
 - cloth/points and cloth/markers with a reliable keep-last-10 subscription (rclpy's default):
-  distinct stamps per second over --seconds.
+  distinct stamps per second over --seconds, and the fraction of the frames the node says it
+  published (/diagnostics `frames_published`) that arrived.
 
 Usage: stock_peer.py --ns /NS [--seconds 5] [--domain N]   (exit 0 even when a check fails: the
 caller judges the JSON; exit 2 only on bad arguments)
@@ -160,11 +161,16 @@ def first_call_trials(peer: Peer, fqn: str, trials: int, out: dict):
 
 
 def rate_checks(peer: Peer, ns: str, seconds: float, out: dict):
+    """Distinct stamps per second of cloth/points and cloth/markers, and the fraction of the frames
+    the node published in the window (its own `frames_published` on /diagnostics, once a second)
+    that arrived: DDS loss, whatever the node's own rate on a loaded machine."""
+    from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import PointCloud2
     from visualization_msgs.msg import MarkerArray
 
     lock = threading.Lock()
     seen = {"points": [], "markers": []}
+    published: list[tuple[float, int]] = []
 
     def recorder(key: str, stamp_offset: int):
         def cb(raw: bytes):
@@ -175,9 +181,16 @@ def rate_checks(peer: Peer, ns: str, seconds: float, out: dict):
                     seen[key].append((now, sec + nsec * 1e-9, len(raw)))
         return cb
 
+    def on_diag(msg):
+        now = time.monotonic()
+        for kv in (kv for s in msg.status for kv in s.values if kv.key == "frames_published"):
+            with lock:
+                published.append((now, int(kv.value)))
+
     base = ns.rstrip("/")
     subs = [peer.node.create_subscription(PointCloud2, f"{base}/cloth/points", recorder("points", 4), 10, raw=True),
-            peer.node.create_subscription(MarkerArray, f"{base}/cloth/markers", recorder("markers", 8), 10, raw=True)]
+            peer.node.create_subscription(MarkerArray, f"{base}/cloth/markers", recorder("markers", 8), 10, raw=True),
+            peer.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)]
     deadline = time.monotonic() + 30.0
     while time.monotonic() < deadline and not (seen["points"] and seen["markers"]):
         time.sleep(0.05)
@@ -190,8 +203,22 @@ def rate_checks(peer: Peer, ns: str, seconds: float, out: dict):
             window = [i for i in items if t0 <= i[0] < t1]
             out[f"{key}_hz"] = round(len({i[1] for i in window}) / (t1 - t0), 2)
             out[f"{key}_bytes"] = max((i[2] for i in window), default=0)
+        delivered_fractions(seen, [d for d in published if t0 <= d[0] < t1], out)
     for s in subs:
         peer.node.destroy_subscription(s)
+
+
+def delivered_fractions(seen: dict, published: list, out: dict):
+    """Between the first and last diagnostics of the window: frames received / frames published.
+    Both ends are reception times of messages on the same path, so the edges cost a frame or two."""
+    if len(published) < 2 or published[-1][1] <= published[0][1]:
+        out["published_frames"] = 0
+        return
+    (a, fa), (b, fb) = published[0], published[-1]
+    out["published_frames"] = fb - fa
+    for key, items in seen.items():
+        got = len({i[1] for i in items if a < i[0] <= b})
+        out[f"{key}_delivered"] = round(got / (fb - fa), 3)
 
 
 def main() -> int:

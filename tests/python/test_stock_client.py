@@ -15,8 +15,10 @@ These fail without our rustdds patches (patches/rustdds/, README "Patched depend
   Fast DDS's nack suppression). Every first call of 37 new clients must answer within 2.5 s, so
   one heartbeat wait fails the test (it can, not must: without 0005 it failed 1 run in 4 here);
 - 0002: the default skirt's markers (147 KB) overflowed the 208 KB receive buffer: 13-24 Hz.
-Bounds are functional and generous (the machine is shared); the rates themselves are measured by
-tests/python/measure_delivery.py (README "Delivered rate to rclpy").
+Bounds are functional and generous (the machine is shared; tests/python/stock_checks.py): the
+subscriber must get at least 0.8 of the frames the node says it published, whatever rate a loaded
+machine lets the node reach. The rates themselves are measured by tests/python/measure_delivery.py
+(README "Delivered rate to rclpy").
 
 Environment: CLOTH_NODE (default target/release/cloth_node); the module leases its own domain (conftest.py).
 DDS stays on loopback.
@@ -24,29 +26,24 @@ DDS stays on loopback.
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
 import sys
-import threading
 from pathlib import Path
 
 import pytest
+from stock_checks import (check_first_calls, check_services, check_skirt_delivery, peer_result,
+                          wait_ready)
 
 REPO = Path(__file__).resolve().parents[2]
 NODE = Path(os.environ.get("CLOTH_NODE", REPO / "target" / "release" / "cloth_node"))
 PEER = REPO / "tests" / "python" / "stock_peer.py"
 NS = "/stock"
-# Every first call of a new client (target 1 s; generous for a shared machine): a request lost to
-# the discovery race waits for Fast DDS's 3 s heartbeat.
-FIRST_CALL_BOUND_S = 2.5
 # New clients timed after the seven services' own first calls (each a new discovery race).
 FIRST_CALL_TRIALS = 30
 # A call once both sides know each other (target 100 ms; generous for a shared machine).
 REPEAT_CALL_BOUND_S = 1.0
-# Half the node's 60 Hz: unpatched, the markers arrived at 13-24 Hz.
-RATE_BOUND_HZ = 30.0
 SERVICES = ["list_parameters", "describe_parameters", "get_parameters", "set_parameters",
             "set_parameters_atomically", "reset", "pause"]
 
@@ -66,25 +63,12 @@ def results():
         pytest.fail(f"{NODE} is not built: run `bash launch_scripts/build.sh`")
     node = subprocess.Popen([str(NODE), "--ros-args", "-r", f"__ns:={NS}"], env=stock_env(),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    ready = threading.Event()
-    log: list[str] = []
-
-    def read():
-        for line in node.stderr:
-            log.append(line.rstrip())
-            if "cloth_node ready" in line:
-                ready.set()
-    threading.Thread(target=read, daemon=True).start()
     try:
-        if not ready.wait(30):
-            pytest.fail("cloth_node not ready after 30 s:\n" + "\n".join(log[-20:]))
+        wait_ready(node, "")
         peer = subprocess.run([sys.executable, str(PEER), "--ns", NS, "--seconds", "5",
                                "--first-call-trials", str(FIRST_CALL_TRIALS)], env=stock_env(),
                               capture_output=True, text=True, timeout=240)
-        lines = [ln for ln in peer.stdout.splitlines() if ln.startswith("{")]
-        if not lines:
-            pytest.fail(f"stock_peer.py printed no result (exit {peer.returncode}):\n{peer.stderr[-3000:]}")
-        yield json.loads(lines[-1])
+        yield peer_result(peer.stdout, peer.stderr, peer.returncode)
     finally:
         node.send_signal(signal.SIGINT)
         try:
@@ -94,16 +78,11 @@ def results():
 
 
 def test_every_service_answers_a_stock_client(results):
-    assert results["errors"] == [], results
-    assert results["parameters"] >= 60, results
-    assert set(results["first_call_s"]) == set(SERVICES), results
+    check_services(results, SERVICES)
 
 
 def test_first_call_after_a_client_appears_does_not_wait_for_a_heartbeat(results):
-    trials = results["first_call_trials_s"] + list(results["first_call_s"].values())
-    assert len(trials) == FIRST_CALL_TRIALS + len(SERVICES), results
-    slow = [t for t in trials if t >= FIRST_CALL_BOUND_S]
-    assert not slow, f"{len(slow)} of {len(trials)} first calls took >= {FIRST_CALL_BOUND_S} s: {sorted(trials)}"
+    check_first_calls(results, FIRST_CALL_TRIALS + len(SERVICES))
 
 
 def test_calls_once_discovered_answer_promptly(results):
@@ -116,6 +95,4 @@ def test_a_reply_over_64_kb_arrives_whole(results):
 
 
 def test_default_skirt_reaches_a_stock_reliable_subscriber(results):
-    assert results["points_bytes"] > 15_000 and results["markers_bytes"] > 100_000, results
-    assert results["points_hz"] >= RATE_BOUND_HZ, results
-    assert results["markers_hz"] >= RATE_BOUND_HZ, results
+    check_skirt_delivery(results)

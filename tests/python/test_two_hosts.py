@@ -17,17 +17,16 @@ module leases its own domain (conftest.py), although its namespaces keep it apar
 from __future__ import annotations
 
 import atexit
-import json
 import os
 import secrets
 import shutil
 import signal
 import subprocess
 import sys
-import threading
 from pathlib import Path
 
 import pytest
+from stock_checks import check_first_calls, check_services, check_skirt_delivery, peer_result, wait_ready
 
 REPO = Path(__file__).resolve().parents[2]
 NODE = Path(os.environ.get("CLOTH_NODE", REPO / "target" / "release" / "cloth_node"))
@@ -35,10 +34,6 @@ PEER = REPO / "tests" / "python" / "stock_peer.py"
 NS = "/twohosts"
 ADDR_A, ADDR_B = "192.0.2.1/24", "192.0.2.2/24"
 MTU = 1500
-# Functional bounds, generous for a shared machine (rates are measured by measure_delivery.py).
-# Every first call of a new client (target 1 s): one wait for Fast DDS's 3 s heartbeat fails.
-FIRST_CALL_BOUND_S = 2.5
-RATE_BOUND_HZ = 30.0
 
 pytestmark = pytest.mark.usefixtures("ros_env")
 
@@ -125,17 +120,7 @@ def across_the_link():
         hosts.make()
         node = hosts.run(hosts.a, [str(NODE), "--ros-args", "-r", f"__ns:={NS}"], namespace_env(),
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        ready = threading.Event()
-        log: list[str] = []
-
-        def read():
-            for line in node.stderr:
-                log.append(line.rstrip())
-                if "cloth_node ready" in line:
-                    ready.set()
-        threading.Thread(target=read, daemon=True).start()
-        if not ready.wait(30):
-            pytest.fail("cloth_node not ready in its namespace after 30 s:\n" + "\n".join(log[-20:]))
+        wait_ready(node, "in its namespace")
         peer = hosts.run(hosts.b, [sys.executable, str(PEER), "--ns", NS, "--seconds", "5"], namespace_env(),
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
@@ -143,11 +128,8 @@ def across_the_link():
         except subprocess.TimeoutExpired:
             peer.kill()
             out, err = peer.communicate()
-        lines = [ln for ln in out.splitlines() if ln.startswith("{")]
-        if not lines:
-            pytest.fail(f"stock_peer.py printed no result (exit {peer.returncode}):\n{err[-3000:]}")
-        result = json.loads(lines[-1])
-        print(f"two hosts ({MTU}-byte MTU): {json.dumps(result)}")
+        result = peer_result(out, err, peer.returncode)
+        print(f"two hosts ({MTU}-byte MTU): {result}")
         yield result
     finally:
         hosts.remove()
@@ -158,13 +140,8 @@ def across_the_link():
 
 
 def test_parameter_and_control_services_answer_across_the_link(across_the_link):
-    r = across_the_link
-    assert r["errors"] == [], r
-    assert r["parameters"] >= 60, r
-    trials = r["first_call_trials_s"] + list(r["first_call_s"].values())
-    assert len(trials) >= 10, r
-    slow = [t for t in trials if t >= FIRST_CALL_BOUND_S]
-    assert not slow, f"{len(slow)} of {len(trials)} first calls took >= {FIRST_CALL_BOUND_S} s: {sorted(trials)}"
+    check_services(across_the_link)
+    check_first_calls(across_the_link, 10)
 
 
 def test_a_reply_over_64_kb_crosses_a_1500_byte_mtu(across_the_link):
@@ -172,7 +149,4 @@ def test_a_reply_over_64_kb_crosses_a_1500_byte_mtu(across_the_link):
 
 
 def test_default_skirt_crosses_the_link_to_a_stock_subscriber(across_the_link):
-    r = across_the_link
-    assert r["points_bytes"] > 15_000 and r["markers_bytes"] > 100_000, r
-    assert r["points_hz"] >= RATE_BOUND_HZ, r
-    assert r["markers_hz"] >= RATE_BOUND_HZ, r
+    check_skirt_delivery(across_the_link)
