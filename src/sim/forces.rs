@@ -1046,12 +1046,12 @@ mod tests {
             r[2][i] = (m * p.gravity[2] - a * d * s.vz[i]) as f64;
         }
         // The f32 sum of opposing spring forces rounds at the largest one's scale.
-        let (scale, slack) = reference_springs(&sim.cloth().springs, &s, &mut r);
+        let scale = reference_springs(&sim.cloth().springs, &s, &mut r);
         let f = &sim.forces;
         for i in 0..n {
             for (a, b) in [(f.fx[i], r[0][i]), (f.fy[i], r[1][i]), (f.fz[i], r[2][i])] {
                 assert!(
-                    (a as f64 - b).abs() <= 1e-5 * scale + slack[i],
+                    (a as f64 - b).abs() <= 1e-5 * scale,
                     "particle {i}: {a} vs {b} (largest spring force {scale})"
                 );
             }
@@ -1101,35 +1101,28 @@ mod tests {
     }
 
     /// Every spring of the garment by its formula, in f64: `(k (L − L0) + c (Δv·d̂)) d̂` on p,
-    /// the opposite on q. Returns the largest single spring force (the scale at which the
-    /// kernel's f32 sum of opposing springs rounds) and, per particle, the slack of the f32
-    /// spring lengths (stiff springs near their rest length turn a few ulp of L into force).
-    fn reference_springs(
-        sp: &Springs,
-        s: &crate::sim::State,
-        f: &mut [Vec<f64>; 3],
-    ) -> (f64, Vec<f64>) {
+    /// the opposite on q, with L rounded as the kernel rounds it. Returns the largest single
+    /// spring force: the scale at which the kernel's f32 sum of opposing springs rounds.
+    fn reference_springs(sp: &Springs, s: &crate::sim::State, f: &mut [Vec<f64>; 3]) -> f64 {
         let mut largest = 0.0f64;
-        let mut slack = vec![0.0f64; s.x.len()];
         // `comp`: the factor on k below the rest length (springs module docs).
         let mut one = |p: usize, q: usize, k: Real, c: Real, rest: Real, comp: Real| {
-            let d = [s.x[q] - s.x[p], s.y[q] - s.y[p], s.z[q] - s.z[p]].map(|a| a as f64);
-            let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let d32 = [s.x[q] - s.x[p], s.y[q] - s.y[p], s.z[q] - s.z[p]];
+            let d = d32.map(|a| a as f64);
+            // The length as the kernel rounds it (f32 differences, sum and sqrt, in this
+            // order): a stiff spring near its rest length turns one ulp of L into a force of
+            // k·ε·L, and picks the law by the sign of L − L0.
+            let l32 = (d32[0] * d32[0] + d32[1] * d32[1] + d32[2] * d32[2]).sqrt();
+            let l = l32 as f64;
             if l < 1e-9 {
                 return;
             }
             let dv = [s.vx[q] - s.vx[p], s.vy[q] - s.vy[p], s.vz[q] - s.vz[p]];
             let vn = (0..3).map(|a| dv[a] as f64 * d[a]).sum::<f64>() / l;
             let stretch = l - rest as f64;
-            let k_tension = k;
             let k = if stretch < 0.0 { k * comp } else { k } as f64;
             let m = (k * stretch + c as f64 * vn) / l;
             largest = largest.max((m * l).abs());
-            // f32 rounds L by a few ulp: a force error of k_tension·δL (also covering the
-            // choice of law when |L − L0| is within that).
-            let e = k_tension as f64 * 8.0 * Real::EPSILON as f64 * l;
-            slack[p] += e;
-            slack[q] += e;
             for a in 0..3 {
                 f[a][p] += m * d[a];
                 f[a][q] -= m * d[a];
@@ -1159,7 +1152,7 @@ mod tests {
                 comp,
             );
         }
-        (largest, slack)
+        largest
     }
 
     /// The sweep against the plain pieces it fuses, written here: external forces, every spring
