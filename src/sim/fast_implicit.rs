@@ -38,6 +38,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use faer::dyn_stack::{GlobalPodBuffer, PodStack, StackReq};
+use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRegularization, SymbolicCholesky,
     SymbolicCholeskyRaw, SymmetricOrdering,
@@ -81,6 +82,16 @@ pub const CONTACT_KEEP: Real = 1e-3;
 /// Rank-one factor updates before a full numeric refactorization (f32 round-off of updates
 /// and downdates accumulates).
 pub const UPDATE_LIMIT: usize = 512;
+/// Free particles from which the numeric refactorization is supernodal (faer's dense blocked
+/// kernels: 1.33e8 flops at 16k particles in ≈ 60-90 ms instead of ≈ 600 ms column by column).
+/// Below it the simplicial factorization is fast enough and allocation-free; the supernodal one
+/// allocates a few packing buffers inside `gemm` per refactorization (see README).
+pub const SUPERNODAL_MIN: usize = 4096;
+/// Time of one flop of a numeric refactorization, in units of one factor entry of a rank-one
+/// update (an f64 loop over scattered rows, ≈ 1.5 ns), measured at 16k particles
+/// (benches/results/README.md): supernodal ≈ 0.7 ns, simplicial ≈ 4.5 ns.
+const SUPERNODAL_FLOP_COST: f64 = 0.5;
+const SIMPLICIAL_FLOP_COST: f64 = 3.0;
 /// Chebyshev spectral-radius estimate ρ (0 = no acceleration).
 pub const CHEBYSHEV_RHO: Real = 0.8;
 /// Plain iterations before Chebyshev starts.
@@ -140,10 +151,25 @@ struct Pair {
     w: Real,
 }
 
+/// The supernodal structure of the factor's ordering, its values, and each simplicial entry's
+/// place in them.
+struct Supernodal {
+    symbolic: SymbolicCholesky<u32>,
+    values: Vec<Real>,
+    gather: Vec<u32>,
+}
+
 /// The sparse factor and its workspace.
 struct Factor {
+    /// Simplicial structure (solves, rank-one updates) and its values.
     symbolic: SymbolicCholesky<u32>,
     l_values: Vec<Real>,
+    /// From [`SUPERNODAL_MIN`] free particles: the numeric refactorization runs on this.
+    supernodal: Option<Supernodal>,
+    /// Per factor column: factor entries a rank-one update from it walks.
+    path_work: Vec<u64>,
+    /// A numeric refactorization's cost in the same units.
+    refactor_work: u64,
     stack: GlobalPodBuffer,
     /// Fill-reducing ordering: position k of the factor is free slot `perm[k]`.
     perm: Vec<u32>,
@@ -515,12 +541,13 @@ impl FastImplicit {
         SymbolicSparseColMatRef::new_checked(nf, nf, &self.col_ptr, None, &self.row_idx)
     }
 
+    /// Symbolic analysis: the AMD ordering, its simplicial structure (what `solve3` and the rank-one updates walk), the supernodal
+    /// structure of the same ordering (what the numeric refactorization runs on: dense blocks,
+    /// several times faster than column by column at 4k+ particles), and the map between them.
     fn analyse(&self) -> Result<Factor, SolverError> {
         let err = |e: &dyn std::fmt::Debug| SolverError::Analysis(format!("{e:?}"));
-        // Simplicial: its column-by-column factor is what `Factor::solve3` substitutes with
-        // the three coordinates interleaved (measured faster than faer's supernodal solve up to
-        // 16k particles, see benches/results/README.md).
-        let params = CholeskySymbolicParams {
+        let nf = self.free.len();
+        let simplicial = CholeskySymbolicParams {
             supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
             ..Default::default()
         };
@@ -528,11 +555,36 @@ impl FastImplicit {
             self.pattern(),
             Side::Lower,
             SymmetricOrdering::Amd,
-            params,
+            simplicial,
         )
         .map_err(|e| err(&e))?;
+        let (fwd, inv) = symbolic
+            .perm()
+            .map(|p| p.arrays())
+            .ok_or_else(|| SolverError::Analysis("no fill-reducing ordering".into()))?;
+        let (perm, inv_perm) = (fwd.to_vec(), inv.to_vec());
+        let supernodal = if nf >= SUPERNODAL_MIN {
+            let sym = factorize_symbolic_cholesky(
+                self.pattern(),
+                Side::Lower,
+                SymmetricOrdering::Custom(PermRef::new_checked(&perm, &inv_perm, nf)),
+                CholeskySymbolicParams {
+                    supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                    ..Default::default()
+                },
+            )
+            .map_err(|e| err(&e))?;
+            Some(Supernodal {
+                gather: gather_map(&symbolic, &sym, nf)?,
+                values: vec![0.0; sym.len_values()],
+                symbolic: sym,
+            })
+        } else {
+            None
+        };
+        let numeric = supernodal.as_ref().map_or(&symbolic, |s| &s.symbolic);
         let req = StackReq::try_any_of([
-            symbolic
+            numeric
                 .factorize_numeric_llt_req::<Real>(Parallelism::None)
                 .map_err(|e| err(&e))?,
             symbolic
@@ -540,50 +592,21 @@ impl FastImplicit {
                 .map_err(|e| err(&e))?,
         ])
         .map_err(|e| err(&e))?;
-        let l_values = vec![0.0; symbolic.len_values()];
-        let nf = self.free.len();
-        let (fwd, _) = symbolic
-            .perm()
-            .map(|p| p.arrays())
-            .ok_or_else(|| SolverError::Analysis("no fill-reducing ordering".into()))?;
-        let perm: Vec<u32> = fwd.to_vec();
-        let mut inv_perm = vec![0u32; nf];
-        for (k, &f) in perm.iter().enumerate() {
-            inv_perm[f as usize] = k as u32;
-        }
-        let mut parent = vec![NONE; nf];
-        let diagonal_first = match symbolic.raw() {
-            SymbolicCholeskyRaw::Simplicial(sym) => {
-                let (cp, ri) = (sym.col_ptrs(), sym.row_indices());
-                for j in 0..nf {
-                    let (s, e) = (cp[j] as usize, cp[j + 1] as usize);
-                    // The etree parent: the first sub-diagonal row of the column.
-                    parent[j] = ri[(s + 1).min(e)..e].iter().copied().min().unwrap_or(NONE);
-                }
-                (0..nf).all(|j| cp[j] < cp[j + 1] && ri[cp[j] as usize] as usize == j)
-            }
-            SymbolicCholeskyRaw::Supernodal(_) => false,
+        let flop_cost = match supernodal {
+            Some(_) => SUPERNODAL_FLOP_COST,
+            None => SIMPLICIAL_FLOP_COST,
         };
-        let rows_in_bounds = match symbolic.raw() {
-            SymbolicCholeskyRaw::Simplicial(sym) => {
-                sym.row_indices().iter().all(|&r| (r as usize) < nf)
-                    && sym.col_ptrs().len() == nf + 1
-                    && sym.col_ptrs()[nf] as usize == symbolic.len_values()
-            }
-            SymbolicCholeskyRaw::Supernodal(_) => false,
-        };
-        if !diagonal_first || !rows_in_bounds {
-            return Err(SolverError::Analysis(
-                "the factor is not simplicial with the diagonal first".into(),
-            ));
-        }
+        let (parent, path_work, refactor_work) = check_simplicial(&symbolic, nf, flop_cost)?;
         Ok(Factor {
+            l_values: vec![0.0; symbolic.len_values()],
             symbolic,
-            l_values,
+            supernodal,
             stack: GlobalPodBuffer::try_new(req).map_err(|e| err(&e))?,
             perm,
             inv_perm,
             parent,
+            path_work,
+            refactor_work,
             work: vec![V4::default(); nf],
             upd: vec![0.0; nf],
         })
@@ -631,16 +654,39 @@ impl FastImplicit {
             &self.a_values,
         );
         let stack = PodStack::new(&mut fac.stack);
-        fac.symbolic
-            .factorize_numeric_llt::<Real>(
-                &mut fac.l_values,
-                a,
-                Side::Lower,
-                LltRegularization::default(),
-                Parallelism::None,
-                stack,
-            )
-            .map_err(|_| SolverError::NotPositiveDefinite)?;
+        let (regular, par) = (LltRegularization::default(), Parallelism::None);
+        let done = match fac.supernodal.as_mut() {
+            Some(sn) => {
+                let ok = sn.symbolic.factorize_numeric_llt::<Real>(
+                    &mut sn.values,
+                    a,
+                    Side::Lower,
+                    regular,
+                    par,
+                    stack,
+                );
+                let ok = ok.is_ok();
+                for (l, &g) in fac.l_values.iter_mut().zip(&sn.gather) {
+                    // SAFETY: `gather_map` built every index inside the supernodal values.
+                    *l = *unsafe { sn.values.get_unchecked(g as usize) };
+                }
+                ok
+            }
+            None => fac
+                .symbolic
+                .factorize_numeric_llt::<Real>(
+                    &mut fac.l_values,
+                    a,
+                    Side::Lower,
+                    regular,
+                    par,
+                    stack,
+                )
+                .is_ok(),
+        };
+        if !done {
+            return Err(SolverError::NotPositiveDefinite);
+        }
         self.factored_h = h;
         self.dirty = false;
         self.updates = 0;
@@ -648,24 +694,11 @@ impl FastImplicit {
         Ok(())
     }
 
-    /// Change the contact weight of free slot `f` in the factor by `dw` (rank-one update or
-    /// downdate); false when the factor must be rebuilt instead.
-    fn update_weight(&mut self, f: usize, dw: Real) -> bool {
-        self.cw[f] += dw;
-        if self.updates >= UPDATE_LIMIT {
-            return false;
-        }
-        let Some(fac) = self.factor.as_mut() else {
-            return false;
-        };
-        self.updates += 1;
-        self.stats.contact_updates += 1;
-        fac.rank1(f, dw)
-    }
-
-    /// Bring the factor's contact weights to `want` (this step's contact set): rank-one
-    /// updates for the slots that changed, or one numeric refactorization when they are many,
-    /// an update failed, or updates have accumulated [`UPDATE_LIMIT`] round-offs.
+    /// Bring the factor's contact weights to `want` (the step's contact set): rank-one updates
+    /// for the slots that changed, or one numeric refactorization instead when the updates'
+    /// summed path work exceeds a refactorization's (both counted from the symbolic structure,
+    /// so the choice is deterministic), an update fails, or [`UPDATE_LIMIT`] updates have
+    /// accumulated their round-off.
     pub(crate) fn sync_weights(
         &mut self,
         cloth: &Cloth,
@@ -673,13 +706,28 @@ impl FastImplicit {
         p: &SimParams,
         h: Real,
     ) -> Result<(), SolverError> {
+        let Some(fac) = self.factor.as_mut() else {
+            return Err(SolverError::Analysis("not built".into()));
+        };
         let nf = self.free.len();
-        let changed = (0..nf).filter(|&f| self.want[f] != self.cw[f]).count();
-        let mut ok = self.updates + changed <= UPDATE_LIMIT && changed * 8 <= nf;
-        if ok {
+        let (mut changed, mut work) = (0usize, 0u64);
+        for f in 0..nf {
+            if self.want[f] != self.cw[f] {
+                changed += 1;
+                work += fac.path_work[fac.inv_perm[f] as usize];
+            }
+        }
+        let mut ok = self.updates + changed <= UPDATE_LIMIT && work <= fac.refactor_work;
+        if ok && changed > 0 {
             for f in 0..nf {
                 let dw = self.want[f] - self.cw[f];
-                if dw != 0.0 && !self.update_weight(f, dw) {
+                if dw == 0.0 {
+                    continue;
+                }
+                self.cw[f] = self.want[f];
+                self.updates += 1;
+                self.stats.contact_updates += 1;
+                if !fac.rank1(f, dw) {
                     ok = false;
                     break;
                 }
@@ -745,6 +793,96 @@ impl FastImplicit {
     }
 }
 
+/// Check the simplicial factor's structure (`solve3` and `rank1` index it unchecked) and derive
+/// the elimination tree, each column's rank-one update work (factor entries on its path to the
+/// root) and a refactorization's work in the same units.
+fn check_simplicial(
+    symbolic: &SymbolicCholesky<u32>,
+    nf: usize,
+    flop_cost: f64,
+) -> Result<(Vec<u32>, Vec<u64>, u64), SolverError> {
+    let bad =
+        || SolverError::Analysis("the factor is not simplicial with the diagonal first".into());
+    let SymbolicCholeskyRaw::Simplicial(sym) = symbolic.raw() else {
+        return Err(bad());
+    };
+    let (cp, ri) = (sym.col_ptrs(), sym.row_indices());
+    let in_bounds = ri.iter().all(|&r| (r as usize) < nf)
+        && cp.len() == nf + 1
+        && cp[nf] as usize == symbolic.len_values();
+    if !in_bounds || !(0..nf).all(|j| cp[j] < cp[j + 1] && ri[cp[j] as usize] as usize == j) {
+        return Err(bad());
+    }
+    let mut parent = vec![NONE; nf];
+    let mut path_work = vec![0u64; nf];
+    let mut flops = 0.0f64;
+    for j in (0..nf).rev() {
+        let (s, e) = (cp[j] as usize, cp[j + 1] as usize);
+        // The etree parent: the first sub-diagonal row of the column (above j, so done).
+        parent[j] = ri[s + 1..e].iter().copied().min().unwrap_or(NONE);
+        let up = if parent[j] == NONE {
+            0
+        } else {
+            path_work[parent[j] as usize]
+        };
+        path_work[j] = (e - s) as u64 + up;
+        flops += ((e - s) * (e - s + 1) / 2) as f64;
+    }
+    let refactor_work = (flops * flop_cost) as u64 + cp[nf] as u64;
+    Ok((parent, path_work, refactor_work))
+}
+
+/// For each simplicial factor entry, its place in the supernodal factor of the same ordering
+/// (whose column pattern holds the simplicial one: supernodes only merge patterns).
+fn gather_map(
+    symbolic: &SymbolicCholesky<u32>,
+    supernodal: &SymbolicCholesky<u32>,
+    nf: usize,
+) -> Result<Vec<u32>, SolverError> {
+    let bad = || SolverError::Analysis("supernodal and simplicial factors disagree".into());
+    let (SymbolicCholeskyRaw::Simplicial(sym), SymbolicCholeskyRaw::Supernodal(sn)) =
+        (symbolic.raw(), supernodal.raw())
+    else {
+        return Err(bad());
+    };
+    if symbolic.perm().map(|p| p.arrays().0) != supernodal.perm().map(|p| p.arrays().0) {
+        return Err(bad());
+    }
+    let (cp, ri) = (sym.col_ptrs(), sym.row_indices());
+    let mut gather = vec![0u32; cp[nf] as usize];
+    let mut local = vec![NONE; nf];
+    let (rp, vp) = (sn.col_ptrs_for_row_indices(), sn.col_ptrs_for_values());
+    for s in 0..sn.n_supernodes() {
+        let (s0, s1) = (
+            sn.supernode_begin()[s] as usize,
+            sn.supernode_end()[s] as usize,
+        );
+        let pattern = &sn.row_indices()[rp[s] as usize..rp[s + 1] as usize];
+        let ncols = s1 - s0;
+        let nrows = ncols + pattern.len();
+        for (k, &r) in pattern.iter().enumerate() {
+            local[r as usize] = (ncols + k) as u32;
+        }
+        for j in s0..s1 {
+            for q in cp[j] as usize..cp[j + 1] as usize {
+                let r = ri[q] as usize;
+                let row = if r < s1 {
+                    r.checked_sub(s0)
+                } else {
+                    Some(local[r] as usize)
+                };
+                let row = row.filter(|&row| row != NONE as usize && row < nrows && r >= j);
+                let row = row.ok_or_else(bad)?;
+                gather[q] = (vp[s] as usize + (j - s0) * nrows + row) as u32;
+            }
+        }
+        for &r in pattern {
+            local[r as usize] = NONE;
+        }
+    }
+    Ok(gather)
+}
+
 /// Substeps the automatic choice takes for a frame: one per [`AUTO_DT`] of frame time, and
 /// more (at most [`MAX_MOTION_SUBSTEPS`]) when an active capsule travels further than
 /// [`MOTION_FRACTION`] of its radius in one substep.
@@ -789,6 +927,126 @@ mod tests {
         d.fold(0.0 as Real, |m, (p, q)| m.max((p - q).abs())) / scale
     }
 
+    /// `A x` for the solver's symmetric matrix (lower CSC, contact weights included), f64.
+    fn apply(fi: &FastImplicit, x: &[[Real; 3]]) -> Vec<[f64; 3]> {
+        let mut y = vec![[0.0f64; 3]; x.len()];
+        for c in 0..fi.free.len() {
+            for q in fi.col_ptr[c] as usize..fi.col_ptr[c + 1] as usize {
+                let (r, v) = (fi.row_idx[q] as usize, fi.a_values[q] as f64);
+                for a in 0..3 {
+                    y[r][a] += v * x[c][a] as f64;
+                    if r != c {
+                        y[c][a] += v * x[r][a] as f64;
+                    }
+                }
+            }
+        }
+        y
+    }
+
+    /// Normwise backward error `‖A x − b‖∞ / (‖A‖∞ ‖x‖∞ + ‖b‖∞)` of a solve: what a
+    /// backward-stable f32 Cholesky keeps near f32 round-off whatever the condition number.
+    fn residual(fi: &FastImplicit, x: &[[Real; 3]], b: &[[Real; 3]]) -> f64 {
+        let ax = apply(fi, x);
+        let ones = vec![[1.0 as Real; 3]; x.len()];
+        let norm_a = {
+            let mut g = FastImplicit::default();
+            g.free = fi.free.clone();
+            g.col_ptr = fi.col_ptr.clone();
+            g.row_idx = fi.row_idx.clone();
+            g.a_values = fi.a_values.iter().map(|v| v.abs()).collect();
+            apply(&g, &ones)
+                .iter()
+                .flatten()
+                .fold(0.0f64, |m, &v| m.max(v))
+        };
+        let inf = |v: &[[Real; 3]]| {
+            v.iter()
+                .flatten()
+                .fold(0.0f64, |m, &q| m.max(q.abs() as f64))
+        };
+        let d = ax.iter().flatten().zip(b.iter().flatten());
+        let r = d.fold(0.0f64, |m, (p, &q)| m.max((p - q as f64).abs()));
+        r / (norm_a * inf(x) + inf(b))
+    }
+
+    #[test]
+    fn the_factor_solves_the_system_matrix() {
+        for skirt in [
+            SkirtSpec::default(),
+            SkirtSpec {
+                columns: 128,
+                rows: 64,
+                ..SkirtSpec::default()
+            },
+        ] {
+            let p = SimParams {
+                integrator: Integrator::FastImplicit,
+                ..Default::default()
+            };
+            let spec = GarmentSpec::Skirt(skirt);
+            let pose = crate::skeleton::demo::HulaDancer::default().pose_at(0.0);
+            let mut sim = Simulation::new(&spec, BodyModel::default_adult(), p, &pose).unwrap();
+            let mut fi = std::mem::take(&mut sim.fast);
+            fi.ensure_factor(sim.cloth(), &sim.mass, &p, AUTO_DT)
+                .unwrap();
+            let nf = fi.free.len();
+            let sn = fi.factor.as_ref().unwrap().supernodal.is_some();
+            assert_eq!(
+                sn,
+                nf >= SUPERNODAL_MIN,
+                "both refactorizations are checked"
+            );
+            let b: Vec<[Real; 3]> = (0..nf)
+                .map(|f| [(f as Real).sin(), (0.3 * f as Real).cos(), 1.0])
+                .collect();
+            let x = solve(&mut fi, &b);
+            let r = residual(&fi, &x, &b);
+            assert!(r < 1e-5, "{nf} free particles: residual {r}");
+            // Contacts in the matrix by a refactorization (the supernodal path) solve A + W.
+            for f in (0..nf).step_by(7) {
+                fi.want[f] = CONTACT_WEIGHT * fi.base_diag[f];
+            }
+            fi.cw.copy_from_slice(&fi.want);
+            fi.refactor(sim.cloth(), &sim.mass, &p, AUTO_DT).unwrap();
+            let x = solve(&mut fi, &b);
+            let r = residual(&fi, &x, &b);
+            assert!(r < 1e-5, "{nf} free particles with contacts: residual {r}");
+            // One contact more: cheaper as a rank-one update than a refactorization.
+            let (f0, u0) = (fi.stats.factorizations, fi.stats.contact_updates);
+            fi.want[1] = CONTACT_WEIGHT * fi.base_diag[1];
+            fi.sync_weights(sim.cloth(), &sim.mass, &p, AUTO_DT)
+                .unwrap();
+            assert_eq!(
+                (fi.stats.factorizations, fi.stats.contact_updates),
+                (f0, u0 + 1)
+            );
+            // Every particle in contact: one refactorization instead of nf updates.
+            for f in 0..nf {
+                fi.want[f] = 0.5 * CONTACT_WEIGHT * fi.base_diag[f];
+            }
+            fi.sync_weights(sim.cloth(), &sim.mass, &p, AUTO_DT)
+                .unwrap();
+            assert_eq!(
+                (fi.stats.factorizations, fi.stats.contact_updates),
+                (f0 + 1, u0 + 1)
+            );
+            for (q, &d) in fi.diag_pos.iter().enumerate() {
+                let want = fi.base_diag[q] + fi.want[q];
+                assert_eq!(
+                    fi.a_values[d as usize], want,
+                    "the matrix holds the weights"
+                );
+            }
+            let x = solve(&mut fi, &b);
+            let r = residual(&fi, &x, &b);
+            assert!(
+                r < 1e-5,
+                "{nf} free particles, all in contact: residual {r}"
+            );
+        }
+    }
+
     #[test]
     fn rank_one_updates_match_a_fresh_factorization() {
         let p = SimParams {
@@ -813,7 +1071,8 @@ mod tests {
         let slots: Vec<usize> = (0..nf).step_by(10).collect();
         for &f in &slots {
             let w = CONTACT_WEIGHT * fi.base_diag[f];
-            assert!(fi.update_weight(f, w));
+            fi.cw[f] += w;
+            assert!(fi.factor.as_mut().unwrap().rank1(f, w));
         }
         let updated = solve(&mut fi, &b);
         fi.want.copy_from_slice(&fi.cw);
@@ -831,10 +1090,10 @@ mod tests {
         // Downdates back to no contact: the plain solution again.
         for &f in &slots {
             let w = fi.cw[f];
-            assert!(fi.update_weight(f, -w));
+            fi.cw[f] = 0.0;
+            assert!(fi.factor.as_mut().unwrap().rank1(f, -w));
         }
         let back = solve(&mut fi, &b);
         assert!(worst(&back, &plain) < 1e-4, "{}", worst(&back, &plain));
-        assert!(fi.updates <= UPDATE_LIMIT);
     }
 }

@@ -132,7 +132,6 @@ impl FastImplicit {
     /// joined.
     fn join_contacts(&mut self, sim: &SolverView<'_>, h: Real) -> Result<usize, SolverError> {
         let mut joined = 0;
-        let mut rebuild = false;
         for k in 0..self.pairs.len() {
             let pr = self.pairs[k];
             if pr.w > 0.0 {
@@ -145,15 +144,11 @@ impl FastImplicit {
                 let w = self.contact_weight(f);
                 self.pairs[k].w = w;
                 self.want[f] += w;
-                if !rebuild && !self.update_weight(f, w) {
-                    rebuild = true;
-                }
                 joined += 1;
             }
         }
-        if rebuild {
-            self.cw.copy_from_slice(&self.want);
-            self.refactor(sim.cloth(), sim.mass, sim.params(), h)?;
+        if joined > 0 {
+            self.sync_weights(sim.cloth(), sim.mass, sim.params(), h)?;
         }
         self.stats.last_contacts += joined;
         self.stats.contact_joins += joined as u64;
