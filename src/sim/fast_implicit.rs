@@ -950,11 +950,13 @@ mod tests {
         let ax = apply(fi, x);
         let ones = vec![[1.0 as Real; 3]; x.len()];
         let norm_a = {
-            let mut g = FastImplicit::default();
-            g.free = fi.free.clone();
-            g.col_ptr = fi.col_ptr.clone();
-            g.row_idx = fi.row_idx.clone();
-            g.a_values = fi.a_values.iter().map(|v| v.abs()).collect();
+            let g = FastImplicit {
+                free: fi.free.clone(),
+                col_ptr: fi.col_ptr.clone(),
+                row_idx: fi.row_idx.clone(),
+                a_values: fi.a_values.iter().map(|v| v.abs()).collect(),
+                ..Default::default()
+            };
             apply(&g, &ones)
                 .iter()
                 .flatten()
