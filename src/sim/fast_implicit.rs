@@ -88,8 +88,8 @@ pub const UPDATE_LIMIT: usize = 512;
 /// allocates a few packing buffers inside `gemm` per refactorization (see README).
 pub const SUPERNODAL_MIN: usize = 4096;
 /// Time of one flop of a numeric refactorization, in units of one factor entry of a rank-one
-/// update (an f64 loop over scattered rows, ≈ 1.5 ns), measured at 16k particles
-/// (benches/results/README.md): supernodal ≈ 0.7 ns, simplicial ≈ 4.5 ns.
+/// update (an f64 loop over scattered rows, ≈ 1.5 ns), measured by perf at 16k particles
+/// (README, "fast_implicit against FB Euler"): supernodal ≈ 0.7 ns, simplicial ≈ 4.5 ns.
 const SUPERNODAL_FLOP_COST: f64 = 0.5;
 const SIMPLICIAL_FLOP_COST: f64 = 3.0;
 /// Chebyshev spectral-radius estimate ρ (0 = no acceleration).
