@@ -349,10 +349,11 @@ pub(crate) fn spring_forces(
 }
 
 crate::sim::simd::simd_dispatch! {
-    /// FB Euler (symplectic Euler) over all particles: `v += f·(1/m)·h`, then `x += v·h`.
+    /// FB Euler (symplectic Euler) over the particles of `s`: `v += f·(1/m)·h`, then
+    /// `x += v·h` (`f` and `inv_mass` of the same particles).
     pub(crate) fn fb_euler(
-        s: &mut crate::sim::State,
-        f: &crate::sim::state::Forces,
+        s: crate::sim::springs::StateViewMut<'_>,
+        f: [&[Real]; 3],
         inv_mass: &[Real],
         h: Real,
     ) -> () => fb_euler_with
@@ -360,23 +361,23 @@ crate::sim::simd::simd_dispatch! {
 
 #[inline(always)]
 fn fb_euler_with<V: Vector>(
-    s: &mut crate::sim::State,
-    f: &crate::sim::state::Forces,
+    s: crate::sim::springs::StateViewMut<'_>,
+    f: [&[Real]; 3],
     im: &[Real],
     h: Real,
 ) {
-    let n = s.x.len();
+    let n = s.len();
     // Bounds of the unchecked loads and stores below.
     assert!(
-        [&s.y, &s.z, &s.vx, &s.vy, &s.vz, &f.fx, &f.fy, &f.fz]
+        [&*s.y, &*s.z, &*s.vx, &*s.vy, &*s.vz, f[0], f[1], f[2]]
             .iter()
             .all(|a| a.len() == n)
             && im.len() == n
     );
     let axes = [
-        (s.x.as_mut_ptr(), s.vx.as_mut_ptr(), f.fx.as_ptr()),
-        (s.y.as_mut_ptr(), s.vy.as_mut_ptr(), f.fy.as_ptr()),
-        (s.z.as_mut_ptr(), s.vz.as_mut_ptr(), f.fz.as_ptr()),
+        (s.x.as_mut_ptr(), s.vx.as_mut_ptr(), f[0].as_ptr()),
+        (s.y.as_mut_ptr(), s.vy.as_mut_ptr(), f[1].as_ptr()),
+        (s.z.as_mut_ptr(), s.vz.as_mut_ptr(), f[2].as_ptr()),
     ];
     let step = |i: usize, hv: V| unsafe {
         let m = V::load(im.as_ptr().add(i));
@@ -1060,26 +1061,22 @@ mod tests {
 
     #[test]
     fn any_block_split_gives_the_same_bits() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(3)
-            .build()
-            .unwrap();
         let run = |threads: usize| {
-            pool.install(|| {
-                let mut sim = skirt(SimParams {
-                    threads,
-                    ..Default::default()
-                });
-                // 960 particles: 1, 2 or 3 blocks of whole tiles, each with a halo.
-                sim.set_min_block(32);
-                assert_eq!(sim.force_threads(), threads);
-                dance(&mut sim, 20);
-                bits(&sim)
-            })
+            let mut sim = skirt(SimParams {
+                threads,
+                ..Default::default()
+            });
+            // 960 particles: 1, 2 or 3 blocks of whole tiles, each with a halo, each block
+            // on its own thread (`sim::team`).
+            sim.set_min_block(32);
+            assert_eq!(sim.force_threads(), threads);
+            dance(&mut sim, 20);
+            bits(&sim)
         };
         let one = run(1);
         assert!(one == run(2), "two blocks differ from one");
         assert!(one == run(3), "three blocks differ from one");
+        assert!(run(3) == run(3), "three blocks differ run to run");
     }
 
     #[test]

@@ -12,6 +12,7 @@
 //! - [`self_contact`]: particle–particle contact between layers and leaves (spatial hash);
 //! - [`stability`]: stability bounds and the automatic substep;
 //! - [`state`]: the particle state and force accumulators;
+//! - `team`: the force evaluation's persistent worker threads (one round per parallel phase);
 //! - `solver`: the interface an implicit integrator implements (`SubstepSolver`) and the view of
 //!   the simulation it gets (`SolverHost`);
 //! - [`world`]: the [`Simulation`] and its integrators; [`implicit`]: backward Euler (Newton +
@@ -36,6 +37,7 @@ pub(crate) mod solver;
 pub mod springs;
 pub mod stability;
 pub mod state;
+mod team;
 pub mod world;
 
 /// The one scalar type of the engine.

@@ -272,6 +272,35 @@ pub struct StateView<'a> {
     pub vz: &'a [Real],
 }
 
+/// Positions and velocities of particles, as mutable slices of one length (the mutable twin
+/// of [`StateView`]).
+pub struct StateViewMut<'a> {
+    /// Positions, m.
+    pub x: &'a mut [Real],
+    /// Positions, m.
+    pub y: &'a mut [Real],
+    /// Positions, m.
+    pub z: &'a mut [Real],
+    /// Velocities, m/s.
+    pub vx: &'a mut [Real],
+    /// Velocities, m/s.
+    pub vy: &'a mut [Real],
+    /// Velocities, m/s.
+    pub vz: &'a mut [Real],
+}
+
+impl StateViewMut<'_> {
+    /// Particles.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// True when there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+}
+
 /// A list spring's compression factor (1 before [`Springs::set_stiffness`] has set them).
 fn list_compression(l: &SpringList, s: usize) -> Real {
     l.compression.get(s).copied().unwrap_or(1.0)

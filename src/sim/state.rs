@@ -1,7 +1,7 @@
 //! The particle state and force accumulators: the data every integrator reads and writes.
 
 use crate::sim::simd::Lanes;
-use crate::sim::springs::StateView;
+use crate::sim::springs::{StateView, StateViewMut};
 use crate::sim::Real;
 
 /// Positions beyond this magnitude count as a blow-up, m.
@@ -52,6 +52,17 @@ impl State {
             vx: &self.vx,
             vy: &self.vy,
             vz: &self.vz,
+        }
+    }
+    /// Mutable view.
+    pub fn view_mut(&mut self) -> StateViewMut<'_> {
+        StateViewMut {
+            x: &mut self.x,
+            y: &mut self.y,
+            z: &mut self.z,
+            vx: &mut self.vx,
+            vy: &mut self.vy,
+            vz: &mut self.vz,
         }
     }
     pub(crate) fn is_sane(&self) -> bool {

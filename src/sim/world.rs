@@ -21,6 +21,7 @@ use crate::sim::simd::{Isa, Lanes};
 use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
 pub(crate) use crate::sim::state::Forces;
 pub use crate::sim::state::{State, ABSURD_POSITION};
+use crate::sim::team::{Chunks, Team};
 use crate::sim::{fast_implicit, implicit, projection, stability, Real};
 use crate::skeleton::Pose;
 
@@ -132,6 +133,10 @@ pub struct Simulation {
     block_len: usize,
     /// Spring scratch of each block.
     block_scratch: Vec<Lanes>,
+    /// Pair counts of each block's last sweep.
+    block_counts: Vec<forces::Counts>,
+    /// Threads for the blocks (one per block; `sim::team`).
+    team: Team,
     /// Fewest particles per block ([`MIN_PARTICLES_PER_THREAD`]; smaller in tests).
     min_block: usize,
     pub(crate) isa: Isa,
@@ -256,6 +261,8 @@ impl Simulation {
             sweep: forces::SweepSprings::default(),
             block_len: n.max(1),
             block_scratch: Vec::new(),
+            block_counts: Vec::new(),
+            team: Team::default(),
             min_block: MIN_PARTICLES_PER_THREAD,
             isa: Isa::detect(),
             implicit: implicit::Workspace::new(n),
@@ -780,8 +787,8 @@ impl Simulation {
 
     /// All forces at the current state and body placement, into `self.forces`.
     ///
-    /// One sweep per block of whole tiles ([`forces`]); with several blocks they run on rayon,
-    /// each writing only its own particles. The tube's seam springs run in the sweep as short
+    /// One sweep per block of whole tiles ([`forces`]); with several blocks they run on the
+    /// team (`sim::team`), each writing only its own particles. The tube's seam springs run in the sweep as short
     /// families of large offset ([`forces::SweepSprings`]).
     pub(crate) fn evaluate_forces(&mut self, time: f64) {
         let p = &self.params;
@@ -817,7 +824,8 @@ impl Simulation {
         };
         let (isa, bl) = (self.isa, self.block_len);
         let f = &mut self.forces;
-        let counts = if self.block_scratch.len() == 1 {
+        let blocks = self.block_scratch.len();
+        let counts = if blocks == 1 {
             forces::sweep(
                 isa,
                 &job,
@@ -831,25 +839,33 @@ impl Simulation {
                 },
             )
         } else {
-            use rayon::prelude::*;
-            f.fx.par_chunks_mut(bl)
-                .zip(f.fy.par_chunks_mut(bl))
-                .zip(f.fz.par_chunks_mut(bl))
-                .zip(self.penetration.par_chunks_mut(bl))
-                .zip(self.block_scratch.par_iter_mut())
-                .enumerate()
-                .map(|(b, ((((fx, fy), fz), pen), scratch))| {
-                    let mut out = forces::Block {
+            let (fx, fy, fz) = (
+                Chunks::new(&mut f.fx, bl),
+                Chunks::new(&mut f.fy, bl),
+                Chunks::new(&mut f.fz, bl),
+            );
+            let pen = Chunks::new(&mut self.penetration, bl);
+            let scratch = Chunks::new(&mut self.block_scratch, 1);
+            let counts = Chunks::new(&mut self.block_counts, 1);
+            self.team.run(blocks, &|b| {
+                // SAFETY: the team runs each block b once per round.
+                let mut out = unsafe {
+                    forces::Block {
                         lo: b * bl,
-                        fx,
-                        fy,
-                        fz,
-                        pen,
-                        scratch,
-                    };
-                    forces::sweep(isa, &job, &mut out)
-                })
-                .reduce(forces::Counts::default, |a, b| forces::Counts {
+                        fx: fx.take(b),
+                        fy: fy.take(b),
+                        fz: fz.take(b),
+                        pen: pen.take(b),
+                        scratch: &mut scratch.take(b)[0],
+                    }
+                };
+                let c = forces::sweep(isa, &job, &mut out);
+                // SAFETY: as above.
+                unsafe { counts.take(b)[0] = c };
+            });
+            self.block_counts
+                .iter()
+                .fold(forces::Counts::default(), |a, b| forces::Counts {
                     tested: a.tested + b.tested,
                     culled: a.culled + b.culled,
                 })
@@ -880,6 +896,40 @@ impl Simulation {
         self.report.self_contacts += count.contacts;
         self.report.self_list_rebuilds += count.rebuilds;
         self.report.self_pairs_overflow += count.overflow;
+    }
+
+    /// The FB Euler update of every particle from `self.forces`, block by block on the team
+    /// (a second round: a block's sweep reads the state of its neighbour's last particles).
+    fn fb_euler_update(&mut self, h: Real) {
+        let (isa, bl) = (self.isa, self.block_len);
+        let (f, im) = (&self.forces, &self.inv_mass[..]);
+        let blocks = self.block_scratch.len();
+        if blocks == 1 {
+            forces::fb_euler(isa, self.state.view_mut(), [&f.fx, &f.fy, &f.fz], im, h);
+            return;
+        }
+        let s = &mut self.state;
+        let [x, y, z, vx, vy, vz] = [
+            &mut s.x, &mut s.y, &mut s.z, &mut s.vx, &mut s.vy, &mut s.vz,
+        ]
+        .map(|a| Chunks::new(a, bl));
+        let n = im.len();
+        self.team.run(blocks, &|b| {
+            let r = (b * bl).min(n)..((b + 1) * bl).min(n);
+            // SAFETY: the team runs each block b once per round.
+            let view = unsafe {
+                crate::sim::springs::StateViewMut {
+                    x: x.take(b),
+                    y: y.take(b),
+                    z: z.take(b),
+                    vx: vx.take(b),
+                    vy: vy.take(b),
+                    vz: vz.take(b),
+                }
+            };
+            let fr = [&f.fx[r.clone()], &f.fy[r.clone()], &f.fz[r.clone()]];
+            forces::fb_euler(isa, view, fr, &im[r], h);
+        });
     }
 
     /// Threads the force evaluation runs on: `sim.threads` (0 = one per core), but at least
@@ -914,6 +964,10 @@ impl Simulation {
         {
             self.block_len = block_len;
             self.block_scratch = vec![Lanes::zeros(len); blocks];
+            self.block_counts = vec![forces::Counts::default(); blocks];
+        }
+        if self.team.threads() != blocks {
+            self.team = Team::new(blocks);
         }
     }
 
@@ -928,8 +982,7 @@ impl Simulation {
                     self.place_pins(t0, h, dtau);
                 }
                 self.evaluate_forces(time0);
-                let (s, f) = (&mut self.state, &self.forces);
-                forces::fb_euler(self.isa, s, f, &self.inv_mass, h);
+                self.fb_euler_update(h);
                 self.place_pins(t1, h, dtau);
             }
             Integrator::Euler => {
