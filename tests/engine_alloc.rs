@@ -10,16 +10,31 @@ use cloth_sim::sim::{BodyModel, GarmentSpec, Integrator, SimParams, Simulation, 
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Allocations of this thread only (the test harness allocates on its own threads, e.g.
+    /// spawning the next test, while a test counts).
+    static ON_THIS_THREAD: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count() {
+    ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+    let _ = ON_THIS_THREAD.try_with(|c| c.set(c.get() + 1));
+}
+
+fn here() -> usize {
+    ON_THIS_THREAD.with(|c| c.get())
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -131,4 +146,38 @@ fn fast_implicit_refactors_without_allocating() {
         "one refactorization per frame"
     );
     assert_eq!(after - before, 0, "allocated {} times", after - before);
+}
+
+#[test]
+fn rolling_back_and_resetting_onto_the_body_allocates_nothing() {
+    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut sim = Simulation::new(
+        &GarmentSpec::Skirt(SkirtSpec::default()),
+        BodyModel::default_adult(),
+        SimParams::default(),
+        &common::swaying(0.0),
+    )
+    .unwrap();
+    let poses: Vec<_> = (1..=4).map(|f| common::swaying(f as f64 / 60.0)).collect();
+    sim.step_frame(&poses[0], 1.0 / 60.0).unwrap();
+    // One thread: every allocation of a step is on this one.
+    assert_eq!(sim.force_threads(), 1);
+    let mut bad = sim.state().clone();
+    bad.vx.iter_mut().for_each(|v| *v = f32::NAN);
+    let (mut counted, resets0) = (0, sim.stats().resets);
+    // Three non-finite frames in a row: three rollbacks, the third also a reset on the body.
+    for p in &poses[1..] {
+        sim.set_state(&bad);
+        let before = here();
+        let r = sim.step_frame(p, 1.0 / 60.0).unwrap();
+        counted += here() - before;
+        assert!(r.rolled_back);
+    }
+    assert_eq!(sim.stats().non_finite_events, 3);
+    assert_eq!(
+        sim.stats().resets - resets0,
+        1,
+        "the third rollback resets onto the body"
+    );
+    assert_eq!(counted, 0, "allocated {counted} times");
 }

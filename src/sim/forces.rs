@@ -1080,6 +1080,28 @@ mod tests {
     }
 
     #[test]
+    fn the_projections_fresh_filter_changes_no_bit() {
+        let run = |fresh: bool| {
+            let mut p = SimParams::default();
+            p.collision.projection = true;
+            let mut sim = skirt(p);
+            let mut projected = 0;
+            let d = HulaDancer::default();
+            for k in 1..=40 {
+                // What apply_params chose, or the filter off (the sweep then writes the
+                // frame's penetration directly, as with the other integrators).
+                sim.fresh_pen = fresh;
+                let r = sim.step_frame(&d.pose_at(k as f64 / 60.0), 1.0 / 60.0);
+                projected += r.unwrap().projected;
+            }
+            (bits(&sim), sim.penetration().to_vec(), projected)
+        };
+        let (with, without) = (run(true), run(false));
+        assert!(with.2 > 0, "the dance must project particles");
+        assert!(with == without, "the fresh filter changed the result");
+    }
+
+    #[test]
     fn threads_below_the_minimum_block_stay_one() {
         let sim = skirt(SimParams {
             threads: 2,

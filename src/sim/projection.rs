@@ -23,11 +23,13 @@
 //! displacement itself, so a projection injects no energy.
 //!
 //! Candidates: only particles that touched the body earlier in the frame (`penetration > 0`)
-//! are tested. A particle outside the contact skin (`collision.thickness`) at the force
+//! are tested, and with FB Euler only those deep enough at the substep's force evaluation, or
+//! fast enough since, to have got inside the allowance ([`Fresh`]). A particle outside the contact skin (`collision.thickness`) at the force
 //! evaluation would have to move more than the skin in one substep, relative to the body, to
 //! get inside it: at the automatic substep (~0.13 ms) that is over 35 m/s.
 
 use crate::sim::contact::{point_capsule, CapsuleFrame};
+use crate::sim::springs::StateViewMut;
 use crate::sim::Real;
 
 /// The depth a particle may keep after projection: half the contact skin. The penalty force
@@ -62,20 +64,64 @@ pub struct ProjectionBody<'a> {
     pub friction: Real,
 }
 
-/// Mutable particle state for the projection.
-pub struct ProjectedParticles<'a> {
-    /// Positions.
-    pub x: &'a mut [Real],
-    /// Positions.
-    pub y: &'a mut [Real],
-    /// Positions.
-    pub z: &'a mut [Real],
-    /// Velocities.
-    pub vx: &'a mut [Real],
-    /// Velocities.
-    pub vy: &'a mut [Real],
-    /// Velocities.
-    pub vz: &'a mut [Real],
+/// Which particles the projection tests.
+#[derive(Clone, Copy, Debug)]
+pub struct Candidates<'a> {
+    /// Deepest penetration of each particle so far in the frame: only particles that touched
+    /// the body (> 0) are tested.
+    pub penetration: &'a [Real],
+    /// The last force evaluation's contacts, when the positions moved by `v·h` since (FB
+    /// Euler): a particle that did not touch then and is slow enough is left out too.
+    pub fresh: Option<Fresh<'a>>,
+}
+
+/// The last force evaluation's contacts (see [`Candidates::fresh`]).
+///
+/// A particle with penetration `pen` at the evaluation was at least `thickness − pen` from
+/// every capsule (`pen` is the deepest over them; a capsule the sweep culled was farther than
+/// `thickness`). Since, it moved `|v|·h` and the body's surface at most `body_travel` (the
+/// capsules' ends and radii: the distance to a tapered capsule, the hull of two spheres, moves
+/// by no more), so it can be deeper than the allowance only if `pen + |v|·h > reach`, with
+/// `reach = thickness − allowance − body_travel` less [`ROUNDING_MARGIN`]. Every particle left
+/// out would have been tested and not moved: the results are the same.
+#[derive(Clone, Copy, Debug)]
+pub struct Fresh<'a> {
+    /// Deepest penetration of each particle at the evaluation.
+    pub penetration: &'a [Real],
+    /// How deep a particle may have been plus how far it moved and still be outside the
+    /// allowance, m.
+    pub reach: Real,
+    /// Substep, s.
+    pub h: Real,
+}
+
+/// Room left in [`Fresh::reach`] for the rounding of the distances (f32 at body scale: about
+/// 10⁻⁷ m), of the box tests and of `|v|·h`, m.
+pub const ROUNDING_MARGIN: Real = 1e-4;
+
+impl Fresh<'_> {
+    /// The reach of a substep in which the body's surface moved at most `body_travel`.
+    pub fn reach(thickness: Real, body_travel: Real) -> Real {
+        thickness - depth_allowance(thickness) - RESIDUAL - ROUNDING_MARGIN - body_travel
+    }
+}
+
+impl Candidates<'_> {
+    /// True when particle `i` (velocity `v`) could be deeper than the allowance.
+    fn may_be_inside(&self, i: usize, v: [Real; 3]) -> bool {
+        if self.penetration[i] <= 0.0 {
+            return false;
+        }
+        match self.fresh {
+            Some(f) => {
+                // pen + |v|·h > reach, without the square root.
+                let room = f.reach - f.penetration[i];
+                let step2 = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * f.h * f.h;
+                room <= 0.0 || step2 > room * room
+            }
+            None => true,
+        }
+    }
 }
 
 /// What one projection pass did.
@@ -108,17 +154,17 @@ fn deepest(body: &ProjectionBody<'_>, p: [Real; 3], only_inner: bool) -> Option<
     best
 }
 
-/// Moves every candidate particle (`penetration > 0`, free: `inv_mass > 0`) that is deeper
+/// Moves every candidate particle ([`Candidates`], free: `inv_mass > 0`) that is deeper
 /// than the allowance back out (see the module docs).
 pub fn project_out(
     body: &ProjectionBody<'_>,
-    penetration: &[Real],
+    candidates: &Candidates<'_>,
     inv_mass: &[Real],
-    p: &mut ProjectedParticles<'_>,
+    p: StateViewMut<'_>,
 ) -> ProjectionReport {
     let mut report = ProjectionReport::default();
-    for i in 0..penetration.len() {
-        if penetration[i] <= 0.0 || inv_mass[i] <= 0.0 {
+    for i in 0..candidates.penetration.len() {
+        if inv_mass[i] <= 0.0 || !candidates.may_be_inside(i, [p.vx[i], p.vy[i], p.vz[i]]) {
             continue;
         }
         let mut moved = false;
@@ -211,9 +257,12 @@ mod tests {
         let (mut vx, mut vy, mut vz) = ([vel[0]], [vel[1]], [vel[2]]);
         let r = project_out(
             &body,
-            &[0.01],
+            &Candidates {
+                penetration: &[0.01],
+                fresh: None,
+            },
             &[1.0],
-            &mut ProjectedParticles {
+            StateViewMut {
                 x: &mut x,
                 y: &mut y,
                 z: &mut z,
@@ -300,9 +349,12 @@ mod tests {
         let (mut vx, mut vy, mut vz) = ([-0.2], [0.0], [1.0]);
         project_out(
             &body,
-            &[0.01],
+            &Candidates {
+                penetration: &[0.01],
+                fresh: None,
+            },
             &[1.0],
-            &mut ProjectedParticles {
+            StateViewMut {
                 x: &mut x,
                 y: &mut y,
                 z: &mut z,
@@ -315,5 +367,106 @@ mod tests {
             vx[0].abs() < 1e-6 && (vz[0] - 0.9).abs() < 1e-6,
             "{vx:?} {vz:?}"
         );
+    }
+
+    /// Particles around a moving capsule, their penetration at the evaluation (positions
+    /// `x − v·h`, capsule before its move) as the sweep reports it: projecting with the fresh
+    /// filter moves exactly the particles, to exactly the bits, that projecting without it does.
+    #[test]
+    fn the_fresh_filter_leaves_out_only_particles_that_stay_outside() {
+        let thick = 0.004;
+        let (h, travel) = (1.0e-3, 3.0e-4);
+        let before = Capsule {
+            a: [0.0, 0.0, 0.0],
+            b: [0.0, 0.0, 0.5],
+            ra: 0.1,
+            rb: 0.06,
+        };
+        // Moved by `travel` along x (ends and radii within `travel`).
+        let after = Capsule {
+            a: [travel, 0.0, 0.0],
+            b: [travel, 0.0, 0.5],
+            ..before
+        };
+        let (f0, f1) = (before.frame(), after.frame());
+        let n = 4000;
+        let mut seed = 12345u32;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as Real / (1u32 << 24) as Real
+        };
+        let mut st = [(); 6].map(|_| vec![0.0; n]);
+        let (mut pen, mut fresh) = (vec![0.0; n], vec![0.0; n]);
+        for i in 0..n {
+            // Within 1.5 cm of the surface, speeds up to 10 m/s (1 cm per substep).
+            let (ang, z, dr) = (rnd() * 6.283, rnd() * 0.5, rnd() * 0.03 - 0.012);
+            let r = 0.1 - 0.04 * z / 0.5 + dr;
+            let x1 = [travel + r * ang.cos(), r * ang.sin(), z];
+            let v = [rnd() * 20.0 - 10.0, rnd() * 20.0 - 10.0, rnd() * 2.0 - 1.0];
+            let v = if i % 2 == 0 { v.map(|c| c * 0.05) } else { v };
+            let x0 = [0, 1, 2].map(|k| x1[k] - v[k] * h);
+            for k in 0..3 {
+                st[k][i] = x1[k];
+                st[k + 3][i] = v[k];
+            }
+            fresh[i] = (thick - point_capsule(&f0, x0).distance).max(0.0);
+            // Touched earlier in the frame: every particle (the old filter tests them all).
+            pen[i] = fresh[i].max(1e-3);
+        }
+        let frames = [f1];
+        let vel = [([travel / h, 0.0, 0.0], [travel / h, 0.0, 0.0])];
+        let boxes = [after.aabb(thick)];
+        let body = body_of(&frames, &vel, &boxes, &[true], &[false]);
+        let im = vec![1.0; n];
+        let project = |fresh: Option<Fresh<'_>>| {
+            let mut s = st.clone();
+            let [x, y, z, vx, vy, vz] = &mut s;
+            let c = Candidates {
+                penetration: &pen,
+                fresh,
+            };
+            let r = project_out(
+                &body,
+                &c,
+                &im,
+                StateViewMut {
+                    x,
+                    y,
+                    z,
+                    vx,
+                    vy,
+                    vz,
+                },
+            );
+            (r, s)
+        };
+        let (all, all_state) = project(None);
+        let reach = Fresh::reach(thick, travel);
+        assert!(reach > 0.0);
+        let (filtered, filtered_state) = project(Some(Fresh {
+            penetration: &fresh,
+            reach,
+            h,
+        }));
+        assert!(
+            all.moved > 100,
+            "the scene must move particles ({})",
+            all.moved
+        );
+        let skipped = (0..n)
+            .filter(|&i| {
+                let v2: Real = (3..6).map(|k| st[k][i] * st[k][i]).sum();
+                fresh[i] + (v2 * h * h).sqrt() <= reach
+            })
+            .count();
+        assert!(
+            skipped > n / 5,
+            "the filter must leave particles out ({skipped})"
+        );
+        assert_eq!(all, filtered);
+        for k in 0..6 {
+            let same = (0..n).all(|i| all_state[k][i].to_bits() == filtered_state[k][i].to_bits());
+            assert!(same, "array {k} differs with the fresh filter");
+        }
     }
 }

@@ -111,6 +111,13 @@ pub struct Simulation {
     contact_damping: Lanes,
     m_over_dt: Lanes,
     pub(crate) penetration: Lanes,
+    /// Deepest penetration at the last force evaluation, when the projection uses it
+    /// (`fresh_pen`; folded into `penetration` after each substep).
+    substep_pen: Lanes,
+    /// FB Euler with projection: the sweep writes `substep_pen` (`projection::Fresh`).
+    pub(crate) fresh_pen: bool,
+    /// Farthest any active capsule's surface moves in the frame (ends plus radii), m.
+    body_travel: Real,
     pin_idx: Vec<usize>,
     pin_local: Vec<[Real; 3]>,
     pin_from: Vec<[Real; 3]>,
@@ -152,6 +159,24 @@ pub struct Simulation {
     consecutive_bad: u32,
     stats: Stats,
     report: FrameReport,
+}
+
+/// Farthest an active capsule's surface moves from `prev` to `next`: its farthest end plus its
+/// largest radius change (a bound on how far the distance to it changes at any point).
+fn body_travel(prev: &[Capsule], next: &[Capsule], active: &[bool]) -> Real {
+    let d = |a: [Real; 3], b: [Real; 3]| {
+        ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
+    };
+    let mut travel: Real = 0.0;
+    for c in 0..next.len() {
+        if active[c] {
+            let (p, q) = (prev[c], next[c]);
+            let ends = d(p.a, q.a).max(d(p.b, q.b));
+            let radii = (q.ra - p.ra).abs().max((q.rb - p.rb).abs());
+            travel = travel.max(ends + radii);
+        }
+    }
+    travel
 }
 
 fn lerp3(a: [Real; 3], b: [Real; 3], t: Real) -> [Real; 3] {
@@ -245,6 +270,9 @@ impl Simulation {
             contact_damping: Lanes::zeros(n),
             m_over_dt: Lanes::zeros(n),
             penetration: Lanes::zeros(n),
+            substep_pen: Lanes::zeros(n),
+            fresh_pen: false,
+            body_travel: 0.0,
             pin_idx,
             pin_local,
             pin_from: vec![[0.0; 3]; np],
@@ -435,6 +463,8 @@ impl Simulation {
 
     fn apply_params(&mut self) {
         self.caps_placed = None;
+        self.fresh_pen =
+            self.params.collision.projection && self.params.integrator == Integrator::FbEuler;
         self.self_on = self.params.cloth.self_collision.enabled_for(&self.cloth);
         let p = &self.params;
         let total_area = self.cloth.total_area().max(1e-12);
@@ -503,7 +533,13 @@ impl Simulation {
         if !pose_is_finite(pose) {
             return;
         }
-        let frame = self.anchor_frame(pose);
+        self.pose.clone_from(pose);
+        self.reset_on_own_pose();
+    }
+
+    /// `reset_on_body` at `self.pose` (a rollback's reset uses it as it is: no copy).
+    fn reset_on_own_pose(&mut self) {
+        let frame = self.anchor_frame(&self.pose);
         for i in 0..self.cloth.len() {
             let p = frame.apply(self.cloth.rest[i]);
             self.state.x[i] = p[0];
@@ -513,12 +549,11 @@ impl Simulation {
         for v in [&mut self.state.vx, &mut self.state.vy, &mut self.state.vz] {
             v.iter_mut().for_each(|v| *v = 0.0);
         }
-        self.pose = pose.clone();
-        self.time = pose.time;
+        self.time = self.pose.time;
         fill_capsules(
             &self.body,
             &self.obstacles,
-            pose,
+            &self.pose,
             &self.params,
             &self.cap_outer,
             &mut self.caps_next,
@@ -666,8 +701,8 @@ impl Simulation {
             self.report.rolled_back = true;
             self.consecutive_bad += 1;
             if self.consecutive_bad >= 3 {
-                let pose = self.pose.clone();
-                self.reset_on_body(&pose);
+                // `self.pose` is the frame's target, finite (checked on entry).
+                self.reset_on_own_pose();
             }
         } else {
             self.consecutive_bad = 0;
@@ -721,6 +756,7 @@ impl Simulation {
             self.cap_active[c] = on;
             active += on as usize;
         }
+        self.body_travel = body_travel(&self.caps_prev, &self.caps_next, &self.cap_active);
         self.report.capsules_active = active;
     }
 
@@ -824,6 +860,12 @@ impl Simulation {
         };
         let (isa, bl) = (self.isa, self.block_len);
         let f = &mut self.forces;
+        let pen = if self.fresh_pen {
+            self.substep_pen.iter_mut().for_each(|p| *p = 0.0);
+            &mut self.substep_pen
+        } else {
+            &mut self.penetration
+        };
         let blocks = self.block_scratch.len();
         let counts = if blocks == 1 {
             forces::sweep(
@@ -834,7 +876,7 @@ impl Simulation {
                     fx: &mut f.fx,
                     fy: &mut f.fy,
                     fz: &mut f.fz,
-                    pen: &mut self.penetration,
+                    pen,
                     scratch: &mut self.block_scratch[0],
                 },
             )
@@ -844,7 +886,7 @@ impl Simulation {
                 Chunks::new(&mut f.fy, bl),
                 Chunks::new(&mut f.fz, bl),
             );
-            let pen = Chunks::new(&mut self.penetration, bl);
+            let pen = Chunks::new(pen, bl);
             let scratch = Chunks::new(&mut self.block_scratch, 1);
             let counts = Chunks::new(&mut self.block_counts, 1);
             self.team.run(blocks, &|b| {
@@ -1046,29 +1088,33 @@ impl Simulation {
     /// Position-level contact at the end of a substep (`sim::projection`).
     fn project_out_of_body(&mut self, t1: Real, h: Real, dtau: Real) {
         self.place_capsules(t1, h, dtau);
+        let thickness = self.params.collision.thickness;
         let body = projection::ProjectionBody {
             frames: &self.cap_frames,
             velocities: &self.cap_vel,
             boxes: &self.cap_aabb,
             active: &self.cap_active,
             outer: &self.cap_outer,
-            thickness: self.params.collision.thickness,
+            thickness,
             friction: self.params.collision.friction,
         };
-        let s = &mut self.state;
-        let r = projection::project_out(
-            &body,
-            &self.penetration,
-            &self.inv_mass,
-            &mut projection::ProjectedParticles {
-                x: &mut s.x,
-                y: &mut s.y,
-                z: &mut s.z,
-                vx: &mut s.vx,
-                vy: &mut s.vy,
-                vz: &mut s.vz,
-            },
-        );
+        let fresh = if self.fresh_pen {
+            for (p, &q) in self.penetration.iter_mut().zip(self.substep_pen.iter()) {
+                *p = p.max(q);
+            }
+            Some(projection::Fresh {
+                penetration: &self.substep_pen,
+                reach: projection::Fresh::reach(thickness, self.body_travel * dtau),
+                h,
+            })
+        } else {
+            None
+        };
+        let candidates = projection::Candidates {
+            penetration: &self.penetration,
+            fresh,
+        };
+        let r = projection::project_out(&body, &candidates, &self.inv_mass, self.state.view_mut());
         self.report.projected += r.moved;
         self.report.pinched += r.pinched;
     }
