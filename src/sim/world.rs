@@ -21,6 +21,7 @@ use crate::sim::simd::{Isa, Lanes};
 use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
 pub(crate) use crate::sim::state::Forces;
 pub use crate::sim::state::{State, ABSURD_POSITION};
+use crate::sim::team::{Chunks, Team};
 use crate::sim::{fast_implicit, implicit, projection, stability, Real};
 use crate::skeleton::Pose;
 
@@ -110,6 +111,13 @@ pub struct Simulation {
     contact_damping: Lanes,
     m_over_dt: Lanes,
     pub(crate) penetration: Lanes,
+    /// Deepest penetration at the last force evaluation, when the projection uses it
+    /// (`fresh_pen`; folded into `penetration` after each substep).
+    substep_pen: Lanes,
+    /// FB Euler with projection: the sweep writes `substep_pen` (`projection::Fresh`).
+    pub(crate) fresh_pen: bool,
+    /// Farthest any active capsule's surface moves in the frame (ends plus radii), m.
+    body_travel: Real,
     pin_idx: Vec<usize>,
     pin_local: Vec<[Real; 3]>,
     pin_from: Vec<[Real; 3]>,
@@ -132,6 +140,10 @@ pub struct Simulation {
     block_len: usize,
     /// Spring scratch of each block.
     block_scratch: Vec<Lanes>,
+    /// Pair counts of each block's last sweep.
+    block_counts: Vec<forces::Counts>,
+    /// Threads for the blocks (one per block; `sim::team`).
+    team: Team,
     /// Fewest particles per block ([`MIN_PARTICLES_PER_THREAD`]; smaller in tests).
     min_block: usize,
     pub(crate) isa: Isa,
@@ -147,6 +159,24 @@ pub struct Simulation {
     consecutive_bad: u32,
     stats: Stats,
     report: FrameReport,
+}
+
+/// Farthest an active capsule's surface moves from `prev` to `next`: its farthest end plus its
+/// largest radius change (a bound on how far the distance to it changes at any point).
+fn body_travel(prev: &[Capsule], next: &[Capsule], active: &[bool]) -> Real {
+    let d = |a: [Real; 3], b: [Real; 3]| {
+        ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt()
+    };
+    let mut travel: Real = 0.0;
+    for c in 0..next.len() {
+        if active[c] {
+            let (p, q) = (prev[c], next[c]);
+            let ends = d(p.a, q.a).max(d(p.b, q.b));
+            let radii = (q.ra - p.ra).abs().max((q.rb - p.rb).abs());
+            travel = travel.max(ends + radii);
+        }
+    }
+    travel
 }
 
 fn lerp3(a: [Real; 3], b: [Real; 3], t: Real) -> [Real; 3] {
@@ -240,6 +270,9 @@ impl Simulation {
             contact_damping: Lanes::zeros(n),
             m_over_dt: Lanes::zeros(n),
             penetration: Lanes::zeros(n),
+            substep_pen: Lanes::zeros(n),
+            fresh_pen: false,
+            body_travel: 0.0,
             pin_idx,
             pin_local,
             pin_from: vec![[0.0; 3]; np],
@@ -256,6 +289,8 @@ impl Simulation {
             sweep: forces::SweepSprings::default(),
             block_len: n.max(1),
             block_scratch: Vec::new(),
+            block_counts: Vec::new(),
+            team: Team::default(),
             min_block: MIN_PARTICLES_PER_THREAD,
             isa: Isa::detect(),
             implicit: implicit::Workspace::new(n),
@@ -428,6 +463,8 @@ impl Simulation {
 
     fn apply_params(&mut self) {
         self.caps_placed = None;
+        self.fresh_pen =
+            self.params.collision.projection && self.params.integrator == Integrator::FbEuler;
         self.self_on = self.params.cloth.self_collision.enabled_for(&self.cloth);
         let p = &self.params;
         let total_area = self.cloth.total_area().max(1e-12);
@@ -496,7 +533,13 @@ impl Simulation {
         if !pose_is_finite(pose) {
             return;
         }
-        let frame = self.anchor_frame(pose);
+        self.pose.clone_from(pose);
+        self.reset_on_own_pose();
+    }
+
+    /// `reset_on_body` at `self.pose` (a rollback's reset uses it as it is: no copy).
+    fn reset_on_own_pose(&mut self) {
+        let frame = self.anchor_frame(&self.pose);
         for i in 0..self.cloth.len() {
             let p = frame.apply(self.cloth.rest[i]);
             self.state.x[i] = p[0];
@@ -506,12 +549,11 @@ impl Simulation {
         for v in [&mut self.state.vx, &mut self.state.vy, &mut self.state.vz] {
             v.iter_mut().for_each(|v| *v = 0.0);
         }
-        self.pose = pose.clone();
-        self.time = pose.time;
+        self.time = self.pose.time;
         fill_capsules(
             &self.body,
             &self.obstacles,
-            pose,
+            &self.pose,
             &self.params,
             &self.cap_outer,
             &mut self.caps_next,
@@ -659,8 +701,8 @@ impl Simulation {
             self.report.rolled_back = true;
             self.consecutive_bad += 1;
             if self.consecutive_bad >= 3 {
-                let pose = self.pose.clone();
-                self.reset_on_body(&pose);
+                // `self.pose` is the frame's target, finite (checked on entry).
+                self.reset_on_own_pose();
             }
         } else {
             self.consecutive_bad = 0;
@@ -714,6 +756,7 @@ impl Simulation {
             self.cap_active[c] = on;
             active += on as usize;
         }
+        self.body_travel = body_travel(&self.caps_prev, &self.caps_next, &self.cap_active);
         self.report.capsules_active = active;
     }
 
@@ -780,8 +823,8 @@ impl Simulation {
 
     /// All forces at the current state and body placement, into `self.forces`.
     ///
-    /// One sweep per block of whole tiles ([`forces`]); with several blocks they run on rayon,
-    /// each writing only its own particles. The tube's seam springs run in the sweep as short
+    /// One sweep per block of whole tiles ([`forces`]); with several blocks they run on the
+    /// team (`sim::team`), each writing only its own particles. The tube's seam springs run in the sweep as short
     /// families of large offset ([`forces::SweepSprings`]).
     pub(crate) fn evaluate_forces(&mut self, time: f64) {
         let p = &self.params;
@@ -817,7 +860,14 @@ impl Simulation {
         };
         let (isa, bl) = (self.isa, self.block_len);
         let f = &mut self.forces;
-        let counts = if self.block_scratch.len() == 1 {
+        let pen = if self.fresh_pen {
+            self.substep_pen.iter_mut().for_each(|p| *p = 0.0);
+            &mut self.substep_pen
+        } else {
+            &mut self.penetration
+        };
+        let blocks = self.block_scratch.len();
+        let counts = if blocks == 1 {
             forces::sweep(
                 isa,
                 &job,
@@ -826,30 +876,38 @@ impl Simulation {
                     fx: &mut f.fx,
                     fy: &mut f.fy,
                     fz: &mut f.fz,
-                    pen: &mut self.penetration,
+                    pen,
                     scratch: &mut self.block_scratch[0],
                 },
             )
         } else {
-            use rayon::prelude::*;
-            f.fx.par_chunks_mut(bl)
-                .zip(f.fy.par_chunks_mut(bl))
-                .zip(f.fz.par_chunks_mut(bl))
-                .zip(self.penetration.par_chunks_mut(bl))
-                .zip(self.block_scratch.par_iter_mut())
-                .enumerate()
-                .map(|(b, ((((fx, fy), fz), pen), scratch))| {
-                    let mut out = forces::Block {
+            let (fx, fy, fz) = (
+                Chunks::new(&mut f.fx, bl),
+                Chunks::new(&mut f.fy, bl),
+                Chunks::new(&mut f.fz, bl),
+            );
+            let pen = Chunks::new(pen, bl);
+            let scratch = Chunks::new(&mut self.block_scratch, 1);
+            let counts = Chunks::new(&mut self.block_counts, 1);
+            self.team.run(blocks, &|b| {
+                // SAFETY: the team runs each block b once per round.
+                let mut out = unsafe {
+                    forces::Block {
                         lo: b * bl,
-                        fx,
-                        fy,
-                        fz,
-                        pen,
-                        scratch,
-                    };
-                    forces::sweep(isa, &job, &mut out)
-                })
-                .reduce(forces::Counts::default, |a, b| forces::Counts {
+                        fx: fx.take(b),
+                        fy: fy.take(b),
+                        fz: fz.take(b),
+                        pen: pen.take(b),
+                        scratch: &mut scratch.take(b)[0],
+                    }
+                };
+                let c = forces::sweep(isa, &job, &mut out);
+                // SAFETY: as above.
+                unsafe { counts.take(b)[0] = c };
+            });
+            self.block_counts
+                .iter()
+                .fold(forces::Counts::default(), |a, b| forces::Counts {
                     tested: a.tested + b.tested,
                     culled: a.culled + b.culled,
                 })
@@ -880,6 +938,40 @@ impl Simulation {
         self.report.self_contacts += count.contacts;
         self.report.self_list_rebuilds += count.rebuilds;
         self.report.self_pairs_overflow += count.overflow;
+    }
+
+    /// The FB Euler update of every particle from `self.forces`, block by block on the team
+    /// (a second round: a block's sweep reads the state of its neighbour's last particles).
+    fn fb_euler_update(&mut self, h: Real) {
+        let (isa, bl) = (self.isa, self.block_len);
+        let (f, im) = (&self.forces, &self.inv_mass[..]);
+        let blocks = self.block_scratch.len();
+        if blocks == 1 {
+            forces::fb_euler(isa, self.state.view_mut(), [&f.fx, &f.fy, &f.fz], im, h);
+            return;
+        }
+        let s = &mut self.state;
+        let [x, y, z, vx, vy, vz] = [
+            &mut s.x, &mut s.y, &mut s.z, &mut s.vx, &mut s.vy, &mut s.vz,
+        ]
+        .map(|a| Chunks::new(a, bl));
+        let n = im.len();
+        self.team.run(blocks, &|b| {
+            let r = (b * bl).min(n)..((b + 1) * bl).min(n);
+            // SAFETY: the team runs each block b once per round.
+            let view = unsafe {
+                crate::sim::springs::StateViewMut {
+                    x: x.take(b),
+                    y: y.take(b),
+                    z: z.take(b),
+                    vx: vx.take(b),
+                    vy: vy.take(b),
+                    vz: vz.take(b),
+                }
+            };
+            let fr = [&f.fx[r.clone()], &f.fy[r.clone()], &f.fz[r.clone()]];
+            forces::fb_euler(isa, view, fr, &im[r], h);
+        });
     }
 
     /// Threads the force evaluation runs on: `sim.threads` (0 = one per core), but at least
@@ -914,6 +1006,10 @@ impl Simulation {
         {
             self.block_len = block_len;
             self.block_scratch = vec![Lanes::zeros(len); blocks];
+            self.block_counts = vec![forces::Counts::default(); blocks];
+        }
+        if self.team.threads() != blocks {
+            self.team = Team::new(blocks);
         }
     }
 
@@ -928,8 +1024,7 @@ impl Simulation {
                     self.place_pins(t0, h, dtau);
                 }
                 self.evaluate_forces(time0);
-                let (s, f) = (&mut self.state, &self.forces);
-                forces::fb_euler(self.isa, s, f, &self.inv_mass, h);
+                self.fb_euler_update(h);
                 self.place_pins(t1, h, dtau);
             }
             Integrator::Euler => {
@@ -993,29 +1088,33 @@ impl Simulation {
     /// Position-level contact at the end of a substep (`sim::projection`).
     fn project_out_of_body(&mut self, t1: Real, h: Real, dtau: Real) {
         self.place_capsules(t1, h, dtau);
+        let thickness = self.params.collision.thickness;
         let body = projection::ProjectionBody {
             frames: &self.cap_frames,
             velocities: &self.cap_vel,
             boxes: &self.cap_aabb,
             active: &self.cap_active,
             outer: &self.cap_outer,
-            thickness: self.params.collision.thickness,
+            thickness,
             friction: self.params.collision.friction,
         };
-        let s = &mut self.state;
-        let r = projection::project_out(
-            &body,
-            &self.penetration,
-            &self.inv_mass,
-            &mut projection::ProjectedParticles {
-                x: &mut s.x,
-                y: &mut s.y,
-                z: &mut s.z,
-                vx: &mut s.vx,
-                vy: &mut s.vy,
-                vz: &mut s.vz,
-            },
-        );
+        let fresh = if self.fresh_pen {
+            for (p, &q) in self.penetration.iter_mut().zip(self.substep_pen.iter()) {
+                *p = p.max(q);
+            }
+            Some(projection::Fresh {
+                penetration: &self.substep_pen,
+                reach: projection::Fresh::reach(thickness, self.body_travel * dtau),
+                h,
+            })
+        } else {
+            None
+        };
+        let candidates = projection::Candidates {
+            penetration: &self.penetration,
+            fresh,
+        };
+        let r = projection::project_out(&body, &candidates, &self.inv_mass, self.state.view_mut());
         self.report.projected += r.moved;
         self.report.pinched += r.pinched;
     }
