@@ -62,6 +62,8 @@ pub const MAX_MOTION_SUBSTEPS: usize = 4;
 pub const MOTION_FRACTION: Real = 1.0;
 /// Local/global iterations per substep (at most).
 pub const ITERATIONS: usize = 8;
+/// Most iterations of a substep that has not settled to [`UNSETTLED`] after [`ITERATIONS`].
+pub const MAX_ITERATIONS: usize = 12;
 /// Stop iterating when no particle moved more than this in the last iteration, m.
 pub const TOLERANCE: Real = 2e-5;
 /// A substep whose last iteration still moved a particle further than this is not trusted and

@@ -2,7 +2,7 @@
 
 use super::{
     FastImplicit, Pair, SolverError, CHEBYSHEV_DELAY, CHEBYSHEV_RHO, CONTACT_JOIN, CONTACT_KEEP,
-    CONTACT_WEIGHT, ITERATIONS, NONE, TOLERANCE, UNSETTLED, V4,
+    CONTACT_WEIGHT, ITERATIONS, MAX_ITERATIONS, NONE, TOLERANCE, UNSETTLED, V4,
 };
 use crate::sim::contact::point_capsule;
 use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
@@ -54,7 +54,10 @@ impl FastImplicit {
         let mut last = 0.0;
         // Iterations since the matrix last changed (Chebyshev restarts then).
         let mut run = 0;
-        for _ in 0..ITERATIONS {
+        // A step still moving more than [`UNSETTLED`] after [`ITERATIONS`] (typically a contact
+        // joined in the last iterations and restarted the iteration) gets more, up to
+        // [`MAX_ITERATIONS`], before it is handed to the fallback; a settled step is unchanged.
+        for k in 1..=MAX_ITERATIONS {
             self.global_step();
             // Chebyshev: x = ω (x̂ − x_{k−1}) + x_{k−1}.
             omega = match run {
@@ -70,7 +73,7 @@ impl FastImplicit {
                 Ok(_) => run = 0,
                 Err(_) => return false,
             }
-            if last < TOLERANCE && run > 0 {
+            if (last < TOLERANCE && run > 0) || (k >= ITERATIONS && last <= UNSETTLED) {
                 break;
             }
         }
