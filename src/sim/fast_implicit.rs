@@ -11,7 +11,10 @@
 //!
 //! descends the energy monotonically. The matrix does not change between steps: it is factored
 //! once (faer's sparse Cholesky, AMD ordering) per parameter or substep change, and every
-//! iteration is one forward and back substitution with three right-hand sides.
+//! iteration is one forward and back substitution with three right-hand sides. Contacts change
+//! its diagonal (see `step`): the factor follows by rank-one updates, or by a numeric
+//! refactorization when that is cheaper (supernodal from [`SUPERNODAL_MIN`] free particles,
+//! gathered into the simplicial factor the substitutions and updates walk).
 //!
 //! What is inside the solve:
 //! - **pins**: pinned particles are not unknowns; their end-of-step places enter the right-hand
