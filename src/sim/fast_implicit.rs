@@ -11,7 +11,10 @@
 //!
 //! descends the energy monotonically. The matrix does not change between steps: it is factored
 //! once (faer's sparse Cholesky, AMD ordering) per parameter or substep change, and every
-//! iteration is one forward and back substitution with three right-hand sides.
+//! iteration is one forward and back substitution with three right-hand sides. Contacts change
+//! its diagonal (see `step`): the factor follows by rank-one updates, or by a numeric
+//! refactorization when that is cheaper (supernodal from [`SUPERNODAL_MIN`] free particles,
+//! gathered into the simplicial factor the substitutions and updates walk).
 //!
 //! What is inside the solve:
 //! - **pins**: pinned particles are not unknowns; their end-of-step places enter the right-hand
@@ -62,6 +65,8 @@ pub const MAX_MOTION_SUBSTEPS: usize = 4;
 pub const MOTION_FRACTION: Real = 1.0;
 /// Local/global iterations per substep (at most).
 pub const ITERATIONS: usize = 8;
+/// Most iterations of a substep that has not settled to [`UNSETTLED`] after [`ITERATIONS`].
+pub const MAX_ITERATIONS: usize = 12;
 /// Stop iterating when no particle moved more than this in the last iteration, m.
 pub const TOLERANCE: Real = 2e-5;
 /// A substep whose last iteration still moved a particle further than this is not trusted and
