@@ -2,8 +2,8 @@
 //! or a real motion-capture clip.
 //!
 //! ```text
-//! cargo bench --bench costume_study -- (--demo | CLIP.bvh) [--seconds S] [--every N]
-//!     [--scale F] [--ros-args -p name:=value ...]
+//! cargo bench --bench costume_study -- (--demo [--layer-pass] | CLIP.bvh) [--seconds S]
+//!     [--every N] [--scale F] [--ros-args -p name:=value ...]
 //! ```
 //!
 //! Runs the node's garment and parameters (`-p garment.type:=pau -p garment.layers:=3`, ...):
@@ -13,6 +13,8 @@
 //! surface (`sim::self_contact::layer_separation`: triangles and pseudonormals, negative on the
 //! inner side). Prints one JSON object: the smallest separation, the most particles on the wrong
 //! side at once, the samples with any, those particles by row, the deepest body penetration and the CPU time.
+//! `--layer-pass` turns on the experimental point–triangle layer pass
+//! (`sim::self_contact::LayerContact`; demo only, the node's driver keeps it off).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -39,6 +41,8 @@ struct Layers {
     max_penetration: Real,
     self_contacts: u64,
     rebuilds: u64,
+    layer_corrections: u64,
+    layer_crossings: u64,
     frames: u64,
 }
 
@@ -49,6 +53,8 @@ impl Layers {
         self.max_penetration = self.max_penetration.max(r.max_penetration);
         self.self_contacts += r.self_contacts;
         self.rebuilds += r.self_list_rebuilds;
+        self.layer_corrections += r.layer_corrections;
+        self.layer_crossings += r.layer_crossings;
         if !measure {
             return;
         }
@@ -92,10 +98,12 @@ fn main() -> Result<()> {
     let mut opts = BvhOptions::default();
     let mut seconds = f64::INFINITY;
     let mut every = 5usize;
+    let mut layer_pass = false;
     let mut it = own.iter().filter(|a| *a != "--bench");
     while let Some(a) = it.next() {
         match a.as_str() {
             "--demo" => demo = true,
+            "--layer-pass" => layer_pass = true,
             "--scale" => opts.scale = it.next().ok_or(anyhow!("--scale F"))?.parse()?,
             "--seconds" => seconds = it.next().ok_or(anyhow!("--seconds S"))?.parse()?,
             "--every" => {
@@ -121,6 +129,7 @@ fn main() -> Result<()> {
         let dancer = HulaDancer::default();
         let d = &node.driver;
         let mut sim = Simulation::new(&d.garment, d.body.clone(), d.sim, &dancer.pose_at(0.0))?;
+        sim.set_layer_pass(layer_pass);
         particles = sim.particle_count();
         layers.record(&sim, true);
         let n = if seconds.is_finite() {
@@ -173,6 +182,8 @@ fn main() -> Result<()> {
         "max_penetration_m": layers.max_penetration,
         "self_contacts_per_frame": layers.self_contacts as f64 / layers.frames.max(1) as f64,
         "self_list_rebuilds_per_frame": layers.rebuilds as f64 / layers.frames.max(1) as f64,
+        "layer_corrections_per_frame": layers.layer_corrections as f64 / layers.frames.max(1) as f64,
+        "layer_crossings_undone_per_frame": layers.layer_crossings as f64 / layers.frames.max(1) as f64,
         "wall_s_with_measuring": wall,
     });
     println!("{}", serde_json::to_string_pretty(&out)?);

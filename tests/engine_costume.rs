@@ -16,15 +16,32 @@ fn noise(seed: &mut u64) -> Real {
     (*seed >> 40) as Real / (1u64 << 24) as Real - 0.5
 }
 
-#[test]
-fn the_hash_grid_finds_exactly_the_contacts_of_all_pairs() {
-    let cloth = Cloth::build(&GarmentSpec::Pau(PauSpec {
+/// A coarse pāʻū of `layers` layers (24 × 8 per layer) for the hash-grid tests.
+fn small_pau(layers: usize) -> Cloth {
+    Cloth::build(&GarmentSpec::Pau(PauSpec {
         columns: 24,
         rows: 8,
-        layers: 3,
+        layers,
         ..Default::default()
     }))
-    .unwrap();
+    .unwrap()
+}
+
+/// `garment` on the default adult at the demo dance's first pose, with `params`.
+fn on_dancer(garment: &GarmentSpec, params: SimParams) -> Simulation {
+    let dancer = HulaDancer::default();
+    Simulation::new(
+        garment,
+        BodyModel::default_adult(),
+        params,
+        &dancer.pose_at(0.0),
+    )
+    .unwrap()
+}
+
+#[test]
+fn the_hash_grid_finds_exactly_the_contacts_of_all_pairs() {
+    let cloth = small_pau(3);
     let n = cloth.len();
     let law = SelfContactLaw {
         distance: 0.03,
@@ -84,13 +101,7 @@ fn the_hash_grid_finds_exactly_the_contacts_of_all_pairs() {
 
 #[test]
 fn the_pair_list_is_kept_until_a_particle_moves_half_its_skin() {
-    let cloth = Cloth::build(&GarmentSpec::Pau(PauSpec {
-        columns: 24,
-        rows: 8,
-        layers: 2,
-        ..Default::default()
-    }))
-    .unwrap();
+    let cloth = small_pau(2);
     let n = cloth.len();
     let law = SelfContactLaw {
         distance: 0.03,
@@ -306,16 +317,13 @@ fn pau_layers_over_the_dance(
     let mut params = SimParams::default();
     params.cloth.self_collision = self_collision;
     let dancer = HulaDancer::default();
-    let mut sim = Simulation::new(
+    let mut sim = on_dancer(
         &GarmentSpec::Pau(PauSpec {
             layers,
             ..Default::default()
         }),
-        BodyModel::default_adult(),
         params,
-        &dancer.pose_at(0.0),
-    )
-    .unwrap();
+    );
     let measure = |sim: &Simulation| {
         let s = sim.state();
         (1..layers)
@@ -392,15 +400,8 @@ fn the_gathered_pau_hangs_in_folds_instead_of_puffing_out() {
     // (compression as stiff as tension) measured: inner hem 0.35 m, 93 % of the fabric's own
     // radius (pushed out nearly flat), 4.8 cm into the body; buckling springs 0.24 m, 0.7 cm.
     let spec = PauSpec::default();
-    let dancer = HulaDancer::default();
-    let pose = dancer.pose_at(0.0);
-    let mut sim = Simulation::new(
-        &GarmentSpec::Pau(spec.clone()),
-        BodyModel::default_adult(),
-        SimParams::default(),
-        &pose,
-    )
-    .unwrap();
+    let mut sim = on_dancer(&GarmentSpec::Pau(spec.clone()), SimParams::default());
+    let pose = sim.pose().clone();
     let mut deepest: Real = 0.0;
     for _ in 0..120 {
         sim.step_frame(&pose, 1.0 / 60.0).unwrap();
@@ -427,13 +428,7 @@ fn every_garment_dances_on_the_body_without_blowing_up() {
         }),
         GarmentSpec::TiLeaf(TiLeafSpec::default()),
     ] {
-        let mut sim = Simulation::new(
-            &garment,
-            BodyModel::default_adult(),
-            SimParams::default(),
-            &dancer.pose_at(0.0),
-        )
-        .unwrap();
+        let mut sim = on_dancer(&garment, SimParams::default());
         for f in 1..=120 {
             sim.step_frame(&dancer.pose_at(f as f64 / 60.0), 1.0 / 60.0)
                 .unwrap();

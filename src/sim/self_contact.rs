@@ -25,8 +25,15 @@
 //! hangs below about `1.4·d` (the default pāʻū: 48 columns gathered to 2.0–3.4 cm around, rows
 //! 2.9 cm apart, `d` = 2.5 cm). There is no friction between layers.
 
+use parry3d::math::Point;
+use parry3d::query::PointQueryWithLocation;
+use parry3d::shape::{Triangle, TrianglePointLocation};
+
 use crate::sim::garment::Cloth;
 use crate::sim::Real;
+
+mod layer_contact;
+pub use layer_contact::{LayerContact, LayerCount, LayerLaw};
 
 /// `cloth.self_collision`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -317,6 +324,11 @@ impl SelfContact {
         overflow
     }
 
+    /// The listed pairs (every pair closer than the contact distance is among them).
+    pub fn pairs(&self) -> (&[u32], &[u32]) {
+        (&self.pair_i, &self.pair_j)
+    }
+
     /// The same forces by testing every pair (the reference of the hash grid; O(n²)).
     pub fn accumulate_all_pairs(
         &self,
@@ -549,16 +561,7 @@ impl<'a> LayerSurface<'a> {
         }
         // Which way the triangles face: outward is away from the anchor's vertical axis where
         // the garment was placed (its rest shape, in the anchor frame).
-        let outward: Real = tris
-            .iter()
-            .map(|t| {
-                let r = |i: usize| cloth.rest[t[i]];
-                let n = cross(sub(r(1), r(0)), sub(r(2), r(0)));
-                let c = add(add(r(0), r(1)), r(2));
-                n[0] * c[0] + n[1] * c[1]
-            })
-            .sum();
-        let facing = if outward < 0.0 { -1.0 } else { 1.0 };
+        let facing = layer_contact::piece_facing(cloth, inner);
         LayerSurface {
             x,
             tris,
@@ -578,24 +581,32 @@ impl<'a> LayerSurface<'a> {
     /// Signed distance of `q` to the surface (negative inside); None where the nearest
     /// feature is on the open edge (no side there).
     fn signed_distance(&self, q: [Real; 3]) -> Option<Real> {
-        let tris = &self.tris;
-        let mut best = (Real::MAX, Feature::Face(0));
-        for (f, t) in tris.iter().enumerate() {
-            let tri = [self.pos(t[0]), self.pos(t[1]), self.pos(t[2])];
-            let (d2, feat) = closest_on_triangle(q, tri);
-            if d2 < best.0 {
-                let feat = match feat {
-                    Region::Face => Feature::Face(f),
-                    Region::Vertex(k) => Feature::Vertex(t[k]),
-                    Region::Edge(k) => {
-                        let (a, b) = (t[k], t[(k + 1) % 3]);
-                        Feature::Edge(a.min(b), a.max(b))
-                    }
-                };
-                best = (d2, feat);
+        let qp = Point::new(q[0], q[1], q[2]);
+        let pos = |i: usize| {
+            let p = self.pos(i);
+            Point::new(p[0], p[1], p[2])
+        };
+        let mut best: Option<(Real, Feature, [Real; 3])> = None;
+        for (f, t) in self.tris.iter().enumerate() {
+            let tri = Triangle::new(pos(t[0]), pos(t[1]), pos(t[2]));
+            let (proj, loc) = tri.project_local_point_and_get_location(&qp, false);
+            let d2 = (qp - proj.point).norm_squared();
+            if best.as_ref().is_some_and(|b| d2 >= b.0) {
+                continue;
             }
+            // parry's edges: 0 = AB, 1 = BC, 2 = AC.
+            let edge = |a: usize, b: usize| Feature::Edge(t[a].min(t[b]), t[a].max(t[b]));
+            let feat = match loc {
+                TrianglePointLocation::OnVertex(k) => Feature::Vertex(t[k as usize]),
+                TrianglePointLocation::OnEdge(0, _) => edge(0, 1),
+                TrianglePointLocation::OnEdge(1, _) => edge(1, 2),
+                TrianglePointLocation::OnEdge(_, _) => edge(0, 2),
+                _ => Feature::Face(f),
+            };
+            best = Some((d2, feat, proj.point.coords.into()));
         }
-        let (normal, open) = match best.1 {
+        let (d2, feature, nearest) = best?;
+        let (normal, open) = match feature {
             Feature::Face(f) => (self.fnorm[f], false),
             Feature::Edge(a, b) => (self.en[&(a, b)], self.edge_faces[&(a, b)] < 2),
             Feature::Vertex(v) => (self.vn[v], self.on_edge[v]),
@@ -603,9 +614,8 @@ impl<'a> LayerSurface<'a> {
         if open {
             return None;
         }
-        let nearest = closest_point(q, tris, &best.1, |i| self.pos(i));
         let side = self.facing * dot(sub(q, nearest), normal);
-        Some(best.0.sqrt() * if side < 0.0 { -1.0 } else { 1.0 })
+        Some(d2.sqrt() * if side < 0.0 { -1.0 } else { 1.0 })
     }
 }
 
@@ -613,14 +623,6 @@ impl<'a> LayerSurface<'a> {
 enum Feature {
     Face(usize),
     Edge(usize, usize),
-    Vertex(usize),
-}
-
-#[derive(Clone, Copy, Debug)]
-enum Region {
-    Face,
-    /// Edge from corner k to corner k + 1.
-    Edge(usize),
     Vertex(usize),
 }
 
@@ -645,72 +647,6 @@ fn cross(a: [Real; 3], b: [Real; 3]) -> [Real; 3] {
         a[2] * b[0] - a[0] * b[2],
         a[0] * b[1] - a[1] * b[0],
     ]
-}
-
-/// Squared distance from `p` to triangle `t` and the region of its closest point (Ericson,
-/// "Real-Time Collision Detection" §5.1.5). A degenerate triangle reports its corners or edges.
-fn closest_on_triangle(p: [Real; 3], t: [[Real; 3]; 3]) -> (Real, Region) {
-    let (a, b, c) = (t[0], t[1], t[2]);
-    let (ab, ac, ap) = (sub(b, a), sub(c, a), sub(p, a));
-    let d2 = |q: [Real; 3]| dot(sub(p, q), sub(p, q));
-    let (d1, d2_) = (dot(ab, ap), dot(ac, ap));
-    if d1 <= 0.0 && d2_ <= 0.0 {
-        return (d2(a), Region::Vertex(0));
-    }
-    let bp = sub(p, b);
-    let (d3, d4) = (dot(ab, bp), dot(ac, bp));
-    if d3 >= 0.0 && d4 <= d3 {
-        return (d2(b), Region::Vertex(1));
-    }
-    let vc = d1 * d4 - d3 * d2_;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        let v = d1 / (d1 - d3);
-        return (d2(add(a, scale(ab, v))), Region::Edge(0));
-    }
-    let cp = sub(p, c);
-    let (d5, d6) = (dot(ab, cp), dot(ac, cp));
-    if d6 >= 0.0 && d5 <= d6 {
-        return (d2(c), Region::Vertex(2));
-    }
-    let vb = d5 * d2_ - d1 * d6;
-    if vb <= 0.0 && d2_ >= 0.0 && d6 <= 0.0 {
-        let w = d2_ / (d2_ - d6);
-        return (d2(add(a, scale(ac, w))), Region::Edge(2));
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return (d2(add(b, scale(sub(c, b), w))), Region::Edge(1));
-    }
-    let denom = 1.0 / (va + vb + vc);
-    let (v, w) = (vb * denom, vc * denom);
-    (d2(add(a, add(scale(ab, v), scale(ac, w)))), Region::Face)
-}
-
-/// The closest point itself, on the feature found.
-fn closest_point(
-    p: [Real; 3],
-    tris: &[[usize; 3]],
-    feature: &Feature,
-    pos: impl Fn(usize) -> [Real; 3],
-) -> [Real; 3] {
-    match *feature {
-        Feature::Vertex(v) => pos(v),
-        Feature::Edge(a, b) => {
-            let (a, b) = (pos(a), pos(b));
-            let ab = sub(b, a);
-            let t = (dot(sub(p, a), ab) / dot(ab, ab).max(1e-20)).clamp(0.0, 1.0);
-            add(a, scale(ab, t))
-        }
-        Feature::Face(f) => {
-            // Project onto the face's plane (the closest point is inside it).
-            let t = tris[f];
-            let (a, b, c) = (pos(t[0]), pos(t[1]), pos(t[2]));
-            let n = cross(sub(b, a), sub(c, a));
-            let n = scale(n, 1.0 / norm(n).max(1e-20));
-            sub(p, scale(n, dot(sub(p, a), n)))
-        }
-    }
 }
 
 #[cfg(test)]

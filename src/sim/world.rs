@@ -16,7 +16,7 @@ use crate::sim::contact::{Capsule, CapsuleFrame, ContactLaw};
 use crate::sim::forces::{self, CapsuleSet};
 use crate::sim::garment::{Anchor, Cloth, GarmentError, GarmentSpec};
 use crate::sim::params::{Integrator, ParamError, SimParams};
-use crate::sim::self_contact::{SelfContact, SelfContactLaw};
+use crate::sim::self_contact::{LayerContact, LayerLaw, SelfContact, SelfContactLaw};
 use crate::sim::simd::{Isa, Lanes};
 use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
 pub(crate) use crate::sim::state::Forces;
@@ -30,6 +30,10 @@ pub const TILE: usize = forces::TILE;
 /// Fewest particles a force-evaluation thread gets: below this a fork–join (a few µs) costs more
 /// than the thread saves (a 64² evaluation takes ≈50 µs on one core; README § Speed).
 pub const MIN_PARTICLES_PER_THREAD: usize = 4096;
+
+/// Longest time between two layer passes (`self_contact::LayerContact`), s: the penalty
+/// contact keeps the layers apart in between; the pass also runs at every frame's end.
+pub const LAYER_PASS_INTERVAL: Real = 1.0 / 240.0;
 
 /// Errors building or reconfiguring a simulation.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -78,6 +82,10 @@ pub struct FrameReport {
     pub self_list_rebuilds: u64,
     /// Close pairs that did not fit in the self-collision pair list (should stay 0).
     pub self_pairs_overflow: u64,
+    /// Particles the layer pass moved back to their side of a neighbouring layer.
+    pub layer_corrections: u64,
+    /// Of those, particles that had crossed (were on the wrong side).
+    pub layer_crossings: u64,
 }
 
 /// Running totals.
@@ -138,6 +146,10 @@ pub struct Simulation {
     pub(crate) implicit: implicit::Workspace,
     self_contact: SelfContact,
     self_on: bool,
+    layer_contact: LayerContact,
+    /// Time since the last layer pass, s.
+    layer_since: Real,
+    layer_pass: bool,
     pub(crate) fast: fast_implicit::FastImplicit,
     pose: Pose,
     target: Pose,
@@ -261,6 +273,9 @@ impl Simulation {
             implicit: implicit::Workspace::new(n),
             self_contact: SelfContact::new(&cloth),
             self_on: false,
+            layer_contact: LayerContact::new(&cloth),
+            layer_since: 0.0,
+            layer_pass: false,
             fast: fast_implicit::FastImplicit::default(),
             cloth,
             body,
@@ -282,6 +297,14 @@ impl Simulation {
         sim.reset_on_body(pose);
         sim.stats.resets = 0;
         Ok(sim)
+    }
+
+    /// Turn the layer pass (`self_contact::LayerContact`, with self-collision on a layered
+    /// tube) on. Off by default: experimental, it does not yet keep the layers apart on the
+    /// motion-capture clips (see README "Self-collision").
+    #[doc(hidden)]
+    pub fn set_layer_pass(&mut self, on: bool) {
+        self.layer_pass = on;
     }
 
     /// Number of particles.
@@ -972,6 +995,36 @@ impl Simulation {
         if self.params.collision.projection {
             self.project_out_of_body(t1, h, dtau);
         }
+        self.keep_layers_in_order(h, t1);
+    }
+
+    /// The layer pass (`self_contact::LayerContact`) with self-collision on, every
+    /// [`LAYER_PASS_INTERVAL`] and at the end of every frame.
+    fn keep_layers_in_order(&mut self, h: Real, t1: Real) {
+        if !self.self_on || !self.layer_pass || !self.layer_contact.active() {
+            return;
+        }
+        self.layer_since += h;
+        if t1 < 1.0 && self.layer_since < LAYER_PASS_INTERVAL {
+            return;
+        }
+        let law = LayerLaw {
+            thickness: self.params.collision.thickness,
+            friction: self.params.collision.friction,
+            interval: self.layer_since,
+            max_step: 0.5 * self.params.cloth.self_distance,
+        };
+        self.layer_since = 0.0;
+        let s = &mut self.state;
+        let count = self.layer_contact.enforce(
+            &law,
+            &self.self_contact,
+            [&mut s.x, &mut s.y, &mut s.z],
+            [&mut s.vx, &mut s.vy, &mut s.vz],
+            &self.inv_mass,
+        );
+        self.report.layer_corrections += count.corrected;
+        self.report.layer_crossings += count.crossed;
     }
 
     /// Arms resting on the waistband leave room for it (with projection on): the pinned

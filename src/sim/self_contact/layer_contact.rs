@@ -1,0 +1,623 @@
+//! Point–triangle contact between neighbouring layers of a layered garment, whose order
+//! (inner → outer, piece 0 innermost) is known.
+//!
+//! The particle spheres of [`super::SelfContact`] are a penalty: the thighs squeezing a pāʻū
+//! overcome it, and a particle can pass between the other layer's particles. This pass is the
+//! guarantee behind it. Every free particle of layer `k + 1` must lie at least the thickness
+//! `h` outside layer `k`'s surface, and every particle of layer `k` at least `h` inside layer
+//! `k + 1`'s: signed distance to the triangles, sign by the angle-weighted pseudonormal of the
+//! closest feature (Bærentzen & Aanæs 2005), outward judged on the rest shape. A particle
+//! short of that is moved out along the distance's gradient, and the closest point's triangle
+//! the other way, split by inverse mass and barycentric weight (the point–triangle constraint
+//! of position-based dynamics, Müller et al. 2007, solved exactly in one projection), so
+//! momentum is kept. Because the side is known, a particle already on the wrong side is moved
+//! back, not pushed further through.
+//!
+//! Velocities: the relative velocity approaching along the normal is removed (an inelastic
+//! contact; the position correction itself adds no velocity, so undoing a crossing shoots
+//! nothing away), and the tangential slip is cut by Coulomb friction: by at most `μ` times the
+//! normal change of relative velocity, counting the position correction over the pass interval
+//! as a velocity (position-based friction, Macklin et al. 2014).
+//!
+//! Candidates come from the self-contact pair list: the particle's nearest listed vertex of
+//! the neighbouring layer, and the triangles around it. The closest point is parry3d's
+//! point–triangle projection. Serial, in index order, into buffers sized when the garment is
+//! built: deterministic and allocation-free.
+
+use parry3d::math::Point;
+use parry3d::query::PointQueryWithLocation;
+use parry3d::shape::{Triangle, TrianglePointLocation};
+
+use super::{add, cross, dot, norm, scale, sub, SelfContact};
+use crate::sim::garment::Cloth;
+use crate::sim::Real;
+
+const NONE: u32 = u32::MAX;
+
+/// The law of a pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LayerLaw {
+    /// Distance a layer keeps from the next one's surface, m.
+    pub thickness: Real,
+    /// Coulomb friction coefficient between layers.
+    pub friction: Real,
+    /// Time since the last pass, s (the slip friction is measured over).
+    pub interval: Real,
+    /// Deepest crossing undone, m: deeper, the nearest surface may be the wrong sheet of a
+    /// tangle (a fold of one layer through a cell of the other), and the side is not trusted.
+    pub max_step: Real,
+}
+
+/// What a pass did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LayerCount {
+    /// Particles measured against a neighbouring layer's surface.
+    pub tested: u64,
+    /// Particles closer than the thickness (or on the wrong side) that were moved.
+    pub corrected: u64,
+    /// Of those, particles that were on the wrong side.
+    pub crossed: u64,
+}
+
+/// Which side of the other layer a particle belongs on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Side {
+    Outside,
+    Inside,
+}
+
+/// Closest point of a layer's surface to a particle.
+struct Closest {
+    tri: [usize; 3],
+    bary: [Real; 3],
+    /// Unit direction in which the signed distance grows (outward), at the particle.
+    normal: [Real; 3],
+    /// Signed distance, m (negative: inside).
+    signed: Real,
+}
+
+/// Topology and buffers of the layer pass.
+#[derive(Clone, Debug)]
+pub struct LayerContact {
+    piece_len: usize,
+    tris: Vec<[u32; 3]>,
+    /// Triangle across each edge, in parry's numbering (AB, BC, AC); NONE on the open edge.
+    across: Vec<[u32; 3]>,
+    ring_start: Vec<u32>,
+    ring: Vec<u32>,
+    /// Vertices on a layer's open edge (waist and hem rows): no side there.
+    open: Vec<bool>,
+    /// +1 where a piece's triangles face outward, −1 where inward.
+    facing: Vec<Real>,
+    /// Unit outward normal of each triangle, this pass.
+    normal: Vec<[Real; 3]>,
+    /// Nearest listed vertex of the layer inside / outside each particle, and its squared
+    /// distance.
+    below: Vec<(u32, Real)>,
+    above: Vec<(u32, Real)>,
+}
+
+impl LayerContact {
+    /// The pass for `cloth`; empty (and never active) unless it is a garment of layers.
+    pub fn new(cloth: &Cloth) -> Self {
+        // Layers of a tube (the pāʻū): inner and outer are judged radially on the rest shape.
+        let layered = cloth.layer_gap.is_some() && cloth.pieces > 1 && cloth.wrap;
+        let n = if layered { cloth.len() } else { 0 };
+        let tris: Vec<[u32; 3]> = if layered {
+            cloth.triangles.clone()
+        } else {
+            Vec::new()
+        };
+        let (ring_start, ring) = vertex_rings(n, &tris);
+        let across = edge_neighbours(&tris);
+        let mut open = vec![false; n];
+        for (t, a) in tris.iter().zip(&across) {
+            for (e, &u) in a.iter().enumerate() {
+                if u == NONE {
+                    let (i, j) = edge(e);
+                    open[t[i] as usize] = true;
+                    open[t[j] as usize] = true;
+                }
+            }
+        }
+        let facing = (0..cloth.pieces).map(|k| piece_facing(cloth, k)).collect();
+        LayerContact {
+            piece_len: cloth.piece_len.max(1),
+            normal: vec![[0.0; 3]; tris.len()],
+            tris,
+            across,
+            ring_start,
+            ring,
+            open,
+            facing,
+            below: vec![(NONE, 0.0); n],
+            above: vec![(NONE, 0.0); n],
+        }
+    }
+
+    /// True for a garment of layers.
+    pub fn active(&self) -> bool {
+        !self.tris.is_empty()
+    }
+
+    /// Move every particle that is closer than the thickness to a neighbouring layer's surface,
+    /// or on its wrong side, back out (and that layer's triangle the other way); candidates from
+    /// `pairs`' list.
+    pub fn enforce(
+        &mut self,
+        law: &LayerLaw,
+        pairs: &SelfContact,
+        x: [&mut [Real]; 3],
+        v: [&mut [Real]; 3],
+        inv_mass: &[Real],
+    ) -> LayerCount {
+        let mut count = LayerCount::default();
+        if !self.active() {
+            return count;
+        }
+        let [x0, x1, x2] = x;
+        let [v0, v1, v2] = v;
+        let (mut x, mut v) = ([x0, x1, x2], [v0, v1, v2]);
+        self.face_normals([&*x[0], &*x[1], &*x[2]]);
+        self.nearest(pairs, [&*x[0], &*x[1], &*x[2]]);
+        for p in 0..self.below.len() {
+            for (side, (j, _)) in [
+                (Side::Outside, self.below[p]),
+                (Side::Inside, self.above[p]),
+            ] {
+                if j == NONE {
+                    continue;
+                }
+                let q = [x[0][p], x[1][p], x[2][p]];
+                let Some(c) = self.closest(q, j as usize, [&*x[0], &*x[1], &*x[2]]) else {
+                    continue;
+                };
+                count.tested += 1;
+                let (s, n) = match side {
+                    Side::Outside => (c.signed, c.normal),
+                    Side::Inside => (-c.signed, scale(c.normal, -1.0)),
+                };
+                // Deeper than `max_step` the nearest surface may be the wrong sheet of a
+                // tangle: left to the penalty contact.
+                let deficit = law.thickness - s;
+                if deficit <= 0.0 || s < -law.max_step {
+                    continue;
+                }
+                if separate(law, p, &c, n, deficit, &mut x, &mut v, inv_mass) {
+                    count.corrected += 1;
+                    count.crossed += (s < 0.0) as u64;
+                }
+            }
+        }
+        count
+    }
+
+    fn face_normals(&mut self, x: [&[Real]; 3]) {
+        let m = self.piece_len;
+        for (t, n) in self.tris.iter().zip(self.normal.iter_mut()) {
+            let p = |k: usize| {
+                let i = t[k] as usize;
+                [x[0][i], x[1][i], x[2][i]]
+            };
+            let c = cross(sub(p(1), p(0)), sub(p(2), p(0)));
+            let f = self.facing[t[0] as usize / m] / norm(c).max(1e-20);
+            *n = scale(c, f);
+        }
+    }
+
+    /// Each particle's nearest listed vertex in the layer inside and outside it.
+    fn nearest(&mut self, pairs: &SelfContact, x: [&[Real]; 3]) {
+        self.below.iter_mut().for_each(|b| *b = (NONE, Real::MAX));
+        self.above.iter_mut().for_each(|b| *b = (NONE, Real::MAX));
+        let m = self.piece_len;
+        let (pi, pj) = pairs.pairs();
+        for (&i, &j) in pi.iter().zip(pj) {
+            let (i, j) = (i as usize, j as usize);
+            let (li, lj) = (i / m, j / m);
+            let (inner, outer) = if lj == li + 1 {
+                (i, j)
+            } else if li == lj + 1 {
+                (j, i)
+            } else {
+                continue;
+            };
+            let d2 = (x[0][i] - x[0][j]).powi(2)
+                + (x[1][i] - x[1][j]).powi(2)
+                + (x[2][i] - x[2][j]).powi(2);
+            // Strictly nearer only: ties keep the first in list order (deterministic).
+            if d2 < self.below[outer].1 {
+                self.below[outer] = (inner as u32, d2);
+            }
+            if d2 < self.above[inner].1 {
+                self.above[inner] = (outer as u32, d2);
+            }
+        }
+    }
+
+    fn ring(&self, v: usize) -> &[u32] {
+        &self.ring[self.ring_start[v] as usize..self.ring_start[v + 1] as usize]
+    }
+
+    /// The closest point to `q` on the triangles around vertex `j`, and the signed distance;
+    /// None where it is on the open edge (no side there) or nothing is finite.
+    fn closest(&self, q: [Real; 3], j: usize, x: [&[Real]; 3]) -> Option<Closest> {
+        let pos = |i: u32| Point::new(x[0][i as usize], x[1][i as usize], x[2][i as usize]);
+        let qp = Point::new(q[0], q[1], q[2]);
+        let mut best: Option<(Real, usize, TrianglePointLocation, [Real; 3])> = None;
+        for &t in self.ring(j) {
+            let [a, b, c] = self.tris[t as usize];
+            let tri = Triangle::new(pos(a), pos(b), pos(c));
+            let (proj, loc) = tri.project_local_point_and_get_location(&qp, false);
+            let d2 = (qp - proj.point).norm_squared();
+            if best.as_ref().is_none_or(|b| d2 < b.0) {
+                best = Some((d2, t as usize, loc, proj.point.coords.into()));
+            }
+        }
+        let (d2, t, loc, point) = best?;
+        let pseudo = self.pseudonormal(t, &loc, x)?;
+        let d = sub(q, point);
+        let sign = if dot(d, pseudo) < 0.0 { -1.0 } else { 1.0 };
+        let dist = d2.sqrt();
+        // The distance's gradient; on the surface itself, the pseudonormal.
+        let normal = if dist > 1e-7 {
+            scale(d, sign / dist)
+        } else {
+            scale(pseudo, 1.0 / norm(pseudo).max(1e-20))
+        };
+        let tri = self.tris[t].map(|i| i as usize);
+        let bary = loc.barycentric_coordinates().unwrap_or([1.0 / 3.0; 3]);
+        (dist.is_finite() && normal.iter().all(|c| c.is_finite())).then_some(Closest {
+            tri,
+            bary,
+            normal,
+            signed: sign * dist,
+        })
+    }
+
+    /// Angle-weighted pseudonormal of the feature `loc` of triangle `t` (not normalised);
+    /// None on the open edge.
+    fn pseudonormal(
+        &self,
+        t: usize,
+        loc: &TrianglePointLocation,
+        x: [&[Real]; 3],
+    ) -> Option<[Real; 3]> {
+        match *loc {
+            TrianglePointLocation::OnEdge(e, _) => {
+                let u = self.across[t][e as usize];
+                (u != NONE).then(|| add(self.normal[t], self.normal[u as usize]))
+            }
+            TrianglePointLocation::OnVertex(k) => {
+                let v = self.tris[t][k as usize] as usize;
+                if self.open[v] {
+                    return None;
+                }
+                let pos = |i: u32| [x[0][i as usize], x[1][i as usize], x[2][i as usize]];
+                let mut n = [0.0; 3];
+                for &f in self.ring(v) {
+                    let tri = self.tris[f as usize];
+                    let k = tri.iter().position(|&w| w as usize == v).unwrap_or(0);
+                    let (a, b, c) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
+                    let (ab, ac) = (sub(pos(b), pos(a)), sub(pos(c), pos(a)));
+                    let cos = dot(ab, ac) / (norm(ab) * norm(ac)).max(1e-20);
+                    n = add(
+                        n,
+                        scale(self.normal[f as usize], cos.clamp(-1.0, 1.0).acos()),
+                    );
+                }
+                Some(n)
+            }
+            _ => Some(self.normal[t]),
+        }
+    }
+}
+
+/// Move particle `p` by `deficit` along `n` away from the closest point `c` (split with the
+/// triangle's vertices by inverse mass), stop the approach and cut the slip; false when
+/// nothing can move.
+#[allow(clippy::too_many_arguments)]
+fn separate(
+    law: &LayerLaw,
+    p: usize,
+    c: &Closest,
+    n: [Real; 3],
+    deficit: Real,
+    x: &mut [&mut [Real]; 3],
+    v: &mut [&mut [Real]; 3],
+    inv_mass: &[Real],
+) -> bool {
+    let (t, b) = (c.tri, c.bary);
+    let wp = inv_mass[p];
+    let w = t.map(|i| inv_mass[i]);
+    let denom = wp + b[0] * b[0] * w[0] + b[1] * b[1] * w[1] + b[2] * b[2] * w[2];
+    if denom <= 0.0 {
+        return false;
+    }
+    // A vertex of small barycentric weight whose partners are pinned would move by
+    // deficit / weight: scale so that no particle moves more than the deficit (the constraint is
+    // then met over several passes; momentum is kept either way).
+    let gain = wp.max(w[0] * b[0]).max(w[1] * b[1]).max(w[2] * b[2]) / denom;
+    let damp = if gain > 1.0 { 1.0 / gain } else { 1.0 };
+    let lambda = damp * deficit / denom;
+    for k in 0..3 {
+        x[k][p] += wp * lambda * n[k];
+        for (i, (&vi, &bi)) in t.iter().zip(&b).enumerate() {
+            x[k][vi] -= w[i] * bi * lambda * n[k];
+        }
+    }
+    // Relative velocity of the particle against the closest point.
+    let vrel: [Real; 3] = std::array::from_fn(|k| {
+        v[k][p] - (b[0] * v[k][t[0]] + b[1] * v[k][t[1]] + b[2] * v[k][t[2]])
+    });
+    let vn = dot(vrel, n);
+    let approach = (-vn).max(0.0);
+    let vt = sub(vrel, scale(n, vn));
+    let slip = norm(vt);
+    // Normal change of relative velocity: the approach stopped plus the correction over the
+    // pass interval.
+    let normal_dv = approach + deficit / law.interval.max(1e-6);
+    let cut = if slip > 0.0 {
+        (law.friction * normal_dv / slip).min(1.0)
+    } else {
+        0.0
+    };
+    // Impulse per unit of the effective inverse mass: relative change approach·n − cut·vt.
+    let j: [Real; 3] = std::array::from_fn(|k| damp * (approach * n[k] - cut * vt[k]) / denom);
+    for k in 0..3 {
+        v[k][p] += wp * j[k];
+        for (i, (&vi, &bi)) in t.iter().zip(&b).enumerate() {
+            v[k][vi] -= w[i] * bi * j[k];
+        }
+    }
+    true
+}
+
+/// parry's edge `e` of a triangle: its two corners.
+fn edge(e: usize) -> (usize, usize) {
+    match e {
+        0 => (0, 1),
+        1 => (1, 2),
+        _ => (0, 2),
+    }
+}
+
+/// Each vertex's triangles, as a compressed list (start offsets, triangle indices).
+fn vertex_rings(n: usize, tris: &[[u32; 3]]) -> (Vec<u32>, Vec<u32>) {
+    let mut start = vec![0u32; n + 1];
+    for t in tris {
+        for &v in t {
+            start[v as usize + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut ring = vec![0u32; 3 * tris.len()];
+    for (f, t) in tris.iter().enumerate() {
+        for &v in t {
+            ring[fill[v as usize] as usize] = f as u32;
+            fill[v as usize] += 1;
+        }
+    }
+    (start, ring)
+}
+
+/// The triangle across each edge (parry's numbering), NONE where the edge has one face.
+fn edge_neighbours(tris: &[[u32; 3]]) -> Vec<[u32; 3]> {
+    let mut faces: std::collections::HashMap<(u32, u32), Vec<u32>> = Default::default();
+    let key = |t: &[u32; 3], e: usize| {
+        let (i, j) = edge(e);
+        (t[i].min(t[j]), t[i].max(t[j]))
+    };
+    for (f, t) in tris.iter().enumerate() {
+        for e in 0..3 {
+            faces.entry(key(t, e)).or_default().push(f as u32);
+        }
+    }
+    tris.iter()
+        .enumerate()
+        .map(|(f, t)| {
+            std::array::from_fn(|e| {
+                let on = &faces[&key(t, e)];
+                // An edge of two faces has a neighbour; one of three or more (never in a
+                // garment's grid) counts as open.
+                match on.as_slice() {
+                    [a, b] => {
+                        if *a == f as u32 {
+                            *b
+                        } else {
+                            *a
+                        }
+                    }
+                    _ => NONE,
+                }
+            })
+        })
+        .collect()
+}
+
+/// +1 if piece `k`'s triangles face away from the anchor's vertical axis on the rest shape,
+/// −1 if toward it.
+pub(super) fn piece_facing(cloth: &Cloth, k: usize) -> Real {
+    let m = cloth.piece_len.max(1);
+    let outward: Real = cloth
+        .triangles
+        .iter()
+        .filter(|t| t[0] as usize / m == k)
+        .map(|t| {
+            let r = |i: usize| cloth.rest[t[i] as usize];
+            let n = cross(sub(r(1), r(0)), sub(r(2), r(0)));
+            let c = add(add(r(0), r(1)), r(2));
+            n[0] * c[0] + n[1] * c[1]
+        })
+        .sum();
+    if outward < 0.0 {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::garment::{GarmentSpec, PauSpec};
+    use crate::sim::self_contact::{layer_signed_distances, SelfContactLaw};
+
+    /// Every particle of a 2-layer pāʻū on concentric cylinders (radius `r[k]` for layer `k`).
+    fn on_cylinders(cloth: &Cloth, rows: usize, r: &[Real]) -> [Vec<Real>; 3] {
+        let m = cloth.piece_len;
+        let around = m / rows;
+        let mut x: [Vec<Real>; 3] = Default::default();
+        for p in 0..cloth.len() {
+            let (k, a, d) = (p / m, (p % m) / rows, p % rows);
+            let th = std::f32::consts::TAU * a as Real / around as Real;
+            x[0].push(r[k] * th.cos());
+            x[1].push(r[k] * th.sin());
+            x[2].push(-0.029 * d as Real);
+        }
+        x
+    }
+
+    fn listed(cloth: &Cloth, x: &[Vec<Real>; 3]) -> SelfContact {
+        let n = cloth.len();
+        let mut sc = SelfContact::new(cloth);
+        let law = SelfContactLaw {
+            distance: 0.03,
+            stiffness: 500.0,
+            damping: 0.0,
+        };
+        let v = vec![0.0; n];
+        let mut f: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; n]);
+        let [fx, fy, fz] = &mut f;
+        sc.accumulate(
+            &law,
+            [&x[0], &x[1], &x[2]],
+            [&v, &v, &v],
+            &vec![1e-3; n],
+            [fx, fy, fz],
+        );
+        sc
+    }
+
+    #[test]
+    fn the_local_signed_distance_matches_the_whole_surface() {
+        let (columns, rows) = (48, 12);
+        let cloth = Cloth::build(&GarmentSpec::Pau(PauSpec {
+            columns,
+            rows,
+            ..Default::default()
+        }))
+        .unwrap();
+        for radii in [[0.2, 0.225], [0.2, 0.18]] {
+            let x = on_cylinders(&cloth, rows, &radii);
+            let sc = listed(&cloth, &x);
+            let mut lc = LayerContact::new(&cloth);
+            lc.face_normals([&x[0], &x[1], &x[2]]);
+            lc.nearest(&sc, [&x[0], &x[1], &x[2]]);
+            let whole = layer_signed_distances(&cloth, [&x[0], &x[1], &x[2]], 0, 1);
+            let m = cloth.piece_len;
+            let mut compared = 0;
+            for (q, w) in whole.iter().enumerate() {
+                let p = m + q;
+                let (Some(w), j) = (w, lc.below[p].0) else {
+                    continue;
+                };
+                assert_ne!(j, NONE, "{p}");
+                let c = lc.closest(
+                    [x[0][p], x[1][p], x[2][p]],
+                    j as usize,
+                    [&x[0], &x[1], &x[2]],
+                );
+                let c = c.unwrap();
+                assert!(
+                    (c.signed - w).abs() < 1e-4,
+                    "{radii:?} {p}: {} vs {w}",
+                    c.signed
+                );
+                compared += 1;
+            }
+            assert!(compared >= columns * (rows - 2), "{compared}");
+        }
+    }
+
+    #[test]
+    fn crossed_layers_are_put_back_in_order_with_momentum_kept() {
+        let (columns, rows) = (48, 12);
+        let cloth = Cloth::build(&GarmentSpec::Pau(PauSpec {
+            columns,
+            rows,
+            ..Default::default()
+        }))
+        .unwrap();
+        let n = cloth.len();
+        // Every particle free and of one mass, so momentum is kept exactly (a pinned waist
+        // would take up some of it).
+        let inv_mass = vec![1e3; n];
+        let law = LayerLaw {
+            thickness: 0.005,
+            friction: 0.3,
+            interval: 1.0 / 240.0,
+            max_step: 0.015,
+        };
+        let mut lc = LayerContact::new(&cloth);
+        // In order, 2.5 cm apart: nothing moves.
+        let mut x = on_cylinders(&cloth, rows, &[0.2, 0.225]);
+        let before = x.clone();
+        let mut v: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; n]);
+        let sc = listed(&cloth, &x);
+        let [x0, x1, x2] = &mut x;
+        let [v0, v1, v2] = &mut v;
+        let c = lc.enforce(&law, &sc, [x0, x1, x2], [v0, v1, v2], &inv_mass);
+        assert_eq!(c.corrected, 0, "{c:?}");
+        assert!(c.tested as usize >= 2 * columns * (rows - 2), "{c:?}");
+        assert_eq!(x, before);
+        // Swapped (the outer layer 1 cm inside the inner one) and moving further the wrong way:
+        // a few passes put every particle back on its side, at least the thickness out.
+        let mut x = on_cylinders(&cloth, rows, &[0.2, 0.19]);
+        let before = x.clone();
+        for p in 0..n {
+            let r = (x[0][p].powi(2) + x[1][p].powi(2)).sqrt();
+            let toward = if p < cloth.piece_len { 1.0 } else { -1.0 };
+            v[0][p] = toward * x[0][p] / r;
+            v[1][p] = toward * x[1][p] / r;
+            v[2][p] = if p % 2 == 0 { 0.5 } else { -0.5 };
+        }
+        let momentum = |v: &[Vec<Real>; 3], k: usize| -> Real {
+            (0..n).filter(|&p| inv_mass[p] > 0.0).map(|p| v[k][p]).sum()
+        };
+        let p0: [Real; 3] = std::array::from_fn(|k| momentum(&v, k));
+        let mut crossed = 0;
+        for _ in 0..4 {
+            let sc = listed(&cloth, &x);
+            let [x0, x1, x2] = &mut x;
+            let [v0, v1, v2] = &mut v;
+            crossed += lc
+                .enforce(&law, &sc, [x0, x1, x2], [v0, v1, v2], &inv_mass)
+                .crossed;
+        }
+        // Each crossed pair is found from one side or both.
+        assert!(crossed as usize >= columns * (rows - 2), "{crossed}");
+        let xs = [&x[0][..], &x[1][..], &x[2][..]];
+        let sep = crate::sim::self_contact::layer_separation(&cloth, xs, 0, 1);
+        assert_eq!(sep.inside, 0, "{sep:?}");
+        assert!(sep.min_signed > 0.99 * law.thickness, "{sep:?}");
+        // Equal masses: the moves and the impulses sum to nothing.
+        for k in 0..3 {
+            let dx: Real = (0..n).map(|p| x[k][p] - before[k][p]).sum();
+            assert!(dx.abs() < 1e-3, "{k}: {dx}");
+            assert!((momentum(&v, k) - p0[k]).abs() < 1e-2, "{k}");
+        }
+        // The wrong-way approach is stopped (it was 2 m/s): outer minus inner radial speed.
+        let radial = |k: usize| -> Real {
+            let m = cloth.piece_len;
+            (k * m..(k + 1) * m)
+                .filter(|&p| inv_mass[p] > 0.0)
+                .map(|p| (x[0][p] * v[0][p] + x[1][p] * v[1][p]) / (x[0][p].hypot(x[1][p])))
+                .sum::<Real>()
+                / m as Real
+        };
+        assert!(radial(1) - radial(0) > -0.05, "{} {}", radial(0), radial(1));
+    }
+}
