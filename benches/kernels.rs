@@ -6,6 +6,7 @@ use std::hint::black_box;
 use cloth_sim::sim::contact::{
     accumulate_capsule_contacts, point_capsule, Capsule, ContactLaw, ContactParticles,
 };
+use cloth_sim::sim::springs::StateView;
 use cloth_sim::sim::{scene, BodyModel, GarmentSpec, Integrator, SimParams, Simulation, SkirtSpec};
 use cloth_sim::skeleton::demo::HulaDancer;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
@@ -49,12 +50,14 @@ fn contact(c: &mut Criterion) {
         let (mut fx, mut fy, mut fz, mut pen) =
             (zero.clone(), zero.clone(), zero.clone(), zero.clone());
         let parts = ContactParticles {
-            x: &x,
-            y: &y,
-            z: &z,
-            vx: &zero,
-            vy: &zero,
-            vz: &zero,
+            state: StateView {
+                x: &x,
+                y: &y,
+                z: &z,
+                vx: &zero,
+                vy: &zero,
+                vz: &zero,
+            },
             damping: &zero,
             m_over_dt: &zero,
         };

@@ -21,6 +21,7 @@
 //! [`point_capsule`] is the scalar geometry (projection, implicit solvers, tests).
 
 use crate::sim::simd::{Isa, Mask, Vector};
+use crate::sim::springs::StateView;
 use crate::sim::Real;
 
 /// `[e(0), e(1), e(2)]` written out: `array::map` is not always inlined into the
@@ -252,18 +253,8 @@ pub struct ContactLaw {
 
 /// Per-particle inputs of the contact kernel for a contiguous range.
 pub struct ContactParticles<'a> {
-    /// Positions.
-    pub x: &'a [Real],
-    /// Positions.
-    pub y: &'a [Real],
-    /// Positions.
-    pub z: &'a [Real],
-    /// Velocities.
-    pub vx: &'a [Real],
-    /// Velocities.
-    pub vy: &'a [Real],
-    /// Velocities.
-    pub vz: &'a [Real],
+    /// Positions and velocities.
+    pub state: StateView<'a>,
     /// Normal dashpot per particle, N·s/m.
     pub damping: &'a [Real],
     /// Mass / substep per particle (0 for pinned), kg/s.
@@ -286,7 +277,7 @@ pub fn accumulate_capsule_contacts(
     fz: &mut [Real],
     pen_out: &mut [Real],
 ) -> usize {
-    let n = p.x.len();
+    let n = p.state.x.len();
     let out = (&mut fx[..n], &mut fy[..n], &mut fz[..n], &mut pen_out[..n]);
     contacts(Isa::detect(), f, va, vb, law, p, out)
 }
@@ -321,17 +312,21 @@ fn contacts_with<V: Vector>(
     p: &ContactParticles<'_>,
     (fx, fy, fz, pen_out): Outputs<'_>,
 ) -> usize {
-    let n = p.x.len();
+    let n = p.state.x.len();
     let cap = CapsuleConsts::<V>::new(f, va, vb, law);
     let mut touching = 0;
     let mut i = 0;
     while i < n {
         let r = i..(i + V::LANES).min(n);
         let ld = |a: &[Real], pad: Real| V::load_partial(&a[r.clone()], pad);
-        let pos = [ld(p.x, FAR), ld(p.y, FAR), ld(p.z, FAR)];
+        let pos = [ld(p.state.x, FAR), ld(p.state.y, FAR), ld(p.state.z, FAR)];
         let near = cap.near(pos);
         if near.any() {
-            let vel = [ld(p.vx, 0.0), ld(p.vy, 0.0), ld(p.vz, 0.0)];
+            let vel = [
+                ld(p.state.vx, 0.0),
+                ld(p.state.vy, 0.0),
+                ld(p.state.vz, 0.0),
+            ];
             let res = cap.force(pos, vel, ld(p.damping, 0.0), ld(p.m_over_dt, 0.0), near);
             touching += res.touching.count() as usize;
             let (nx, ny, nz, np) = crate::sim::forces::combine::<V>(
@@ -650,12 +645,14 @@ mod tests {
         let (x, y, z) = ([0.5], [0.11], [0.0]);
         let zero = [0.0];
         let parts = ContactParticles {
-            x: &x,
-            y: &y,
-            z: &z,
-            vx: &zero,
-            vy: &zero,
-            vz: &zero,
+            state: StateView {
+                x: &x,
+                y: &y,
+                z: &z,
+                vx: &zero,
+                vy: &zero,
+                vz: &zero,
+            },
             damping: &zero,
             m_over_dt: &zero,
         };
@@ -696,12 +693,14 @@ mod tests {
         let z: Vec<Real> = pts.iter().map(|p| p[2]).collect();
         let zero = vec![0.0; 64];
         let parts = ContactParticles {
-            x: &x,
-            y: &y,
-            z: &z,
-            vx: &zero,
-            vy: &zero,
-            vz: &zero,
+            state: StateView {
+                x: &x,
+                y: &y,
+                z: &z,
+                vx: &zero,
+                vy: &zero,
+                vz: &zero,
+            },
             damping: &zero,
             m_over_dt: &zero,
         };
@@ -744,12 +743,14 @@ mod tests {
         };
         let (x, y, z) = ([0.5], [0.0], [0.1 - depth]);
         let parts = ContactParticles {
-            x: &x,
-            y: &y,
-            z: &z,
-            vx: &[v[0]],
-            vy: &[v[1]],
-            vz: &[v[2]],
+            state: StateView {
+                x: &x,
+                y: &y,
+                z: &z,
+                vx: &[v[0]],
+                vy: &[v[1]],
+                vz: &[v[2]],
+            },
             damping: &[damping],
             m_over_dt: &[m_over_dt],
         };

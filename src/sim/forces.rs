@@ -18,7 +18,7 @@
 
 use crate::sim::contact::{CapsuleConsts, CapsuleFrame, ContactLaw, ContactResult};
 use crate::sim::simd::{Lanes, Mask, Scalar, Vector, MAX_LANES};
-use crate::sim::springs::{Springs, MIN_SPRING_LENGTH};
+use crate::sim::springs::{Springs, StateView, MIN_SPRING_LENGTH};
 use crate::sim::Real;
 
 /// Particles per tile (broad-phase unit; a multiple of every vector width).
@@ -208,18 +208,8 @@ impl CapsuleSet {
 
 /// Everything a sweep reads.
 pub(crate) struct Job<'a> {
-    /// Positions.
-    pub x: &'a [Real],
-    /// Positions.
-    pub y: &'a [Real],
-    /// Positions.
-    pub z: &'a [Real],
-    /// Velocities.
-    pub vx: &'a [Real],
-    /// Velocities.
-    pub vy: &'a [Real],
-    /// Velocities.
-    pub vz: &'a [Real],
+    /// Positions and velocities.
+    pub state: StateView<'a>,
     /// Masses.
     pub mass: &'a [Real],
     /// Areas.
@@ -250,7 +240,7 @@ pub(crate) struct Job<'a> {
 
 impl Job<'_> {
     fn len(&self) -> usize {
-        self.x.len()
+        self.state.x.len()
     }
 }
 
@@ -309,12 +299,7 @@ pub(crate) fn spring_forces(
     let mut caps = CapsuleSet::default();
     caps.seal();
     let job = Job {
-        x: s.x,
-        y: s.y,
-        z: s.z,
-        vx: s.vx,
-        vy: s.vy,
-        vz: s.vz,
+        state: s,
         mass: &zeros,
         area: &zeros,
         gravity: [0.0; 3],
@@ -692,14 +677,14 @@ unsafe fn spring_vec<V: Vector>(
 ) {
     let o = fam.offset;
     let ld = |a: &[Real], i: usize| unsafe { V::load(a.as_ptr().add(i)) };
-    let dx = ld(job.x, p + o) - ld(job.x, p);
-    let dy = ld(job.y, p + o) - ld(job.y, p);
-    let dz = ld(job.z, p + o) - ld(job.z, p);
+    let dx = ld(job.state.x, p + o) - ld(job.state.x, p);
+    let dy = ld(job.state.y, p + o) - ld(job.state.y, p);
+    let dz = ld(job.state.z, p + o) - ld(job.state.z, p);
     let l = (dx * dx + dy * dy + dz * dz).sqrt();
     let inv = V::splat(1.0) / l.max(V::splat(MIN_SPRING_LENGTH));
-    let dv = (ld(job.vx, p + o) - ld(job.vx, p)) * dx
-        + (ld(job.vy, p + o) - ld(job.vy, p)) * dy
-        + (ld(job.vz, p + o) - ld(job.vz, p)) * dz;
+    let dv = (ld(job.state.vx, p + o) - ld(job.state.vx, p)) * dx
+        + (ld(job.state.vy, p + o) - ld(job.state.vy, p)) * dy
+        + (ld(job.state.vz, p + o) - ld(job.state.vz, p)) * dz;
     // Below the rest length a buckling family's springs are softer (`springs` module docs);
     // a factor of 1 gives the Hooke bits exactly.
     let stretch = l - ld(&fam.rest, p);
@@ -723,9 +708,9 @@ fn gather<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, stride: usize, p: usize
     let g = job.gravity;
     let (m, a) = (ld(job.mass, p), ld(job.area, p));
     let drag = V::splat(job.drag);
-    let mut fx = m * V::splat(g[0]) + a * (V::splat(job.wind[0]) - drag * ld(job.vx, p));
-    let mut fy = m * V::splat(g[1]) + a * (V::splat(job.wind[1]) - drag * ld(job.vy, p));
-    let mut fz = m * V::splat(g[2]) - a * drag * ld(job.vz, p);
+    let mut fx = m * V::splat(g[0]) + a * (V::splat(job.wind[0]) - drag * ld(job.state.vx, p));
+    let mut fy = m * V::splat(g[1]) + a * (V::splat(job.wind[1]) - drag * ld(job.state.vy, p));
+    let mut fz = m * V::splat(g[2]) - a * drag * ld(job.state.vz, p);
     let t = out.scratch.as_ptr();
     let slot = p + base - lo;
     for (fi, fam) in job.families.iter().enumerate() {
@@ -813,7 +798,10 @@ fn tile_contacts<V: Vector>(
 fn tile_box<V: Vector>(job: &Job<'_>, t0: usize, t1: usize) -> ([Real; 3], [Real; 3]) {
     let mut lo = [Real::INFINITY; 3];
     let mut hi = [Real::NEG_INFINITY; 3];
-    for (k, a) in [job.x, job.y, job.z].into_iter().enumerate() {
+    for (k, a) in [job.state.x, job.state.y, job.state.z]
+        .into_iter()
+        .enumerate()
+    {
         let a = &a[t0..t1];
         let mut vlo = V::splat(Real::INFINITY);
         let mut vhi = V::splat(Real::NEG_INFINITY);
@@ -848,10 +836,10 @@ fn capsule_tile<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, c: usize, t0: usi
     let mut p = t0;
     while p + V::LANES <= t1 {
         let ld = |a: &[Real]| unsafe { V::load(a.as_ptr().add(p)) };
-        let pos = [ld(job.x), ld(job.y), ld(job.z)];
+        let pos = [ld(job.state.x), ld(job.state.y), ld(job.state.z)];
         let near = cap.near(pos);
         if near.any() {
-            let vel = [ld(job.vx), ld(job.vy), ld(job.vz)];
+            let vel = [ld(job.state.vx), ld(job.state.vy), ld(job.state.vz)];
             let r = cap.force(pos, vel, ld(job.damping), ld(job.m_over_dt), near);
             add_masked::<V>(out, p - out.lo, r);
         }
@@ -861,10 +849,18 @@ fn capsule_tile<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, c: usize, t0: usi
         // The tile's remainder (only the last tile of a garment): one padded vector.
         let r = p..t1;
         let ld = |a: &[Real], pad: Real| V::load_partial(&a[r.clone()], pad);
-        let pos = [ld(job.x, FAR), ld(job.y, FAR), ld(job.z, FAR)];
+        let pos = [
+            ld(job.state.x, FAR),
+            ld(job.state.y, FAR),
+            ld(job.state.z, FAR),
+        ];
         let near = cap.near(pos);
         if near.any() {
-            let vel = [ld(job.vx, 0.0), ld(job.vy, 0.0), ld(job.vz, 0.0)];
+            let vel = [
+                ld(job.state.vx, 0.0),
+                ld(job.state.vy, 0.0),
+                ld(job.state.vz, 0.0),
+            ];
             let res = cap.force(pos, vel, ld(job.damping, 0.0), ld(job.m_over_dt, 0.0), near);
             let i = p - out.lo;
             let m = t1 - p;

@@ -834,12 +834,7 @@ impl Simulation {
         let s = &self.state;
         let families = &self.sweep.families;
         let job = forces::Job {
-            x: &s.x,
-            y: &s.y,
-            z: &s.z,
-            vx: &s.vx,
-            vy: &s.vy,
-            vz: &s.vz,
+            state: s.view(),
             mass: &self.mass,
             area: &self.cloth.area,
             gravity: p.gravity,
