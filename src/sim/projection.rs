@@ -163,8 +163,8 @@ pub fn project_out(
     p: StateViewMut<'_>,
 ) -> ProjectionReport {
     let mut report = ProjectionReport::default();
-    for i in 0..candidates.penetration.len() {
-        if inv_mass[i] <= 0.0 || !candidates.may_be_inside(i, [p.vx[i], p.vy[i], p.vz[i]]) {
+    for (i, &im) in inv_mass.iter().enumerate() {
+        if im <= 0.0 || !candidates.may_be_inside(i, [p.vx[i], p.vy[i], p.vz[i]]) {
             continue;
         }
         let mut moved = false;
@@ -369,6 +369,45 @@ mod tests {
         );
     }
 
+    /// `n` particles within 1.5 cm of the surface of the capsule `f0` moved by `travel` along x,
+    /// at speeds up to 10 m/s (every other one 20× slower): their state at the end of a substep
+    /// of `h`, their penetration earlier in the frame (every one touched) and at the substep's
+    /// evaluation (positions `x − v·h`, the capsule before its move), as the sweep gives it.
+    fn scatter(
+        n: usize,
+        f0: &CapsuleFrame,
+        thick: Real,
+        h: Real,
+        travel: Real,
+    ) -> ([Vec<Real>; 6], Vec<Real>, Vec<Real>) {
+        let mut seed = 12345u32;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as Real / (1u32 << 24) as Real
+        };
+        let mut st = [(); 6].map(|_| vec![0.0; n]);
+        let (mut pen, mut fresh) = (vec![0.0; n], vec![0.0; n]);
+        for i in 0..n {
+            let (ang, z, dr) = (
+                rnd() * std::f32::consts::TAU,
+                rnd() * 0.5,
+                rnd() * 0.03 - 0.012,
+            );
+            let r = 0.1 - 0.04 * z / 0.5 + dr;
+            let x1 = [travel + r * ang.cos(), r * ang.sin(), z];
+            let v = [rnd() * 20.0 - 10.0, rnd() * 20.0 - 10.0, rnd() * 2.0 - 1.0];
+            let v = if i % 2 == 0 { v.map(|c| c * 0.05) } else { v };
+            let x0 = [0, 1, 2].map(|k| x1[k] - v[k] * h);
+            for k in 0..3 {
+                st[k][i] = x1[k];
+                st[k + 3][i] = v[k];
+            }
+            fresh[i] = (thick - point_capsule(f0, x0).distance).max(0.0);
+            pen[i] = fresh[i].max(1e-3);
+        }
+        (st, pen, fresh)
+    }
+
     /// Particles around a moving capsule, their penetration at the evaluation (positions
     /// `x − v·h`, capsule before its move) as the sweep reports it: projecting with the fresh
     /// filter moves exactly the particles, to exactly the bits, that projecting without it does.
@@ -388,31 +427,9 @@ mod tests {
             b: [travel, 0.0, 0.5],
             ..before
         };
-        let (f0, f1) = (before.frame(), after.frame());
+        let f1 = after.frame();
         let n = 4000;
-        let mut seed = 12345u32;
-        let mut rnd = || {
-            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
-            (seed >> 8) as Real / (1u32 << 24) as Real
-        };
-        let mut st = [(); 6].map(|_| vec![0.0; n]);
-        let (mut pen, mut fresh) = (vec![0.0; n], vec![0.0; n]);
-        for i in 0..n {
-            // Within 1.5 cm of the surface, speeds up to 10 m/s (1 cm per substep).
-            let (ang, z, dr) = (rnd() * 6.283, rnd() * 0.5, rnd() * 0.03 - 0.012);
-            let r = 0.1 - 0.04 * z / 0.5 + dr;
-            let x1 = [travel + r * ang.cos(), r * ang.sin(), z];
-            let v = [rnd() * 20.0 - 10.0, rnd() * 20.0 - 10.0, rnd() * 2.0 - 1.0];
-            let v = if i % 2 == 0 { v.map(|c| c * 0.05) } else { v };
-            let x0 = [0, 1, 2].map(|k| x1[k] - v[k] * h);
-            for k in 0..3 {
-                st[k][i] = x1[k];
-                st[k + 3][i] = v[k];
-            }
-            fresh[i] = (thick - point_capsule(&f0, x0).distance).max(0.0);
-            // Touched earlier in the frame: every particle (the old filter tests them all).
-            pen[i] = fresh[i].max(1e-3);
-        }
+        let (st, pen, fresh) = scatter(n, &before.frame(), thick, h, travel);
         let frames = [f1];
         let vel = [([travel / h, 0.0, 0.0], [travel / h, 0.0, 0.0])];
         let boxes = [after.aabb(thick)];

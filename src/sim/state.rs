@@ -84,3 +84,13 @@ pub(crate) struct Forces {
     pub fy: Lanes,
     pub fz: Lanes,
 }
+
+impl Forces {
+    pub(crate) fn new(n: usize) -> Self {
+        Forces {
+            fx: Lanes::zeros(n),
+            fy: Lanes::zeros(n),
+            fz: Lanes::zeros(n),
+        }
+    }
+}

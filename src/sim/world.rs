@@ -179,6 +179,47 @@ fn body_travel(prev: &[Capsule], next: &[Capsule], active: &[bool]) -> Real {
     travel
 }
 
+/// The sweep of every block on `team`, block `b` of `bl` particles into its part of the outputs
+/// `(f, pen)`, its scratch and its counts; returns the summed counts.
+fn sweep_on_team(
+    (team, isa, bl): (&Team, Isa, usize),
+    job: &forces::Job<'_>,
+    (f, pen): (&mut Forces, &mut [Real]),
+    scratch: &mut [Lanes],
+    counts: &mut [forces::Counts],
+) -> forces::Counts {
+    let blocks = scratch.len();
+    let (fx, fy, fz) = (
+        Chunks::new(&mut f.fx, bl),
+        Chunks::new(&mut f.fy, bl),
+        Chunks::new(&mut f.fz, bl),
+    );
+    let pen = Chunks::new(pen, bl);
+    let (scratch_of, counts_of) = (Chunks::new(scratch, 1), Chunks::new(counts, 1));
+    team.run(blocks, &|b| {
+        // SAFETY: the team runs each block b once per round.
+        let mut out = unsafe {
+            forces::Block {
+                lo: b * bl,
+                fx: fx.take(b),
+                fy: fy.take(b),
+                fz: fz.take(b),
+                pen: pen.take(b),
+                scratch: &mut scratch_of.take(b)[0],
+            }
+        };
+        let c = forces::sweep(isa, job, &mut out);
+        // SAFETY: as above.
+        unsafe { counts_of.take(b)[0] = c };
+    });
+    counts
+        .iter()
+        .fold(forces::Counts::default(), |a, b| forces::Counts {
+            tested: a.tested + b.tested,
+            culled: a.culled + b.culled,
+        })
+}
+
 fn lerp3(a: [Real; 3], b: [Real; 3], t: Real) -> [Real; 3] {
     [
         a[0] + (b[0] - a[0]) * t,
@@ -259,11 +300,7 @@ impl Simulation {
             base: State::new(n),
             acc: State::new(n),
             snapshot: State::new(n),
-            forces: Forces {
-                fx: Lanes::zeros(n),
-                fy: Lanes::zeros(n),
-                fz: Lanes::zeros(n),
-            },
+            forces: Forces::new(n),
             mass: Lanes::zeros(n),
             mass_scale: vec![1.0; n],
             inv_mass: Lanes::zeros(n),
@@ -876,36 +913,9 @@ impl Simulation {
                 },
             )
         } else {
-            let (fx, fy, fz) = (
-                Chunks::new(&mut f.fx, bl),
-                Chunks::new(&mut f.fy, bl),
-                Chunks::new(&mut f.fz, bl),
-            );
-            let pen = Chunks::new(pen, bl);
-            let scratch = Chunks::new(&mut self.block_scratch, 1);
-            let counts = Chunks::new(&mut self.block_counts, 1);
-            self.team.run(blocks, &|b| {
-                // SAFETY: the team runs each block b once per round.
-                let mut out = unsafe {
-                    forces::Block {
-                        lo: b * bl,
-                        fx: fx.take(b),
-                        fy: fy.take(b),
-                        fz: fz.take(b),
-                        pen: pen.take(b),
-                        scratch: &mut scratch.take(b)[0],
-                    }
-                };
-                let c = forces::sweep(isa, &job, &mut out);
-                // SAFETY: as above.
-                unsafe { counts.take(b)[0] = c };
-            });
-            self.block_counts
-                .iter()
-                .fold(forces::Counts::default(), |a, b| forces::Counts {
-                    tested: a.tested + b.tested,
-                    culled: a.culled + b.culled,
-                })
+            let scratch = &mut self.block_scratch;
+            let on = (&self.team, isa, bl);
+            sweep_on_team(on, &job, (f, pen), scratch, &mut self.block_counts)
         };
         self.report.pairs_tested += counts.tested;
         self.report.pairs_culled += counts.culled;
