@@ -362,13 +362,19 @@ impl Simulation {
             stats: Stats::default(),
             report: FrameReport::default(),
         };
-        sim.implicit.prepare(&sim.cloth.springs);
-        sim.caps_set.reserve(nc);
-        sim.sweep = forces::SweepSprings::new(&sim.cloth.springs);
-        sim.apply_params();
-        sim.reset_on_body(pose);
-        sim.stats.resets = 0;
+        sim.prepare_new(pose);
         Ok(sim)
+    }
+
+    /// What a new simulation sizes from its cloth, then its parameters and its place on the
+    /// body (not counted as a reset).
+    fn prepare_new(&mut self, pose: &Pose) {
+        self.implicit.prepare(&self.cloth.springs);
+        self.caps_set.reserve(self.caps_next.len());
+        self.sweep = forces::SweepSprings::new(&self.cloth.springs);
+        self.apply_params();
+        self.reset_on_body(pose);
+        self.stats.resets = 0;
     }
 
     /// Turn the layer pass (`self_contact::LayerContact`, with self-collision on a layered
