@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# quiet_measure.sh: the README "Speed" quiet table (issues 11, 12) and the costume CPU shares (14),
+# each command in turn. Run on a quiet machine from the repo root after launch_scripts/build.sh:
+#   bash benches/quiet_measure.sh > /tmp/quiet.log 2>&1
+cd "$(dirname "$0")/.."
+set -u
+B=target/release/cloth_bench
+R=target/release/cloth_replay
+uptime
+for i in 1 2 3; do $B throughput --grid 64 --capsules 16 --json --seconds 1; done
+for t in 1 2; do for i in 1 2; do $B throughput --grid 128 --capsules 16 --threads $t --json --seconds 1; done; done
+for t in 1 2; do for i in 1 2; do $B throughput --grid 32 --capsules 16 --threads $t --json --seconds 1; done; done
+for i in 1 2 3; do $B frame --frames 300 --json; done
+for i in 1 2; do /usr/bin/time -f "replay wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qm_$i.mcap >/dev/null 2>/tmp/qm_err_$i; tail -1 /tmp/qm_err_$i; done
+for i in 1 2; do /usr/bin/time -f "replay fast_implicit wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qmf_$i.mcap --ros-args -p integrator:=fast_implicit >/dev/null 2>/tmp/qmf_err_$i; tail -1 /tmp/qmf_err_$i; done
+uptime
+echo "== costumes (CPU s per 3.98 simulated s)"
+for g in "skirt" "pau -p garment.layers:=2 -p cloth.self_collision:=auto" "pau -p garment.layers:=2 -p cloth.self_collision:=off" "pau -p garment.layers:=3 -p cloth.self_collision:=auto" "pau -p garment.layers:=3 -p cloth.self_collision:=off" "ti_leaf -p cloth.self_collision:=auto" "ti_leaf -p cloth.self_collision:=off"; do
+  for i in 1 2; do /usr/bin/time -f "costume $g: wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qc.mcap --ros-args -p cloth.material:=cotton -p garment.type:=$g >/dev/null 2>/tmp/qc_err; tail -1 /tmp/qc_err; done
+done
+uptime
+$B skirt --seconds 2 --repeats 2 --out /tmp/qm_skirt
+uptime
