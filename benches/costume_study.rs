@@ -9,9 +9,10 @@
 //! Runs the node's garment and parameters (`-p garment.type:=pau -p garment.layers:=3`, ...):
 //! the demo dancer through the engine at 60 Hz, or every frame of a BVH clip through the node's
 //! driver (body fit, filter). Every `N`-th frame (default 5) it measures, for each layer and the
-//! one inside it, the signed distance of the outer layer's particles to the inner layer's
-//! surface (`sim::self_contact::layer_separation`: triangles and pseudonormals, negative on the
-//! inner side). Prints one JSON object: the smallest separation, the most particles on the wrong
+//! one inside it, the signed separation both ways: the outer layer's particles to the inner
+//! layer's surface, and the inner layer's to the outer surface
+//! (`sim::self_contact::layer_crossing_distances`: triangles and pseudonormals, negative on the
+//! wrong side). Prints one JSON object: the smallest separation, the most particles on the wrong
 //! side at once, the samples with any, those particles by row, the deepest body penetration and the CPU time.
 //! `--layer-pass` turns on the experimental point–triangle layer pass
 //! (`sim::self_contact::LayerContact`; demo only, the node's driver keeps it off).
@@ -25,7 +26,7 @@ use cloth_sim::app::params;
 use cloth_sim::app::Driver;
 use cloth_sim::ros::args::RosArgs;
 use cloth_sim::ros::param_file::collect_overrides;
-use cloth_sim::sim::self_contact::layer_signed_distances;
+use cloth_sim::sim::self_contact::layer_crossing_distances;
 use cloth_sim::sim::{Real, Simulation};
 use cloth_sim::skeleton::bvh::BvhOptions;
 use cloth_sim::skeleton::demo::HulaDancer;
@@ -69,7 +70,7 @@ impl Layers {
         let rows = c.columns;
         self.inside_by_row.resize(rows, 0);
         for k in 1..c.pieces {
-            let d = layer_signed_distances(c, [&s.x, &s.y, &s.z], k - 1, k);
+            let d = layer_crossing_distances(c, [&s.x, &s.y, &s.z], k - 1, k);
             let mut inside = 0;
             for (q, d) in d.iter().enumerate() {
                 let Some(d) = *d else { continue };

@@ -439,15 +439,19 @@ pub fn check_cells(cloth: &Cloth, distance: Real) -> Result<(), String> {
     Ok(())
 }
 
-/// How far one layer lies outside another ([`layer_separation`]).
+/// How far one layer lies outside another ([`layer_separation`]), measured both ways: the
+/// outer layer's particles against the inner surface and the inner layer's against the outer
+/// one (a fold of the inner layer pushed out through the outer is a crossing too).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LayerSeparation {
-    /// Smallest signed distance of a measured particle of the outer layer to the inner layer's
-    /// surface, m (negative: that particle is on the inner side, the layers crossed there).
+    /// Smallest signed separation of a measured particle, m: an outer particle's distance
+    /// outside the inner surface, or an inner particle's distance inside the outer surface
+    /// (negative: on the wrong side, the layers crossed there).
     pub min_signed: Real,
-    /// Measured particles on the inner side.
+    /// Measured particles on the wrong side.
     pub inside: usize,
-    /// Particles measured (those whose closest inner point is not on the inner layer's edge).
+    /// Particles measured, of both layers (those whose closest point on the other layer is
+    /// not on its open edge).
     pub measured: usize,
 }
 
@@ -470,7 +474,7 @@ pub fn layer_separation(
         inside: 0,
         measured: 0,
     };
-    for d in layer_signed_distances(cloth, x, inner, outer)
+    for d in layer_crossing_distances(cloth, x, inner, outer)
         .into_iter()
         .flatten()
     {
@@ -479,6 +483,21 @@ pub fn layer_separation(
         out.inside += (d < 0.0) as usize;
     }
     out
+}
+
+/// Both ways of [`layer_separation`], per particle: piece `outer`'s particles (in order) by
+/// [`layer_signed_distances`], then piece `inner`'s, each the negated signed distance to the
+/// outer surface (positive inside it, where it belongs).
+pub fn layer_crossing_distances(
+    cloth: &Cloth,
+    x: [&[Real]; 3],
+    inner: usize,
+    outer: usize,
+) -> Vec<Option<Real>> {
+    let mut d = layer_signed_distances(cloth, x, inner, outer);
+    let inward = layer_signed_distances(cloth, x, outer, inner);
+    d.extend(inward.into_iter().map(|v| v.map(|v| -v)));
+    d
 }
 
 /// The signed distance of each particle of piece `outer` (in order) to piece `inner`'s
