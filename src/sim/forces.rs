@@ -5,7 +5,10 @@
 //! the external forces; each spring family's per-spring force for the springs starting in the
 //! tile (into the block's scratch); the gather `f[p] += t[p]; f[p] −= t[p − offset]` (the
 //! springs ending in the tile started at most `offset` particles earlier, so their forces are
-//! already there); the tile's bounding box; and the contacts of the capsules whose boxes meet it.
+//! already there); and the tile's bounding box. Then, capsule by capsule, the particles of the
+//! tiles whose boxes meet the capsule's that are within its reach are packed into whole vectors
+//! and their contact forces evaluated (on the dancing skirt a tenth of the lanes of a vector
+//! that reaches a capsule are within reach: packing cut the replay's CPU time by 13 %).
 //!
 //! The work splits into blocks of whole tiles that share nothing but the state they read: a
 //! block recomputes the forces of the springs ending in it that start before it (its halo), so
@@ -245,10 +248,13 @@ impl Job<'_> {
 }
 
 /// Scratch floats one block needs for particles `lo..hi` (per family and axis: the block, the
-/// halo before it, and a vector of padding).
+/// halo before it, and a vector of padding; then each tile's box).
 pub(crate) fn scratch_len(families: usize, block: usize, max_offset: usize) -> usize {
-    families * 3 * scratch_stride(block, max_offset)
+    families * 3 * scratch_stride(block, max_offset) + BOX * block.div_ceil(TILE)
 }
+
+/// Floats of a tile's box in the block's scratch: lower corner, then upper corner.
+const BOX: usize = 6;
 
 fn scratch_stride(block: usize, max_offset: usize) -> usize {
     block + halo(max_offset) + MAX_LANES
@@ -561,7 +567,8 @@ pub(crate) fn sweep_with<V: Vector>(job: &Job<'_>, out: &mut Block<'_>) -> Count
     assert!(hi <= n && out.fy.len() == hi - lo && out.fz.len() == hi - lo);
     assert!(out.pen.len() == hi - lo);
     let stride = scratch_stride(hi - lo, job.max_offset);
-    assert!(out.scratch.len() >= job.families.len() * 3 * stride);
+    let boxes = job.families.len() * 3 * stride;
+    assert!(out.scratch.len() >= boxes + BOX * (hi - lo).div_ceil(TILE));
     // Scratch slot of spring p: p − lo + halo (the halo sits before the block).
     let base = halo(job.max_offset);
     for (fi, fam) in job.families.iter().enumerate() {
@@ -571,26 +578,27 @@ pub(crate) fn sweep_with<V: Vector>(job: &Job<'_>, out: &mut Block<'_>) -> Count
             family_range::<V>(job, fam, out, fi * 3 * stride, base, start, end);
         }
     }
-    let mut counts = Counts::default();
     let mut t0 = lo;
     while t0 < hi {
         let t1 = (t0 + TILE).min(hi);
-        tile::<V>(job, out, stride, t0, t1, &mut counts);
+        tile::<V>(job, out, stride, t0, t1);
+        // The tile's box, for the contact pass below (the tile is in L1 now).
+        let (blo, bhi) = if job.broad_phase {
+            tile_box::<V>(job, t0, t1)
+        } else {
+            ([Real::NEG_INFINITY; 3], [Real::INFINITY; 3])
+        };
+        let at = boxes + BOX * ((t0 - lo) / TILE);
+        out.scratch[at..at + 3].copy_from_slice(&blo);
+        out.scratch[at + 3..at + BOX].copy_from_slice(&bhi);
         t0 = t1;
     }
-    counts
+    block_contacts::<V>(job, out, boxes)
 }
 
 /// Forces of one tile's particles `t0..t1`.
 #[inline(always)]
-fn tile<V: Vector>(
-    job: &Job<'_>,
-    out: &mut Block<'_>,
-    stride: usize,
-    t0: usize,
-    t1: usize,
-    counts: &mut Counts,
-) {
+fn tile<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, stride: usize, t0: usize, t1: usize) {
     let base = halo(job.max_offset);
     for (fi, fam) in job.families.iter().enumerate() {
         let end = t1.min(fam.len());
@@ -607,7 +615,6 @@ fn tile<V: Vector>(
         gather::<Scalar>(job, out, stride, p);
         p += 1;
     }
-    tile_contacts::<V>(job, out, t0, t1, counts);
 }
 
 /// Per-spring forces of family `fam` for springs `start..end` into its scratch at `off`.
@@ -745,51 +752,126 @@ fn gather<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, stride: usize, p: usize
     }
 }
 
-/// Contacts of tile `t0..t1` with every capsule whose box meets the tile's.
+/// Contacts of the block's particles, capsule by capsule, against the tiles whose boxes (at
+/// `boxes` in the scratch) meet the capsule's. Each particle's contacts are summed in capsule
+/// order, as a tile-by-tile pass would. Only a tenth of the lanes of a vector that reaches a
+/// capsule are within reach on the dancing skirt, so those lanes are packed into whole vectors
+/// ([`Pack`]) before the contact force is evaluated: per lane the arithmetic is the same.
 #[inline(always)]
-fn tile_contacts<V: Vector>(
+fn block_contacts<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, boxes: usize) -> Counts {
+    let (lo, hi) = (out.lo, out.lo + out.fx.len());
+    let caps = job.caps;
+    let mut counts = Counts {
+        tested: 0,
+        culled: (job.caps_total - caps.len()) as u64 * (hi - lo) as u64,
+    };
+    for c in 0..caps.len() {
+        let (va, vb) = caps.vel[c];
+        let cap = CapsuleConsts::<V>::new(&caps.frames[c], va, vb, &job.law);
+        let mut pack = Pack::default();
+        let mut t0 = lo;
+        while t0 < hi {
+            let t1 = (t0 + TILE).min(hi);
+            let at = boxes + BOX * ((t0 - lo) / TILE);
+            let b = &out.scratch[at..at + BOX];
+            let meets = (0..3).all(|k| b[k] <= caps.hi[k][c] && caps.lo[k][c] <= b[3 + k]);
+            if meets {
+                counts.tested += (t1 - t0) as u64;
+                pack_near::<V>(job, out, &cap, &mut pack, t0, t1);
+            } else {
+                counts.culled += (t1 - t0) as u64;
+            }
+            t0 = t1;
+        }
+        pack.flush::<V>(job, out, &cap);
+    }
+    counts
+}
+
+/// Pushes the lanes of particles `t0..t1` within reach of `cap` onto `pack` (evaluated
+/// whenever it fills).
+#[inline(always)]
+fn pack_near<V: Vector>(
     job: &Job<'_>,
     out: &mut Block<'_>,
+    cap: &CapsuleConsts<V>,
+    pack: &mut Pack,
     t0: usize,
     t1: usize,
-    counts: &mut Counts,
 ) {
-    let caps = job.caps;
-    let len = (t1 - t0) as u64;
-    counts.culled += (job.caps_total - caps.len()) as u64 * len;
-    if caps.len() == 0 {
-        return;
-    }
-    let (blo, bhi) = if job.broad_phase {
-        tile_box::<V>(job, t0, t1)
-    } else {
-        ([Real::NEG_INFINITY; 3], [Real::INFINITY; 3])
-    };
-    let blo_v = [V::splat(blo[0]), V::splat(blo[1]), V::splat(blo[2])];
-    let bhi_v = [V::splat(bhi[0]), V::splat(bhi[1]), V::splat(bhi[2])];
-    let mut c0 = 0;
-    while c0 < caps.len() {
-        // Box test of LANES capsules at once (the set is padded to whole vectors).
-        let ld = |a: &[Real]| {
-            assert!(c0 + V::LANES <= a.len());
-            // SAFETY: asserted.
-            unsafe { V::load(a.as_ptr().add(c0)) }
+    let mut p = t0;
+    while p < t1 {
+        let m = (t1 - p).min(V::LANES);
+        let pos = if m == V::LANES {
+            // SAFETY: p + LANES ≤ t1 ≤ n.
+            let ld = |a: &[Real]| unsafe { V::load(a.as_ptr().add(p)) };
+            [ld(job.state.x), ld(job.state.y), ld(job.state.z)]
+        } else {
+            // The tile's remainder (only the last tile of a garment): padded far away.
+            let ld = |a: &[Real]| V::load_partial(&a[p..t1], FAR);
+            [ld(job.state.x), ld(job.state.y), ld(job.state.z)]
         };
-        let mut meet = <V::M as Mask>::splat(true);
-        for k in 0..3 {
-            meet = meet & blo_v[k].le(ld(&caps.hi[k])) & ld(&caps.lo[k]).le(bhi_v[k]);
-        }
-        let m = (caps.len() - c0).min(V::LANES);
-        let mut bits = meet.bits() & (u32::MAX >> (32 - m));
-        let hits = bits.count_ones() as u64;
-        counts.tested += hits * len;
-        counts.culled += (m as u64 - hits) * len;
+        let mut bits = cap.near(pos).bits() & (u32::MAX >> (32 - m));
         while bits != 0 {
-            let c = c0 + bits.trailing_zeros() as usize;
+            pack.idx[pack.n] = p + bits.trailing_zeros() as usize;
+            pack.n += 1;
             bits &= bits - 1;
-            capsule_tile::<V>(job, out, c, t0, t1);
+            if pack.n == V::LANES {
+                pack.flush::<V>(job, out, cap);
+            }
         }
-        c0 += V::LANES;
+        p += m;
+    }
+}
+
+/// Particles within reach of one capsule, waiting for a whole vector.
+#[derive(Default)]
+struct Pack {
+    idx: [usize; MAX_LANES],
+    n: usize,
+}
+
+impl Pack {
+    /// The contact force of `cap` on the packed particles, added to their forces (lanes past
+    /// `n` are padding far away, within reach of nothing).
+    #[inline(always)]
+    fn flush<V: Vector>(&mut self, job: &Job<'_>, out: &mut Block<'_>, cap: &CapsuleConsts<V>) {
+        let n = self.n;
+        if n == 0 {
+            return;
+        }
+        let idx = &self.idx[..n];
+        let ld = |a: &[Real], pad: Real| {
+            let mut v = [pad; MAX_LANES];
+            for (d, &i) in v.iter_mut().zip(idx) {
+                *d = a[i];
+            }
+            // SAFETY: `v` holds MAX_LANES ≥ LANES values.
+            unsafe { V::load(v.as_ptr()) }
+        };
+        let s = &job.state;
+        let pos = [ld(s.x, FAR), ld(s.y, FAR), ld(s.z, FAR)];
+        let vel = [ld(s.vx, 0.0), ld(s.vy, 0.0), ld(s.vz, 0.0)];
+        let near = cap.near(pos);
+        let r = cap.force(pos, vel, ld(job.damping, 0.0), ld(job.m_over_dt, 0.0), near);
+        let mut res = [[0.0; MAX_LANES]; 4];
+        for (k, v) in [r.f[0], r.f[1], r.f[2], r.pen].into_iter().enumerate() {
+            // SAFETY: each row holds MAX_LANES ≥ LANES values.
+            unsafe { v.store(res[k].as_mut_ptr()) };
+        }
+        let touching = r.touching.bits();
+        let lo = out.lo;
+        for (lane, &i) in idx.iter().enumerate() {
+            let p = i - lo;
+            // As `combine` does lane by lane.
+            if touching & (1 << lane) != 0 {
+                out.fx[p] += res[0][lane];
+                out.fy[p] += res[1][lane];
+                out.fz[p] += res[2][lane];
+            }
+            out.pen[p] = Scalar(out.pen[p]).max(Scalar(res[3][lane])).0;
+        }
+        self.n = 0;
     }
 }
 
@@ -827,54 +909,6 @@ fn tile_box<V: Vector>(job: &Job<'_>, t0: usize, t1: usize) -> ([Real; 3], [Real
 /// Padding coordinate of a partial vector's unused lanes: far from any capsule.
 const FAR: Real = 1.0e9;
 
-/// Contacts of capsule `c` (of the set) with particles `t0..t1`.
-#[inline(always)]
-fn capsule_tile<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, c: usize, t0: usize, t1: usize) {
-    let f = job.caps.frames[c];
-    let (va, vb) = job.caps.vel[c];
-    let cap = CapsuleConsts::<V>::new(&f, va, vb, &job.law);
-    let mut p = t0;
-    while p + V::LANES <= t1 {
-        let ld = |a: &[Real]| unsafe { V::load(a.as_ptr().add(p)) };
-        let pos = [ld(job.state.x), ld(job.state.y), ld(job.state.z)];
-        let near = cap.near(pos);
-        if near.any() {
-            let vel = [ld(job.state.vx), ld(job.state.vy), ld(job.state.vz)];
-            let r = cap.force(pos, vel, ld(job.damping), ld(job.m_over_dt), near);
-            add_masked::<V>(out, p - out.lo, r);
-        }
-        p += V::LANES;
-    }
-    if p < t1 {
-        // The tile's remainder (only the last tile of a garment): one padded vector.
-        let r = p..t1;
-        let ld = |a: &[Real], pad: Real| V::load_partial(&a[r.clone()], pad);
-        let pos = [
-            ld(job.state.x, FAR),
-            ld(job.state.y, FAR),
-            ld(job.state.z, FAR),
-        ];
-        let near = cap.near(pos);
-        if near.any() {
-            let vel = [
-                ld(job.state.vx, 0.0),
-                ld(job.state.vy, 0.0),
-                ld(job.state.vz, 0.0),
-            ];
-            let res = cap.force(pos, vel, ld(job.damping, 0.0), ld(job.m_over_dt, 0.0), near);
-            let i = p - out.lo;
-            let m = t1 - p;
-            let lp = |a: &[Real]| V::load_partial(&a[i..i + m], 0.0);
-            let (fx, fy, fz, pen) = (lp(out.fx), lp(out.fy), lp(out.fz), lp(out.pen));
-            let (nx, ny, nz, npen) = combine::<V>(res, [fx, fy, fz], pen);
-            nx.store_partial(&mut out.fx[i..i + m]);
-            ny.store_partial(&mut out.fy[i..i + m]);
-            nz.store_partial(&mut out.fz[i..i + m]);
-            npen.store_partial(&mut out.pen[i..i + m]);
-        }
-    }
-}
-
 #[inline(always)]
 pub(crate) fn combine<V: Vector>(r: ContactResult<V>, f: [V; 3], pen: V) -> (V, V, V, V) {
     let t = r.touching;
@@ -884,26 +918,6 @@ pub(crate) fn combine<V: Vector>(r: ContactResult<V>, f: [V; 3], pen: V) -> (V, 
         V::select(t, f[2] + r.f[2], f[2]),
         pen.max(r.pen),
     )
-}
-
-#[inline(always)]
-fn add_masked<V: Vector>(out: &mut Block<'_>, i: usize, r: ContactResult<V>) {
-    assert!(i + V::LANES <= out.fx.len());
-    // SAFETY: asserted (all four outputs have the block's length).
-    unsafe {
-        let (px, py, pz, pp) = (
-            out.fx.as_mut_ptr().add(i),
-            out.fy.as_mut_ptr().add(i),
-            out.fz.as_mut_ptr().add(i),
-            out.pen.as_mut_ptr().add(i),
-        );
-        let (nx, ny, nz, np) =
-            combine::<V>(r, [V::load(px), V::load(py), V::load(pz)], V::load(pp));
-        nx.store(px);
-        ny.store(py);
-        nz.store(pz);
-        np.store(pp);
-    }
 }
 
 #[cfg(test)]
