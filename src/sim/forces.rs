@@ -954,23 +954,10 @@ mod tests {
             .collect()
     }
 
-    fn isas() -> Vec<Isa> {
-        let mut v = vec![Isa::Scalar];
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            v.push(Isa::Avx2);
-        }
-        #[cfg(all(target_arch = "x86_64", cloth_avx512))]
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            v.push(Isa::Avx512);
-        }
-        v
-    }
-
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
         for integrator in [crate::sim::Integrator::FbEuler, crate::sim::Integrator::Rk4] {
-            let runs: Vec<(Isa, Vec<u32>)> = isas()
+            let runs: Vec<(Isa, Vec<u32>)> = crate::sim::simd::isas()
                 .into_iter()
                 .map(|isa| {
                     let mut sim = skirt(SimParams {
@@ -1006,7 +993,7 @@ mod tests {
 
     #[test]
     fn buckling_springs_give_the_same_bits_on_every_instruction_set() {
-        let runs: Vec<Vec<u32>> = isas()
+        let runs: Vec<Vec<u32>> = crate::sim::simd::isas()
             .into_iter()
             .map(|isa| {
                 let mut sim = pau();

@@ -29,6 +29,7 @@
 //! get inside it: at the automatic substep (~0.13 ms) that is over 35 m/s.
 
 use crate::sim::contact::{point_capsule, CapsuleFrame};
+use crate::sim::simd::{Isa, Mask, Vector};
 use crate::sim::springs::StateViewMut;
 use crate::sim::Real;
 
@@ -106,22 +107,53 @@ impl Fresh<'_> {
     }
 }
 
-impl Candidates<'_> {
-    /// True when particle `i` (velocity `v`) could be deeper than the allowance.
-    fn may_be_inside(&self, i: usize, v: [Real; 3]) -> bool {
-        if self.penetration[i] <= 0.0 {
-            return false;
-        }
-        match self.fresh {
-            Some(f) => {
-                // pen + |v|·h > reach, without the square root.
-                let room = f.reach - f.penetration[i];
-                let step2 = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * f.h * f.h;
-                room <= 0.0 || step2 > room * room
+/// Particles one [`chunk_bits`] call decides.
+const CHUNK: usize = 32;
+
+crate::sim::simd::simd_dispatch! {
+    /// Bit `j` set when free particle `i0 + j` (of [`CHUNK`], fewer at the end) could be deeper
+    /// than the allowance. Vectors, not a branch per particle: almost every particle is left
+    /// out, in no pattern a branch predictor learns.
+    fn chunk_bits(c: &Candidates<'_>, i0: usize, inv_mass: &[Real], v: [&[Real]; 3]) -> u32
+        => chunk_bits_with
+}
+
+#[inline(always)]
+fn chunk_bits_with<V: Vector>(
+    c: &Candidates<'_>,
+    i0: usize,
+    inv_mass: &[Real],
+    v: [&[Real]; 3],
+) -> u32 {
+    let n = CHUNK.min(inv_mass.len() - i0);
+    let zero = V::splat(0.0);
+    let mut bits = 0u32;
+    let mut j = 0;
+    while j < n {
+        let m = (n - j).min(V::LANES);
+        let r = i0 + j..i0 + j + m;
+        let ld = |a: &[Real]| {
+            let a = &a[r.clone()];
+            if m == V::LANES {
+                // SAFETY: `a` holds LANES values.
+                unsafe { V::load(a.as_ptr()) }
+            } else {
+                V::load_partial(a, 0.0)
             }
-            None => true,
+        };
+        // `!(x <= 0)`, not `x > 0`: a NaN is tested, as in a scalar test.
+        let mut may = !ld(inv_mass).le(zero) & !ld(c.penetration).le(zero);
+        if let Some(f) = c.fresh {
+            // pen + |v|·h > reach, without the square root.
+            let room = V::splat(f.reach) - ld(f.penetration);
+            let (vx, vy, vz) = (ld(v[0]), ld(v[1]), ld(v[2]));
+            let step2 = (vx * vx + vy * vy + vz * vz) * V::splat(f.h) * V::splat(f.h);
+            may = may & (room.le(zero) | step2.gt(room * room));
         }
+        bits |= (may.bits() & (u32::MAX >> (32 - m))) << j;
+        j += m;
     }
+    bits
 }
 
 /// What one projection pass did.
@@ -160,63 +192,77 @@ pub fn project_out(
     body: &ProjectionBody<'_>,
     candidates: &Candidates<'_>,
     inv_mass: &[Real],
-    p: StateViewMut<'_>,
+    mut p: StateViewMut<'_>,
 ) -> ProjectionReport {
     let mut report = ProjectionReport::default();
-    for (i, &im) in inv_mass.iter().enumerate() {
-        if im <= 0.0 || !candidates.may_be_inside(i, [p.vx[i], p.vy[i], p.vz[i]]) {
-            continue;
-        }
-        let mut moved = false;
-        for k in 0..ITERATIONS + 2 {
-            // The last two passes only look at the worn-on capsules.
-            let only_inner = k >= ITERATIONS;
-            let x = [p.x[i], p.y[i], p.z[i]];
-            let Some((c, excess)) = deepest(body, x, only_inner) else {
-                break;
-            };
-            let f = &body.frames[c];
-            let contact = point_capsule(f, x);
-            let n = contact.normal;
-            p.x[i] += excess * n[0];
-            p.y[i] += excess * n[1];
-            p.z[i] += excess * n[2];
-            moved = true;
-            let (va, vb) = body.velocities[c];
-            let s = contact.s;
-            let vs = [
-                va[0] + s * (vb[0] - va[0]),
-                va[1] + s * (vb[1] - va[1]),
-                va[2] + s * (vb[2] - va[2]),
-            ];
-            let vrel = [p.vx[i] - vs[0], p.vy[i] - vs[1], p.vz[i] - vs[2]];
-            let vn = vrel[0] * n[0] + vrel[1] * n[1] + vrel[2] * n[2];
-            if vn < 0.0 {
-                let vt = [
-                    vrel[0] - vn * n[0],
-                    vrel[1] - vn * n[1],
-                    vrel[2] - vn * n[2],
-                ];
-                let vtn = (vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]).sqrt();
-                // Coulomb: the tangential change is at most μ times the normal one.
-                let cut = if vtn > 0.0 {
-                    (body.friction * -vn).min(vtn) / vtn
-                } else {
-                    0.0
-                };
-                p.vx[i] -= vn * n[0] + cut * vt[0];
-                p.vy[i] -= vn * n[1] + cut * vt[1];
-                p.vz[i] -= vn * n[2] + cut * vt[2];
-            }
-        }
-        if moved {
-            report.moved += 1;
-            if deepest(body, [p.x[i], p.y[i], p.z[i]], false).is_some() {
-                report.pinched += 1;
-            }
+    let isa = Isa::detect();
+    for i0 in (0..inv_mass.len()).step_by(CHUNK) {
+        let v = [&p.vx[..], &p.vy[..], &p.vz[..]];
+        let mut bits = chunk_bits(isa, candidates, i0, inv_mass, v);
+        while bits != 0 {
+            let i = i0 + bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            project_particle(body, i, &mut p, &mut report);
         }
     }
     report
+}
+
+/// Moves particle `i` back out if it is deeper than the allowance.
+fn project_particle(
+    body: &ProjectionBody<'_>,
+    i: usize,
+    p: &mut StateViewMut<'_>,
+    report: &mut ProjectionReport,
+) {
+    let mut moved = false;
+    for k in 0..ITERATIONS + 2 {
+        // The last two passes only look at the worn-on capsules.
+        let only_inner = k >= ITERATIONS;
+        let x = [p.x[i], p.y[i], p.z[i]];
+        let Some((c, excess)) = deepest(body, x, only_inner) else {
+            break;
+        };
+        let f = &body.frames[c];
+        let contact = point_capsule(f, x);
+        let n = contact.normal;
+        p.x[i] += excess * n[0];
+        p.y[i] += excess * n[1];
+        p.z[i] += excess * n[2];
+        moved = true;
+        let (va, vb) = body.velocities[c];
+        let s = contact.s;
+        let vs = [
+            va[0] + s * (vb[0] - va[0]),
+            va[1] + s * (vb[1] - va[1]),
+            va[2] + s * (vb[2] - va[2]),
+        ];
+        let vrel = [p.vx[i] - vs[0], p.vy[i] - vs[1], p.vz[i] - vs[2]];
+        let vn = vrel[0] * n[0] + vrel[1] * n[1] + vrel[2] * n[2];
+        if vn < 0.0 {
+            let vt = [
+                vrel[0] - vn * n[0],
+                vrel[1] - vn * n[1],
+                vrel[2] - vn * n[2],
+            ];
+            let vtn = (vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]).sqrt();
+            // Coulomb: the tangential change is at most μ times the normal one.
+            let cut = if vtn > 0.0 {
+                (body.friction * -vn).min(vtn) / vtn
+            } else {
+                0.0
+            };
+            p.vx[i] -= vn * n[0] + cut * vt[0];
+            p.vy[i] -= vn * n[1] + cut * vt[1];
+            p.vz[i] -= vn * n[2] + cut * vt[2];
+        }
+    }
+    if moved {
+        report.moved += 1;
+        if deepest(body, [p.x[i], p.y[i], p.z[i]], false).is_some() {
+            report.pinched += 1;
+        }
+    }
 }
 
 #[cfg(test)]
@@ -406,6 +452,71 @@ mod tests {
             pen[i] = fresh[i].max(1e-3);
         }
         (st, pen, fresh)
+    }
+
+    /// The scalar rule of [`Candidates`], particle by particle (what the vector test replaced).
+    fn may_be_inside(c: &Candidates<'_>, im: Real, i: usize, v: [Real; 3]) -> bool {
+        if im <= 0.0 || c.penetration[i] <= 0.0 {
+            return false;
+        }
+        c.fresh.is_none_or(|f| {
+            let room = f.reach - f.penetration[i];
+            let step2 = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * f.h * f.h;
+            room <= 0.0 || step2 > room * room
+        })
+    }
+
+    /// Every instruction set picks exactly the particles the scalar rule picks, at every lane of
+    /// every chunk (a count that fills no whole chunk or vector; pinned, NaN, untouched, deep,
+    /// fast and slow particles).
+    #[test]
+    fn candidate_bits_follow_the_scalar_rule_on_every_instruction_set() {
+        let n = 101;
+        let mut seed = 777u32;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as Real / (1u32 << 24) as Real
+        };
+        let mut v = [(); 3].map(|_| vec![0.0; n]);
+        let (mut im, mut pen, mut fpen) = (vec![1.0; n], vec![0.0; n], vec![0.0; n]);
+        for i in 0..n {
+            for a in v.iter_mut() {
+                a[i] = (rnd() - 0.5) * if i % 3 == 0 { 40.0 } else { 0.2 };
+            }
+            pen[i] = [0.0, 0.001, 0.003, Real::NAN][(rnd() * 4.0) as usize % 4];
+            fpen[i] = rnd() * 0.004;
+            if i % 7 == 0 {
+                im[i] = 0.0;
+            }
+        }
+        let fresh = Fresh {
+            penetration: &fpen,
+            reach: 0.002,
+            h: 1e-4,
+        };
+        for fresh in [None, Some(fresh)] {
+            let c = Candidates {
+                penetration: &pen,
+                fresh,
+            };
+            let want: Vec<bool> = (0..n)
+                .map(|i| may_be_inside(&c, im[i], i, [v[0][i], v[1][i], v[2][i]]))
+                .collect();
+            assert!(want.iter().any(|&w| w) && !want.iter().all(|&w| w));
+            for isa in crate::sim::simd::isas() {
+                for i0 in (0..n).step_by(CHUNK) {
+                    let bits = chunk_bits(isa, &c, i0, &im, [&v[0], &v[1], &v[2]]);
+                    for j in 0..CHUNK.min(n - i0) {
+                        let got = bits & (1 << j) != 0;
+                        assert_eq!(got, want[i0 + j], "{isa:?}, particle {}", i0 + j);
+                    }
+                    let m = CHUNK.min(n - i0);
+                    if m < 32 {
+                        assert_eq!(bits >> m, 0, "{isa:?}: bits past the end");
+                    }
+                }
+            }
+        }
     }
 
     /// Particles around a moving capsule, their penetration at the evaluation (positions

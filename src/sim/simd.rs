@@ -617,6 +617,21 @@ impl<'a> IntoIterator for &'a mut Lanes {
     }
 }
 
+/// Every instruction set this CPU and build can run, scalar first (for tests that compare them).
+#[cfg(test)]
+pub(crate) fn isas() -> Vec<Isa> {
+    let mut v = vec![Isa::Scalar];
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        v.push(Isa::Avx2);
+    }
+    #[cfg(all(target_arch = "x86_64", cloth_avx512))]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        v.push(Isa::Avx512);
+    }
+    v
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
