@@ -13,6 +13,8 @@ bash "$ROOT/launch_scripts/patch_deps.sh"
 overrides=""
 for pdir in "$ROOT"/patches/*/; do
     crate="$(basename "$pdir")"
+    # A directory without patches (patch_deps.sh skips it) must not reuse an old copy.
+    compgen -G "$pdir*.patch" > /dev/null || continue
     [ -f "$ROOT/target/patched/$crate/.cloth_sim_patched" ] || continue
     overrides="$overrides${overrides:+, }\"$ROOT/target/patched/$crate\""
 done

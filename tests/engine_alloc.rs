@@ -5,6 +5,7 @@ mod common;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use cloth_sim::sim::fast_implicit::SUPERNODAL_MIN;
 use cloth_sim::sim::{BodyModel, GarmentSpec, Integrator, SimParams, Simulation, SkirtSpec};
 
 struct Counting;
@@ -146,6 +147,61 @@ fn fast_implicit_refactors_without_allocating() {
         "one refactorization per frame"
     );
     assert_eq!(after - before, 0, "allocated {} times", after - before);
+}
+
+#[test]
+fn fast_implicit_refactors_a_large_skirt_without_allocating() {
+    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // From SUPERNODAL_MIN free particles the refactorization is supernodal: faer's dense kernels
+    // call `gemm`. Stock gemm-common allocates its packing buffers per call and faer a temporary
+    // per one-row product: 124 times per refactorization here (README "Patched dependencies").
+    let skirt = SkirtSpec {
+        columns: 64,
+        rows: 66,
+        ..Default::default()
+    };
+    let params = SimParams {
+        integrator: Integrator::FastImplicit,
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(
+        &GarmentSpec::Skirt(skirt),
+        BodyModel::default_adult(),
+        params,
+        &common::swaying(0.0),
+    )
+    .unwrap();
+    let free = sim.cloth().pinned.iter().filter(|&&p| !p).count();
+    assert!(free >= SUPERNODAL_MIN, "{free} free particles");
+    // A changing frame length refactors every frame; the first two size the buffers.
+    let frames: Vec<f64> = (0..6)
+        .map(|k| if k % 2 == 0 { 1.0 / 60.0 } else { 1.0 / 50.0 })
+        .collect();
+    let mut t = 0.0;
+    let poses: Vec<_> = frames
+        .iter()
+        .map(|d| {
+            t += d;
+            common::swaying(t)
+        })
+        .collect();
+    for (p, d) in poses[..2].iter().zip(&frames) {
+        sim.step_frame(p, *d).unwrap();
+    }
+    let f0 = sim.solver_stats().factorizations;
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for (p, d) in poses[2..].iter().zip(&frames[2..]) {
+        sim.step_frame(p, *d).unwrap();
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let refactors = sim.solver_stats().factorizations - f0;
+    assert!(refactors >= 4, "{refactors} refactorizations in 4 frames");
+    assert_eq!(
+        after - before,
+        0,
+        "allocated {} times in {refactors} refactorizations",
+        after - before
+    );
 }
 
 #[test]

@@ -89,8 +89,8 @@ pub const CONTACT_KEEP: Real = 1e-3;
 pub const UPDATE_LIMIT: usize = 512;
 /// Free particles from which the numeric refactorization is supernodal (faer's dense blocked
 /// kernels: 1.33e8 flops at 16k particles in ≈ 60-90 ms instead of ≈ 600 ms column by column).
-/// Below it the simplicial factorization is fast enough and allocation-free; the supernodal one
-/// allocates a few packing buffers inside `gemm` per refactorization (see README).
+/// Below it the simplicial factorization is fast enough. Both are allocation-free; the supernodal
+/// one only with our gemm-common and faer patches (README "Patched dependencies").
 pub const SUPERNODAL_MIN: usize = 4096;
 /// Time of one flop of a numeric refactorization, in units of one factor entry of a rank-one
 /// update (an f64 loop over scattered rows, ≈ 1.5 ns), measured by perf at 16k particles
