@@ -5,10 +5,11 @@
 //! the external forces; each spring family's per-spring force for the springs starting in the
 //! tile (into the block's scratch); the gather `f[p] += t[p]; f[p] −= t[p − offset]` (the
 //! springs ending in the tile started at most `offset` particles earlier, so their forces are
-//! already there); and the tile's bounding box. Then, capsule by capsule, the particles of the
-//! tiles whose boxes meet the capsule's that are within its reach are packed into whole vectors
-//! and their contact forces evaluated (on the dancing skirt a tenth of the lanes of a vector
-//! that reaches a capsule are within reach: packing cut the replay's CPU time by 13 %).
+//! already there). Then, for a run of [`TILE`]s at a time (still in L1), capsule by capsule:
+//! the tiles whose boxes meet the capsule's, and in them the lanes within the capsule's reach.
+//! A vector with few such lanes has them packed with other vectors' into whole vectors before
+//! the contact force is evaluated (on the dancing skirt a tenth of the lanes of a vector that
+//! reaches a capsule are within reach); one with many is evaluated in place.
 //!
 //! The work splits into blocks of whole tiles that share nothing but the state they read: a
 //! block recomputes the forces of the springs ending in it that start before it (its halo), so
@@ -248,13 +249,14 @@ impl Job<'_> {
 }
 
 /// Scratch floats one block needs for particles `lo..hi` (per family and axis: the block, the
-/// halo before it, and a vector of padding; then each tile's box).
+/// halo before it, and a vector of padding).
 pub(crate) fn scratch_len(families: usize, block: usize, max_offset: usize) -> usize {
-    families * 3 * scratch_stride(block, max_offset) + BOX * block.div_ceil(TILE)
+    families * 3 * scratch_stride(block, max_offset)
 }
 
-/// Floats of a tile's box in the block's scratch: lower corner, then upper corner.
-const BOX: usize = 6;
+/// Particles whose contacts are evaluated together, capsule by capsule: their state (24 bytes a
+/// particle) stays in L1 across the capsules.
+const RUN: usize = 8 * TILE;
 
 fn scratch_stride(block: usize, max_offset: usize) -> usize {
     block + halo(max_offset) + MAX_LANES
@@ -567,8 +569,7 @@ pub(crate) fn sweep_with<V: Vector>(job: &Job<'_>, out: &mut Block<'_>) -> Count
     assert!(hi <= n && out.fy.len() == hi - lo && out.fz.len() == hi - lo);
     assert!(out.pen.len() == hi - lo);
     let stride = scratch_stride(hi - lo, job.max_offset);
-    let boxes = job.families.len() * 3 * stride;
-    assert!(out.scratch.len() >= boxes + BOX * (hi - lo).div_ceil(TILE));
+    assert!(out.scratch.len() >= job.families.len() * 3 * stride);
     // Scratch slot of spring p: p − lo + halo (the halo sits before the block).
     let base = halo(job.max_offset);
     for (fi, fam) in job.families.iter().enumerate() {
@@ -578,22 +579,24 @@ pub(crate) fn sweep_with<V: Vector>(job: &Job<'_>, out: &mut Block<'_>) -> Count
             family_range::<V>(job, fam, out, fi * 3 * stride, base, start, end);
         }
     }
-    let mut t0 = lo;
-    while t0 < hi {
-        let t1 = (t0 + TILE).min(hi);
-        tile::<V>(job, out, stride, t0, t1);
-        // The tile's box, for the contact pass below (the tile is in L1 now).
-        let (blo, bhi) = if job.broad_phase {
-            tile_box::<V>(job, t0, t1)
-        } else {
-            ([Real::NEG_INFINITY; 3], [Real::INFINITY; 3])
-        };
-        let at = boxes + BOX * ((t0 - lo) / TILE);
-        out.scratch[at..at + 3].copy_from_slice(&blo);
-        out.scratch[at + 3..at + BOX].copy_from_slice(&bhi);
-        t0 = t1;
+    let mut counts = Counts {
+        tested: 0,
+        culled: (job.caps_total - job.caps.len()) as u64 * (hi - lo) as u64,
+    };
+    // Tiles a run at a time, then the run's contacts while its particles are still in L1.
+    let mut r0 = lo;
+    while r0 < hi {
+        let r1 = (r0 + RUN).min(hi);
+        let mut t0 = r0;
+        while t0 < r1 {
+            let t1 = (t0 + TILE).min(r1);
+            tile::<V>(job, out, stride, t0, t1);
+            t0 = t1;
+        }
+        run_contacts::<V>(job, out, r0, r1, &mut counts);
+        r0 = r1;
     }
-    block_contacts::<V>(job, out, boxes)
+    counts
 }
 
 /// Forces of one tile's particles `t0..t1`.
@@ -752,40 +755,85 @@ fn gather<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, stride: usize, p: usize
     }
 }
 
-/// Contacts of the block's particles, capsule by capsule, against the tiles whose boxes (at
-/// `boxes` in the scratch) meet the capsule's. Each particle's contacts are summed in capsule
-/// order, as a tile-by-tile pass would. Only a tenth of the lanes of a vector that reaches a
-/// capsule are within reach on the dancing skirt, so those lanes are packed into whole vectors
-/// ([`Pack`]) before the contact force is evaluated: per lane the arithmetic is the same.
+/// Contacts of particles `r0..r1` (whole tiles), capsule by capsule, against the tiles whose
+/// boxes meet the capsule's. Each particle's contacts are summed in capsule order, as a
+/// tile-by-tile pass would; packed lanes ([`Pack`]) get the same arithmetic as in place.
 #[inline(always)]
-fn block_contacts<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, boxes: usize) -> Counts {
-    let (lo, hi) = (out.lo, out.lo + out.fx.len());
+fn run_contacts<V: Vector>(
+    job: &Job<'_>,
+    out: &mut Block<'_>,
+    r0: usize,
+    r1: usize,
+    counts: &mut Counts,
+) {
     let caps = job.caps;
-    let mut counts = Counts {
-        tested: 0,
-        culled: (job.caps_total - caps.len()) as u64 * (hi - lo) as u64,
-    };
-    for c in 0..caps.len() {
-        let (va, vb) = caps.vel[c];
-        let cap = CapsuleConsts::<V>::new(&caps.frames[c], va, vb, &job.law);
-        let mut pack = Pack::default();
-        let mut t0 = lo;
-        while t0 < hi {
-            let t1 = (t0 + TILE).min(hi);
-            let at = boxes + BOX * ((t0 - lo) / TILE);
-            let b = &out.scratch[at..at + BOX];
-            let meets = (0..3).all(|k| b[k] <= caps.hi[k][c] && caps.lo[k][c] <= b[3 + k]);
-            if meets {
-                counts.tested += (t1 - t0) as u64;
-                pack_near::<V>(job, out, &cap, &mut pack, t0, t1);
-            } else {
-                counts.culled += (t1 - t0) as u64;
-            }
-            t0 = t1;
-        }
-        pack.flush::<V>(job, out, &cap);
+    let mut boxes = [([0.0; 3], [0.0; 3]); RUN / TILE];
+    let tiles = (r1 - r0).div_ceil(TILE);
+    for (k, b) in boxes[..tiles].iter_mut().enumerate() {
+        let t0 = r0 + k * TILE;
+        *b = if job.broad_phase {
+            tile_box::<V>(job, t0, (t0 + TILE).min(r1))
+        } else {
+            ([Real::NEG_INFINITY; 3], [Real::INFINITY; 3])
+        };
     }
-    counts
+    // Capsules 64 at a time: bit c − g0 of meets[k] when capsule c's box meets tile k's.
+    for g0 in (0..caps.len()).step_by(64) {
+        let g1 = (g0 + 64).min(caps.len());
+        let mut meets = [0u64; RUN / TILE];
+        for k in 0..tiles {
+            meets[k] = capsules_meeting::<V>(caps, &boxes[k], g0, g1);
+            let (hit, len) = (
+                meets[k].count_ones() as u64,
+                (TILE.min(r1 - r0 - k * TILE)) as u64,
+            );
+            counts.tested += hit * len;
+            counts.culled += ((g1 - g0) as u64 - hit) * len;
+        }
+        for c in g0..g1 {
+            let bit = 1u64 << (c - g0);
+            if meets[..tiles].iter().all(|m| m & bit == 0) {
+                continue;
+            }
+            let (va, vb) = caps.vel[c];
+            let cap = CapsuleConsts::<V>::new(&caps.frames[c], va, vb, &job.law);
+            let mut pack = Pack::default();
+            for k in (0..tiles).filter(|&k| meets[k] & bit != 0) {
+                let t0 = r0 + k * TILE;
+                pack_near::<V>(job, out, &cap, &mut pack, t0, (t0 + TILE).min(r1));
+            }
+            pack.flush::<V>(job, out, &cap);
+        }
+    }
+}
+
+/// Bit `c − g0` set for each capsule `c` in `g0..g1` (`g0` a multiple of 64) whose box meets
+/// `b`, `LANES` capsules a test (the set's boxes are padded to whole vectors).
+#[inline(always)]
+fn capsules_meeting<V: Vector>(
+    caps: &CapsuleSet,
+    b: &([Real; 3], [Real; 3]),
+    g0: usize,
+    g1: usize,
+) -> u64 {
+    let (lo_v, hi_v) = (b.0.map(V::splat), b.1.map(V::splat));
+    let mut bits = 0u64;
+    let mut c0 = g0;
+    while c0 < g1 {
+        let ld = |a: &[Real]| {
+            assert!(c0 + V::LANES <= a.len());
+            // SAFETY: asserted.
+            unsafe { V::load(a.as_ptr().add(c0)) }
+        };
+        let mut meet = <V::M as Mask>::splat(true);
+        for k in 0..3 {
+            meet = meet & lo_v[k].le(ld(&caps.hi[k])) & ld(&caps.lo[k]).le(hi_v[k]);
+        }
+        let m = (g1 - c0).min(V::LANES);
+        bits |= ((meet.bits() & (u32::MAX >> (32 - m))) as u64) << (c0 - g0);
+        c0 += V::LANES;
+    }
+    bits
 }
 
 /// Pushes the lanes of particles `t0..t1` within reach of `cap` onto `pack` (evaluated
@@ -811,7 +859,17 @@ fn pack_near<V: Vector>(
             let ld = |a: &[Real]| V::load_partial(&a[p..t1], FAR);
             [ld(job.state.x), ld(job.state.y), ld(job.state.z)]
         };
-        let mut bits = cap.near(pos).bits() & (u32::MAX >> (32 - m));
+        let near = cap.near(pos);
+        let mut bits = near.bits() & (u32::MAX >> (32 - m));
+        if m == V::LANES && bits.count_ones() as usize * PACK_BELOW > V::LANES {
+            // Many lanes within reach: evaluated in place, packing would cost more.
+            // SAFETY: p + LANES ≤ t1 ≤ n.
+            let ld = |a: &[Real]| unsafe { V::load(a.as_ptr().add(p)) };
+            let vel = [ld(job.state.vx), ld(job.state.vy), ld(job.state.vz)];
+            let r = cap.force(pos, vel, ld(job.damping), ld(job.m_over_dt), near);
+            add_masked::<V>(out, p - out.lo, r);
+            bits = 0;
+        }
         while bits != 0 {
             pack.idx[pack.n] = p + bits.trailing_zeros() as usize;
             pack.n += 1;
@@ -821,6 +879,30 @@ fn pack_near<V: Vector>(
             }
         }
         p += m;
+    }
+}
+
+/// A vector with at most `LANES / PACK_BELOW` lanes within reach of a capsule has them packed;
+/// one with more is evaluated in place (a packed lane costs about a sixth of a vector's force).
+const PACK_BELOW: usize = 4;
+
+#[inline(always)]
+fn add_masked<V: Vector>(out: &mut Block<'_>, i: usize, r: ContactResult<V>) {
+    assert!(i + V::LANES <= out.fx.len());
+    // SAFETY: asserted (all four outputs have the block's length).
+    unsafe {
+        let (px, py, pz, pp) = (
+            out.fx.as_mut_ptr().add(i),
+            out.fy.as_mut_ptr().add(i),
+            out.fz.as_mut_ptr().add(i),
+            out.pen.as_mut_ptr().add(i),
+        );
+        let (nx, ny, nz, np) =
+            combine::<V>(r, [V::load(px), V::load(py), V::load(pz)], V::load(pp));
+        nx.store(px);
+        ny.store(py);
+        nz.store(pz);
+        np.store(pp);
     }
 }
 
