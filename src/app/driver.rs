@@ -9,7 +9,9 @@
 
 use crate::sim::body::Performer;
 use crate::sim::penetration::PenetrationStats;
-use crate::sim::{BodyModel, FrameReport, GarmentSpec, Real, SimError, SimParams, Simulation};
+use crate::sim::{
+    BodyModel, Cloth, FrameReport, GarmentSpec, Real, SimError, SimParams, Simulation,
+};
 use crate::skeleton::filter::{
     FilterOutcome, FilterParamError, FilterParams, RawSample, RejectReason, SampleFilter,
 };
@@ -140,33 +142,38 @@ fn fit_scale(fit: bool, pose: &Pose) -> Real {
 /// ring's height above the pelvis joint scales with the performer, and its radius fits the
 /// trunk there (girth + twice the contact skin: the band's own skin plus as much ease, so a
 /// bend of the back does not push the trunk through it) unless the configured one already
-/// does (from a skin inside that to 1 cm outside). The skirt's
-/// length and hem are the garment's own.
+/// does (from a skin inside that to 1 cm outside). Skirt, pāʻū (its inner layer; the others
+/// keep their spacing) and ti-leaf band alike. The length and hem are the garment's own. A fit
+/// the garment cannot be built with (more leaves than a smaller band holds) keeps the
+/// configured garment, which was validated.
 fn fitted_garment(
     config: &DriverConfig,
     body: &BodyModel,
     pose: &Pose,
     scale: Real,
 ) -> GarmentSpec {
-    match &config.garment {
-        GarmentSpec::Skirt(s) if config.fit => {
-            let mut s = s.clone();
-            s.waist_height *= scale;
-            let skin = config.sim.collision.thickness;
-            let girth = body.girth_radius(pose, config.sim.collision.radius_scale, s.waist_height);
-            let fit = girth + 2.0 * skin;
-            if girth > 0.0 && (s.waist_radius < fit - skin || s.waist_radius > fit + 0.01) {
-                s.waist_radius = fit;
-            }
-            // Keep the flare buildable: a narrower waist must not make the skirt shorter than
-            // its flare.
-            if (s.hem_radius - s.waist_radius).abs() >= s.length {
-                s.hem_radius = s.waist_radius + 0.95 * s.length;
-            }
-            GarmentSpec::Skirt(s)
-        }
-        g => g.clone(),
+    let mut g = config.garment.clone();
+    if !config.fit {
+        return g;
     }
+    let Some(w) = g.waist_mut() else {
+        return g;
+    };
+    *w.waist_height *= scale;
+    let skin = config.sim.collision.thickness;
+    let girth = body.girth_radius(pose, config.sim.collision.radius_scale, *w.waist_height);
+    let fit = girth + 2.0 * skin;
+    if girth > 0.0 && (*w.waist_radius < fit - skin || *w.waist_radius > fit + 0.01) {
+        *w.waist_radius = fit;
+    }
+    // Keep the flare buildable: a narrower waist must not make the skirt shorter than its flare.
+    if (*w.hem_radius - *w.waist_radius).abs() >= w.length {
+        *w.hem_radius = *w.waist_radius + 0.95 * w.length;
+    }
+    if Cloth::build(&g).is_err() {
+        return config.garment.clone();
+    }
+    g
 }
 
 fn check_rate(r: f64) -> Result<(), DriverError> {
@@ -646,6 +653,65 @@ mod tests {
         (0..sim.particle_count())
             .map(|i| [st.x[i] as f64, st.y[i] as f64, st.z[i] as f64])
             .collect()
+    }
+
+    /// A small performer (1.35 m): skirt, pāʻū and ti-leaf band alike get the ring that fits
+    /// their trunk (girth + two skins, at the scaled height); leaves that no longer fit round
+    /// the smaller band keep the configured (validated) garment.
+    #[test]
+    fn every_waist_garment_is_fitted_to_the_performer() {
+        use crate::sim::{PauSpec, SkirtSpec, TiLeafSpec};
+        use crate::skeleton::demo::HulaDancerParams;
+        let small = HulaDancer::new(HulaDancerParams {
+            height_m: 1.35,
+            ..Default::default()
+        })
+        .unwrap();
+        let pose = small.pose_at(0.5);
+        let scale = fit_scale(true, &pose);
+        assert!(scale < 0.9, "scale {scale}");
+        // 16 leaves fit round the fitted band; the default 24 (as many as the configured band
+        // nearly holds) do not.
+        let ti = TiLeafSpec {
+            strips: 16,
+            ..Default::default()
+        };
+        let crowded = TiLeafSpec::default();
+        let garments = [
+            GarmentSpec::Skirt(SkirtSpec::default()),
+            GarmentSpec::Pau(PauSpec::default()),
+            GarmentSpec::TiLeaf(ti),
+            GarmentSpec::TiLeaf(crowded),
+        ];
+        for (k, garment) in garments.into_iter().enumerate() {
+            assert!(
+                Cloth::build(&garment).is_ok(),
+                "{k}: the configured one builds"
+            );
+            let cfg = DriverConfig {
+                garment: garment.clone(),
+                ..Default::default()
+            };
+            let body = cfg.body.fitted(scale);
+            let mut fitted = fitted_garment(&cfg, &body, &pose, scale);
+            let mut configured = garment.clone();
+            let (w, c) = (fitted.waist_mut().unwrap(), configured.waist_mut().unwrap());
+            if k == 3 {
+                assert_eq!(
+                    *w.waist_radius, *c.waist_radius,
+                    "crowded leaves keep the band"
+                );
+                continue;
+            }
+            assert_eq!(*w.waist_height, *c.waist_height * scale, "{k}");
+            let skin = cfg.sim.collision.thickness;
+            let girth = body.girth_radius(&pose, cfg.sim.collision.radius_scale, *w.waist_height);
+            assert!(
+                girth > 0.0 && girth + 2.0 * skin < *c.waist_radius - skin,
+                "{k}: {girth}"
+            );
+            assert_eq!(*w.waist_radius, girth + 2.0 * skin, "{k}");
+        }
     }
 
     #[test]

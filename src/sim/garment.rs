@@ -208,7 +208,41 @@ pub enum GarmentSpec {
     Sheets(Vec<SheetSpec>),
 }
 
+/// The ring a garment worn at the waist hangs from, as [`GarmentSpec::waist_mut`] lends it
+/// (one place for what skirt, pāʻū and ti-leaf specs share).
+#[derive(Debug)]
+pub struct WaistMut<'a> {
+    /// Waist ring (band; a pāʻū's inner layer) radius, m.
+    pub waist_radius: &'a mut Real,
+    /// Hem (leaf tip) radius where placed, m.
+    pub hem_radius: &'a mut Real,
+    /// Length from waist to hem, m.
+    pub length: Real,
+    /// Height of the ring above the pelvis joint, m.
+    pub waist_height: &'a mut Real,
+}
+
 impl GarmentSpec {
+    /// The waist ring of a garment worn at the waist (`None` for sheets).
+    pub fn waist_mut(&mut self) -> Option<WaistMut<'_>> {
+        macro_rules! waist {
+            ($s:expr) => {
+                Some(WaistMut {
+                    waist_radius: &mut $s.waist_radius,
+                    hem_radius: &mut $s.hem_radius,
+                    length: $s.length,
+                    waist_height: &mut $s.waist_height,
+                })
+            };
+        }
+        match self {
+            GarmentSpec::Skirt(s) => waist!(s),
+            GarmentSpec::Pau(s) => waist!(s),
+            GarmentSpec::TiLeaf(s) => waist!(s),
+            GarmentSpec::Sheet(_) | GarmentSpec::Sheets(_) => None,
+        }
+    }
+
     /// The `garment.type` name.
     pub fn type_name(&self) -> &'static str {
         match self {
