@@ -118,7 +118,9 @@ fn main() -> Result<()> {
             p => clip_path = Some(p.into()),
         }
     }
-    let (ros, _) = RosArgs::parse(ros.iter().cloned()).map_err(|e| anyhow!("{e}"))?;
+    // cargo bench appends `--bench`, after the ROS arguments too.
+    let ros = ros.iter().filter(|a| *a != "--bench").cloned();
+    let (ros, _) = RosArgs::parse(ros).map_err(|e| anyhow!("{e}"))?;
     let overrides = collect_overrides(&ros, "cloth_sim", "/cloth_sim").map_err(|e| anyhow!(e))?;
     let mut store = params::store().map_err(|e| anyhow!(e))?;
     params::apply_startup(&mut store, overrides.into_iter().collect()).map_err(|e| anyhow!(e))?;
