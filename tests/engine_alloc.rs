@@ -3,13 +3,11 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use cloth_sim::sim::fast_implicit::SUPERNODAL_MIN;
 use cloth_sim::sim::{BodyModel, GarmentSpec, Integrator, SimParams, Simulation, SkirtSpec};
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
 thread_local! {
     /// Allocations of this thread only (the test harness allocates on its own threads, e.g.
@@ -18,7 +16,6 @@ thread_local! {
 }
 
 fn count() {
-    ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
     let _ = ON_THIS_THREAD.try_with(|c| c.set(c.get() + 1));
 }
 
@@ -43,7 +40,8 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// The counter is global: the tests of this file take turns.
+/// The tests of this file take turns (the counts are per thread; turns only keep them off each
+/// other's cores).
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 #[test]
@@ -63,11 +61,14 @@ fn stepping_allocates_nothing_for_any_integrator() {
         .unwrap();
         let poses: Vec<_> = (1..=20).map(|f| common::swaying(f as f64 / 60.0)).collect();
         sim.step_frame(&poses[0], 1.0 / 60.0).unwrap();
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        // One force thread: every allocation of a step is on this one, counted apart from the
+        // harness's (spawning the next test, reporting) on its own threads.
+        assert_eq!(sim.force_threads(), 1);
+        let before = here();
         for p in &poses[1..] {
             sim.step_frame(p, 1.0 / 60.0).unwrap();
         }
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        let after = here();
         assert_eq!(
             after - before,
             0,
@@ -79,7 +80,7 @@ fn stepping_allocates_nothing_for_any_integrator() {
     stepping_a_layered_pau_and_ti_leaves_with_self_collision_allocates_nothing();
 }
 
-/// Run inside the one test: the counter is global, and tests of a binary run in parallel.
+/// Run inside the one test, on its thread.
 fn stepping_a_layered_pau_and_ti_leaves_with_self_collision_allocates_nothing() {
     use cloth_sim::sim::{PauSpec, TiLeafSpec};
     for garment in [
@@ -95,11 +96,14 @@ fn stepping_a_layered_pau_and_ti_leaves_with_self_collision_allocates_nothing() 
         .unwrap();
         let poses: Vec<_> = (1..=10).map(|f| common::swaying(f as f64 / 60.0)).collect();
         sim.step_frame(&poses[0], 1.0 / 60.0).unwrap();
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        // One force thread: every allocation of a step is on this one, counted apart from the
+        // harness's (spawning the next test, reporting) on its own threads.
+        assert_eq!(sim.force_threads(), 1);
+        let before = here();
         for p in &poses[1..] {
             sim.step_frame(p, 1.0 / 60.0).unwrap();
         }
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        let after = here();
         assert!(
             sim.last_report().self_pairs_tested > 0,
             "self-collision ran"
@@ -108,39 +112,54 @@ fn stepping_a_layered_pau_and_ti_leaves_with_self_collision_allocates_nothing() 
     }
 }
 
-#[test]
-fn fast_implicit_refactors_without_allocating() {
-    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    // A changing frame length refactors the system matrix every frame (numeric only).
+/// A `fast_implicit` simulation of `skirt` on the swaying body.
+fn fast_implicit_skirt(skirt: SkirtSpec) -> Simulation {
     let params = SimParams {
         integrator: Integrator::FastImplicit,
         ..Default::default()
     };
-    let mut sim = Simulation::new(
-        &GarmentSpec::Skirt(SkirtSpec::default()),
+    Simulation::new(
+        &GarmentSpec::Skirt(skirt),
         BodyModel::default_adult(),
         params,
         &common::swaying(0.0),
     )
-    .unwrap();
-    let mut t = 0.0;
-    let frames: Vec<f64> = (0..20)
+    .unwrap()
+}
+
+/// `n` frames alternating 1/60 and 1/50 s (a changing frame length refactors the system matrix
+/// every frame), and the swaying pose at the end of each.
+fn alternating_frames(n: usize) -> (Vec<f64>, Vec<cloth_sim::skeleton::Pose>) {
+    let frames: Vec<f64> = (0..n)
         .map(|k| if k % 2 == 0 { 1.0 / 60.0 } else { 1.0 / 50.0 })
         .collect();
-    let poses: Vec<_> = frames
+    let mut t = 0.0;
+    let poses = frames
         .iter()
         .map(|d| {
             t += d;
             common::swaying(t)
         })
         .collect();
+    (frames, poses)
+}
+
+#[test]
+fn fast_implicit_refactors_without_allocating() {
+    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // A changing frame length refactors the system matrix every frame (numeric only).
+    let mut sim = fast_implicit_skirt(SkirtSpec::default());
+    let (frames, poses) = alternating_frames(20);
     sim.step_frame(&poses[0], frames[0]).unwrap();
     let f0 = sim.solver_stats().factorizations;
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    // One force thread: every allocation of a step is on this one, counted apart from the
+    // harness's (spawning the next test, reporting) on its own threads.
+    assert_eq!(sim.force_threads(), 1);
+    let before = here();
     for (p, d) in poses[1..].iter().zip(&frames[1..]) {
         sim.step_frame(p, *d).unwrap();
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = here();
     assert_eq!(
         sim.solver_stats().factorizations - f0,
         19,
@@ -160,40 +179,23 @@ fn fast_implicit_refactors_a_large_skirt_without_allocating() {
         rows: 66,
         ..Default::default()
     };
-    let params = SimParams {
-        integrator: Integrator::FastImplicit,
-        ..Default::default()
-    };
-    let mut sim = Simulation::new(
-        &GarmentSpec::Skirt(skirt),
-        BodyModel::default_adult(),
-        params,
-        &common::swaying(0.0),
-    )
-    .unwrap();
+    let mut sim = fast_implicit_skirt(skirt);
     let free = sim.cloth().pinned.iter().filter(|&&p| !p).count();
     assert!(free >= SUPERNODAL_MIN, "{free} free particles");
     // A changing frame length refactors every frame; the first two size the buffers.
-    let frames: Vec<f64> = (0..6)
-        .map(|k| if k % 2 == 0 { 1.0 / 60.0 } else { 1.0 / 50.0 })
-        .collect();
-    let mut t = 0.0;
-    let poses: Vec<_> = frames
-        .iter()
-        .map(|d| {
-            t += d;
-            common::swaying(t)
-        })
-        .collect();
+    let (frames, poses) = alternating_frames(6);
     for (p, d) in poses[..2].iter().zip(&frames) {
         sim.step_frame(p, *d).unwrap();
     }
     let f0 = sim.solver_stats().factorizations;
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    // One force thread: every allocation of a step is on this one, counted apart from the
+    // harness's (spawning the next test, reporting) on its own threads.
+    assert_eq!(sim.force_threads(), 1);
+    let before = here();
     for (p, d) in poses[2..].iter().zip(&frames[2..]) {
         sim.step_frame(p, *d).unwrap();
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = here();
     let refactors = sim.solver_stats().factorizations - f0;
     assert!(refactors >= 4, "{refactors} refactorizations in 4 frames");
     assert_eq!(
