@@ -294,11 +294,23 @@ mod tests {
         pos: [Real; 3],
         vel: [Real; 3],
     ) -> ([Real; 6], ProjectionReport) {
+        run_with_friction(caps, outer, 0.0, pos, vel)
+    }
+
+    /// One particle (deep in the frame, no fresh filter) projected out of resting capsules.
+    fn run_with_friction(
+        caps: &[Capsule],
+        outer: &[bool],
+        friction: Real,
+        pos: [Real; 3],
+        vel: [Real; 3],
+    ) -> ([Real; 6], ProjectionReport) {
         let frames: Vec<_> = caps.iter().map(|c| c.frame()).collect();
         let boxes: Vec<_> = caps.iter().map(|c| c.aabb(0.004)).collect();
         let v = vec![([0.0; 3], [0.0; 3]); caps.len()];
         let active = vec![true; caps.len()];
-        let body = body_of(&frames, &v, &boxes, &active, outer);
+        let mut body = body_of(&frames, &v, &boxes, &active, outer);
+        body.friction = friction;
         let (mut x, mut y, mut z) = ([pos[0]], [pos[1]], [pos[2]]);
         let (mut vx, mut vy, mut vz) = ([vel[0]], [vel[1]], [vel[2]]);
         let r = project_out(
@@ -386,33 +398,9 @@ mod tests {
     #[test]
     fn friction_slows_sliding_by_at_most_mu_times_the_normal_change() {
         let leg = Capsule::uniform([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.1);
-        let frames = [leg.frame()];
-        let boxes = [leg.aabb(0.004)];
-        let v = [([0.0; 3], [0.0; 3])];
-        let mut body = body_of(&frames, &v, &boxes, &[true], &[false]);
-        body.friction = 0.5;
-        let (mut x, mut y, mut z) = ([0.09], [0.0], [0.5]);
-        let (mut vx, mut vy, mut vz) = ([-0.2], [0.0], [1.0]);
-        project_out(
-            &body,
-            &Candidates {
-                penetration: &[0.01],
-                fresh: None,
-            },
-            &[1.0],
-            StateViewMut {
-                x: &mut x,
-                y: &mut y,
-                z: &mut z,
-                vx: &mut vx,
-                vy: &mut vy,
-                vz: &mut vz,
-            },
-        );
-        assert!(
-            vx[0].abs() < 1e-6 && (vz[0] - 0.9).abs() < 1e-6,
-            "{vx:?} {vz:?}"
-        );
+        let (s, _) = run_with_friction(&[leg], &[false], 0.5, [0.09, 0.0, 0.5], [-0.2, 0.0, 1.0]);
+        let (vx, vz) = (s[3], s[5]);
+        assert!(vx.abs() < 1e-6 && (vz - 0.9).abs() < 1e-6, "{vx} {vz}");
     }
 
     /// `n` particles within 1.5 cm of the surface of the capsule `f0` moved by `travel` along x,
