@@ -945,13 +945,15 @@ impl Pack {
         let lo = out.lo;
         for (lane, &i) in idx.iter().enumerate() {
             let p = i - lo;
-            // As `combine` does lane by lane.
-            if touching & (1 << lane) != 0 {
-                out.fx[p] += res[0][lane];
-                out.fy[p] += res[1][lane];
-                out.fz[p] += res[2][lane];
-            }
-            out.pen[p] = Scalar(out.pen[p]).max(Scalar(res[3][lane])).0;
+            // What `add_masked` does in place, one lane at a time.
+            let r = ContactResult::<Scalar> {
+                f: [0, 1, 2].map(|k| Scalar(res[k][lane])),
+                pen: Scalar(res[3][lane]),
+                touching: touching & (1 << lane) != 0,
+            };
+            let f = [Scalar(out.fx[p]), Scalar(out.fy[p]), Scalar(out.fz[p])];
+            let (nx, ny, nz, np) = combine::<Scalar>(r, f, Scalar(out.pen[p]));
+            (out.fx[p], out.fy[p], out.fz[p], out.pen[p]) = (nx.0, ny.0, nz.0, np.0);
         }
         self.n = 0;
     }

@@ -188,14 +188,14 @@ fn deepest(body: &ProjectionBody<'_>, p: [Real; 3], only_inner: bool) -> Option<
 
 /// Moves every candidate particle ([`Candidates`], free: `inv_mass > 0`) that is deeper
 /// than the allowance back out (see the module docs).
-pub fn project_out(
+pub(crate) fn project_out(
+    isa: Isa,
     body: &ProjectionBody<'_>,
     candidates: &Candidates<'_>,
     inv_mass: &[Real],
     mut p: StateViewMut<'_>,
 ) -> ProjectionReport {
     let mut report = ProjectionReport::default();
-    let isa = Isa::detect();
     for i0 in (0..inv_mass.len()).step_by(CHUNK) {
         let v = [&p.vx[..], &p.vy[..], &p.vz[..]];
         let mut bits = chunk_bits(isa, candidates, i0, inv_mass, v);
@@ -314,6 +314,7 @@ mod tests {
         let (mut x, mut y, mut z) = ([pos[0]], [pos[1]], [pos[2]]);
         let (mut vx, mut vy, mut vz) = ([vel[0]], [vel[1]], [vel[2]]);
         let r = project_out(
+            crate::sim::simd::Isa::detect(),
             &body,
             &Candidates {
                 penetration: &[0.01],
@@ -542,6 +543,7 @@ mod tests {
                 fresh,
             };
             let r = project_out(
+                crate::sim::simd::Isa::detect(),
                 &body,
                 &c,
                 &im,

@@ -1178,7 +1178,8 @@ impl Simulation {
             penetration: &self.penetration,
             fresh,
         };
-        let r = projection::project_out(&body, &candidates, &self.inv_mass, self.state.view_mut());
+        let (im, state) = (&self.inv_mass, self.state.view_mut());
+        let r = projection::project_out(self.isa, &body, &candidates, im, state);
         self.report.projected += r.moved;
         self.report.pinched += r.pinched;
     }
