@@ -50,14 +50,7 @@ fn contact(c: &mut Criterion) {
         let (mut fx, mut fy, mut fz, mut pen) =
             (zero.clone(), zero.clone(), zero.clone(), zero.clone());
         let parts = ContactParticles {
-            state: StateView {
-                x: &x,
-                y: &y,
-                z: &z,
-                vx: &zero,
-                vy: &zero,
-                vz: &zero,
-            },
+            state: StateView::at_rest(&x, &y, &z, &zero),
             damping: &zero,
             m_over_dt: &zero,
         };

@@ -645,14 +645,7 @@ mod tests {
         let (x, y, z) = ([0.5], [0.11], [0.0]);
         let zero = [0.0];
         let parts = ContactParticles {
-            state: StateView {
-                x: &x,
-                y: &y,
-                z: &z,
-                vx: &zero,
-                vy: &zero,
-                vz: &zero,
-            },
+            state: StateView::at_rest(&x, &y, &z, &zero),
             damping: &zero,
             m_over_dt: &zero,
         };
@@ -693,14 +686,7 @@ mod tests {
         let z: Vec<Real> = pts.iter().map(|p| p[2]).collect();
         let zero = vec![0.0; 64];
         let parts = ContactParticles {
-            state: StateView {
-                x: &x,
-                y: &y,
-                z: &z,
-                vx: &zero,
-                vy: &zero,
-                vz: &zero,
-            },
+            state: StateView::at_rest(&x, &y, &z, &zero),
             damping: &zero,
             m_over_dt: &zero,
         };

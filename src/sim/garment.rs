@@ -1123,14 +1123,7 @@ mod tests {
             pos.iter().map(|p| p[2]).collect(),
         );
         let zero = vec![0.0; n];
-        let state = StateView {
-            x: &x,
-            y: &y,
-            z: &z,
-            vx: &zero,
-            vy: &zero,
-            vz: &zero,
-        };
+        let state = StateView::at_rest(&x, &y, &z, &zero);
         let [fx, fy, fz] = crate::sim::forces::spring_forces(&springs, state);
         (0..n)
             .map(|i| (fx[i] * fx[i] + fy[i] * fy[i] + fz[i] * fz[i]).sqrt())

@@ -289,6 +289,20 @@ pub struct StateViewMut<'a> {
     pub vz: &'a mut [Real],
 }
 
+impl<'a> StateView<'a> {
+    /// Particles at `x, y, z` at rest (`zero`: as many zeros, for the velocities).
+    pub fn at_rest(x: &'a [Real], y: &'a [Real], z: &'a [Real], zero: &'a [Real]) -> Self {
+        StateView {
+            x,
+            y,
+            z,
+            vx: zero,
+            vy: zero,
+            vz: zero,
+        }
+    }
+}
+
 impl StateViewMut<'_> {
     /// Particles.
     pub fn len(&self) -> usize {

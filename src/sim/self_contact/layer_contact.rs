@@ -465,6 +465,16 @@ mod tests {
     use crate::sim::garment::{GarmentSpec, PauSpec};
     use crate::sim::self_contact::{layer_signed_distances, SelfContactLaw};
 
+    /// The default two-layer pāʻū's cloth at `columns × rows`.
+    fn pau(columns: usize, rows: usize) -> Cloth {
+        Cloth::build(&GarmentSpec::Pau(PauSpec {
+            columns,
+            rows,
+            ..Default::default()
+        }))
+        .unwrap()
+    }
+
     /// Every particle of a 2-layer pāʻū on concentric cylinders (radius `r[k]` for layer `k`).
     fn on_cylinders(cloth: &Cloth, rows: usize, r: &[Real]) -> [Vec<Real>; 3] {
         let m = cloth.piece_len;
@@ -504,12 +514,7 @@ mod tests {
     #[test]
     fn the_local_signed_distance_matches_the_whole_surface() {
         let (columns, rows) = (48, 12);
-        let cloth = Cloth::build(&GarmentSpec::Pau(PauSpec {
-            columns,
-            rows,
-            ..Default::default()
-        }))
-        .unwrap();
+        let cloth = pau(columns, rows);
         for radii in [[0.2, 0.225], [0.2, 0.18]] {
             let x = on_cylinders(&cloth, rows, &radii);
             let sc = listed(&cloth, &x);
@@ -545,12 +550,7 @@ mod tests {
     #[test]
     fn crossed_layers_are_put_back_in_order_with_momentum_kept() {
         let (columns, rows) = (48, 12);
-        let cloth = Cloth::build(&GarmentSpec::Pau(PauSpec {
-            columns,
-            rows,
-            ..Default::default()
-        }))
-        .unwrap();
+        let cloth = pau(columns, rows);
         let n = cloth.len();
         // Every particle free and of one mass, so momentum is kept exactly (a pinned waist
         // would take up some of it).
