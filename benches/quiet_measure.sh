@@ -11,6 +11,7 @@ for i in 1 2 3; do $B throughput --grid 64 --capsules 16 --json --seconds 1; don
 for t in 1 2; do for i in 1 2; do $B throughput --grid 128 --capsules 16 --threads $t --json --seconds 1; done; done
 for t in 1 2; do for i in 1 2; do $B throughput --grid 32 --capsules 16 --threads $t --json --seconds 1; done; done
 for i in 1 2 3; do $B frame --frames 300 --json; done
+for i in 1 2; do $B frame --frames 300 --engine --json; done
 for i in 1 2; do /usr/bin/time -f "replay wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qm_$i.mcap >/dev/null 2>/tmp/qm_err_$i; tail -1 /tmp/qm_err_$i; done
 for i in 1 2; do /usr/bin/time -f "replay fast_implicit wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qmf_$i.mcap --ros-args -p integrator:=fast_implicit >/dev/null 2>/tmp/qmf_err_$i; tail -1 /tmp/qmf_err_$i; done
 uptime

@@ -42,8 +42,11 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Wall time of one frame of the default skirt (960 particles) on the built-in dancer, as
-    /// the node steps it at `sim.rate_hz` (FB Euler: ≈127 substeps at 60 Hz).
+    /// Wall and CPU time of one frame of the default skirt (960 particles) on the built-in
+    /// dancer, as the node runs it at `sim.rate_hz`: its default parameters (`body.fit`,
+    /// `collision.projection`; FB Euler: ≈143 substeps at 60 Hz) and the cloud and mesh built
+    /// from every frame. `--engine` times the engine's defaults alone (no fit, no projection,
+    /// no output: ≈127 substeps), as wave 1 did.
     Frame {
         /// Integrator: fb_euler, euler, rk4, implicit_euler.
         #[arg(long, default_value = "fb_euler")]
@@ -57,6 +60,9 @@ enum Command {
         /// Frames timed (after 60 frames of warm-up).
         #[arg(long, default_value_t = 600)]
         frames: usize,
+        /// The engine's defaults alone instead of the node's configuration and output.
+        #[arg(long)]
+        engine: bool,
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
@@ -147,6 +153,7 @@ fn run(cli: Cli) -> Result<()> {
             threads,
             rate,
             frames,
+            engine,
             json,
         } => {
             let Some(integ) = Integrator::from_name(&integrator) else {
@@ -164,7 +171,14 @@ fn run(cli: Cli) -> Result<()> {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()?;
-            pool.install(|| skirt_frames(integ, threads, rate, frames, json))
+            let run = FrameRun {
+                integ,
+                threads,
+                rate,
+                frames,
+                engine,
+            };
+            pool.install(|| skirt_frames(&run, json))
         }
         Command::Accuracy { out } => accuracy(out),
         Command::Stability { out } => timed_study("stability", out, |o| {
@@ -222,56 +236,122 @@ fn timed_study(
 }
 
 /// The default skirt on the demo dancer's first pose.
-fn default_skirt(
-    integ: Integrator,
-    threads: usize,
-) -> Result<(
-    cloth_sim::skeleton::demo::HulaDancer,
-    cloth_sim::sim::Simulation,
-)> {
-    use cloth_sim::sim::{BodyModel, GarmentSpec, SimParams, Simulation, SkirtSpec};
-    let dancer = cloth_sim::skeleton::demo::HulaDancer::default();
-    let params = SimParams {
-        integrator: integ,
-        threads,
-        ..Default::default()
-    };
-    let sim = Simulation::new(
-        &GarmentSpec::Skirt(SkirtSpec::default()),
-        BodyModel::default_adult(),
-        params,
-        &dancer.pose_at(0.0),
-    )?;
-    Ok((dancer, sim))
-}
-
-/// Time `frames` frames of the default skirt on the dancer, one by one.
-fn skirt_frames(
+/// What `cloth_bench frame` times.
+struct FrameRun {
     integ: Integrator,
     threads: usize,
     rate: f64,
     frames: usize,
-    json: bool,
-) -> Result<()> {
-    use cloth_sim::sim::Simulation;
-    let (dancer, mut sim) = default_skirt(integ, threads)?;
-    let mut k = 0u64;
-    let mut step = |sim: &mut Simulation| {
-        k += 1;
-        sim.step_frame(&dancer.pose_at(k as f64 / rate), 1.0 / rate)
-    };
-    for _ in 0..60 {
-        step(&mut sim)?;
+    engine: bool,
+}
+
+/// One frame's cost: wall ms of the step and of building the cloud and mesh messages.
+#[derive(Clone, Copy)]
+struct FrameCost {
+    step_ms: f64,
+    output_ms: f64,
+}
+
+/// The default skirt on the dancer, framed one by one.
+enum FrameSubject {
+    /// The engine's defaults, stepped directly.
+    Engine(Box<cloth_sim::sim::Simulation>),
+    /// The node's configuration through its driver, each frame's cloud and mesh built.
+    Node(
+        Box<cloth_sim::app::Driver>,
+        Box<cloth_sim::app::OutputBuilder>,
+    ),
+}
+
+impl FrameSubject {
+    fn new(run: &FrameRun, dancer: &cloth_sim::skeleton::demo::HulaDancer) -> Result<Self> {
+        use cloth_sim::sim::{BodyModel, GarmentSpec, SimParams, Simulation, SkirtSpec};
+        if run.engine {
+            let params = SimParams {
+                integrator: run.integ,
+                threads: run.threads,
+                ..Default::default()
+            };
+            let sim = Simulation::new(
+                &GarmentSpec::Skirt(SkirtSpec::default()),
+                BodyModel::default_adult(),
+                params,
+                &dancer.pose_at(0.0),
+            )?;
+            return Ok(FrameSubject::Engine(Box::new(sim)));
+        }
+        let mut config = cloth_sim::app::replay::ReplayConfig::defaults().driver;
+        config.sim.integrator = run.integ;
+        config.sim.threads = run.threads;
+        config.rate_hz = run.rate;
+        let out = cloth_sim::app::OutputBuilder::new("world");
+        Ok(FrameSubject::Node(
+            Box::new(cloth_sim::app::Driver::new(config)?),
+            Box::new(out),
+        ))
     }
-    let mut ms = Vec::with_capacity(frames);
-    let s0 = sim.stats().substeps;
-    let cpu0 = study::output::cpu_seconds();
-    for _ in 0..frames {
+
+    /// Frame `k` (the dancer's pose at k / rate).
+    fn step(
+        &mut self,
+        dancer: &cloth_sim::skeleton::demo::HulaDancer,
+        k: u64,
+        rate: f64,
+    ) -> Result<FrameCost> {
+        let pose = dancer.pose_at(k as f64 / rate);
         let t = Instant::now();
-        step(&mut sim)?;
-        ms.push(t.elapsed().as_secs_f64() * 1e3);
+        match self {
+            FrameSubject::Engine(sim) => {
+                sim.step_frame(&pose, 1.0 / rate)?;
+                let step_ms = t.elapsed().as_secs_f64() * 1e3;
+                Ok(FrameCost {
+                    step_ms,
+                    output_ms: 0.0,
+                })
+            }
+            FrameSubject::Node(driver, out) => {
+                let mut output_ms = 0.0;
+                let sample = cloth_sim::skeleton::filter::RawSample::from_pose(&pose);
+                driver.push(&sample, &mut |e, sim| {
+                    let t = Instant::now();
+                    std::hint::black_box(out.cloud(sim, e.time));
+                    std::hint::black_box(out.markers(sim, e));
+                    output_ms += t.elapsed().as_secs_f64() * 1e3;
+                });
+                let step_ms = t.elapsed().as_secs_f64() * 1e3 - output_ms;
+                Ok(FrameCost { step_ms, output_ms })
+            }
+        }
+    }
+
+    fn sim(&self) -> Result<&cloth_sim::sim::Simulation> {
+        match self {
+            FrameSubject::Engine(sim) => Ok(sim),
+            FrameSubject::Node(driver, _) => driver
+                .sim()
+                .ok_or_else(|| anyhow::anyhow!("the driver placed no cloth on the dancer")),
+        }
+    }
+}
+
+/// Time `run.frames` frames of the default skirt on the dancer, one by one.
+fn skirt_frames(run: &FrameRun, json: bool) -> Result<()> {
+    let dancer = cloth_sim::skeleton::demo::HulaDancer::default();
+    let mut subject = FrameSubject::new(run, &dancer)?;
+    let mut k = 0u64;
+    for _ in 0..60 {
+        subject.step(&dancer, k, run.rate)?;
+        k += 1;
+    }
+    let mut costs = Vec::with_capacity(run.frames);
+    let s0 = subject.sim()?.stats().substeps;
+    let cpu0 = study::output::cpu_seconds();
+    for _ in 0..run.frames {
+        costs.push(subject.step(&dancer, k, run.rate)?);
+        k += 1;
     }
     let cpu = study::output::cpu_seconds() - cpu0;
+    let sim = subject.sim()?;
     if sim.stats().non_finite_events > 0 {
         bail!(
             "the skirt blew up ({} non-finite events)",
@@ -279,21 +359,40 @@ fn skirt_frames(
         );
     }
     let substeps = sim.stats().substeps - s0;
+    report_frames(run, sim, &costs, substeps, cpu, json);
+    Ok(())
+}
+
+/// Print the frame study: wall quantiles of step + output, CPU per frame and core share.
+fn report_frames(
+    run: &FrameRun,
+    sim: &cloth_sim::sim::Simulation,
+    costs: &[FrameCost],
+    substeps: u64,
+    cpu: f64,
+    json: bool,
+) {
+    let frames = costs.len();
+    let mut ms: Vec<f64> = costs.iter().map(|c| c.step_ms + c.output_ms).collect();
     let total: f64 = ms.iter().sum();
+    let step_total: f64 = costs.iter().map(|c| c.step_ms).sum();
+    let output_total: f64 = costs.iter().map(|c| c.output_ms).sum();
     ms.sort_by(f64::total_cmp);
     let q = |f: f64| ms[((ms.len() - 1) as f64 * f).round() as usize];
     let (median, p10, p90) = (q(0.5), q(0.1), q(0.9));
-    let rate_ps = (sim.particle_count() as u64 * substeps) as f64 / (total / 1e3);
+    let rate_ps = (sim.particle_count() as u64 * substeps) as f64 / (step_total / 1e3);
     // Node share of one core at `rate`: CPU per frame × frames per second.
-    let core_share = cpu / frames as f64 * rate;
+    let core_share = cpu / frames as f64 * run.rate;
+    let config = if run.engine { "engine" } else { "node" };
     if json {
         let out = serde_json::json!({
-            "integrator": integ.name(),
-            "threads": threads,
+            "config": config,
+            "integrator": run.integ.name(),
+            "threads": run.threads,
             "force_threads": sim.force_threads(),
             "particles": sim.particle_count(),
             "capsules": sim.capsules().len(),
-            "rate_hz": rate,
+            "rate_hz": run.rate,
             "frames": frames,
             "substeps_per_frame": substeps as f64 / frames as f64,
             "frame_ms_mean": total / frames as f64,
@@ -301,6 +400,8 @@ fn skirt_frames(
             "frame_ms_p10": p10,
             "frame_ms_p90": p90,
             "frame_ms_min": ms[0],
+            "step_ms_mean": step_total / frames as f64,
+            "output_ms_mean": output_total / frames as f64,
             "cpu_ms_per_frame": cpu * 1e3 / frames as f64,
             "core_share_at_rate": core_share,
             "particle_substeps_per_s": rate_ps,
@@ -308,16 +409,18 @@ fn skirt_frames(
         println!("{out}");
     } else {
         println!(
-            "default skirt, {}, {} particles, {:.1} substeps/frame: median {median:.3} ms (p10 {p10:.3}, p90 {p90:.3}, min {:.3}), CPU {:.3} ms/frame = {:.1} % of a core at {rate} Hz, {rate_ps:.3e} particle-substeps/s",
-            integ.name(),
+            "default skirt ({config} configuration), {}, {} particles, {:.1} substeps/frame: median {median:.3} ms (p10 {p10:.3}, p90 {p90:.3}, min {:.3}; step {:.3}, output {:.3} mean), CPU {:.3} ms/frame = {:.1} % of a core at {} Hz, {rate_ps:.3e} particle-substeps/s",
+            run.integ.name(),
             sim.particle_count(),
             substeps as f64 / frames as f64,
             ms[0],
+            step_total / frames as f64,
+            output_total / frames as f64,
             cpu * 1e3 / frames as f64,
-            core_share * 100.0
+            core_share * 100.0,
+            run.rate,
         );
     }
-    Ok(())
 }
 
 /// The study's output folder, made and proved writable before any work: the default is a

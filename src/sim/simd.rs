@@ -36,15 +36,36 @@ impl Isa {
     /// The widest instruction set this CPU and this build support.
     pub(crate) fn detect() -> Isa {
         #[cfg(all(target_arch = "x86_64", cloth_avx512))]
-        if std::arch::is_x86_feature_detected!("avx512f") {
+        if has_avx512() {
             return Isa::Avx512;
         }
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if has_avx2() {
             return Isa::Avx2;
         }
         Isa::Scalar
     }
+}
+
+// The kernels count and find lanes in masks on every (vector, capsule) pair: without the
+// POPCNT and BMI1 instructions enabled with the vectors, `count_ones` and `trailing_zeros`
+// compile to bit tricks (a tenth of the contact sweep). Every CPU with AVX2 has both.
+
+/// AVX-512F with POPCNT and BMI1, the features the `avx512` kernels are compiled for.
+#[cfg(all(target_arch = "x86_64", cloth_avx512))]
+fn has_avx512() -> bool {
+    std::arch::is_x86_feature_detected!("avx512f") && has_bits()
+}
+
+/// AVX2 with POPCNT and BMI1, the features the `avx2` kernels are compiled for.
+#[cfg(target_arch = "x86_64")]
+fn has_avx2() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && has_bits()
+}
+
+#[cfg(target_arch = "x86_64")]
+fn has_bits() -> bool {
+    std::arch::is_x86_feature_detected!("popcnt") && std::arch::is_x86_feature_detected!("bmi1")
 }
 
 /// `fn NAME(isa, ARGS) -> R` that runs the generic kernel `KERNEL::<V>(ARGS)` on the
@@ -56,22 +77,22 @@ macro_rules! simd_dispatch {
         $(#[$attr])*
         $vis fn $name(isa: $crate::sim::simd::Isa, $($arg: $ty),*) -> $ret {
             #[cfg(all(target_arch = "x86_64", cloth_avx512))]
-            #[target_feature(enable = "avx512f")]
+            #[target_feature(enable = "avx512f,popcnt,bmi1")]
             #[allow(clippy::incompatible_msrv)] // Built only by compilers that have it (build.rs).
             unsafe fn avx512($($arg: $ty),*) -> $ret {
                 $kernel::<$crate::sim::simd::Avx512>($($arg),*)
             }
             #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
+            #[target_feature(enable = "avx2,popcnt,bmi1")]
             unsafe fn avx2($($arg: $ty),*) -> $ret {
                 $kernel::<$crate::sim::simd::Avx2>($($arg),*)
             }
             match isa {
                 #[cfg(all(target_arch = "x86_64", cloth_avx512))]
-                // SAFETY: Isa::Avx512 is only detected on CPUs with AVX-512F.
+                // SAFETY: Isa::Avx512 is only detected on CPUs with AVX-512F, POPCNT and BMI1.
                 $crate::sim::simd::Isa::Avx512 => unsafe { avx512($($arg),*) },
                 #[cfg(target_arch = "x86_64")]
-                // SAFETY: Isa::Avx2 is only detected on CPUs with AVX2.
+                // SAFETY: Isa::Avx2 is only detected on CPUs with AVX2, POPCNT and BMI1.
                 $crate::sim::simd::Isa::Avx2 => unsafe { avx2($($arg),*) },
                 _ => $kernel::<$crate::sim::simd::Scalar>($($arg),*),
             }
@@ -622,11 +643,11 @@ impl<'a> IntoIterator for &'a mut Lanes {
 pub(crate) fn isas() -> Vec<Isa> {
     let mut v = vec![Isa::Scalar];
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if has_avx2() {
         v.push(Isa::Avx2);
     }
     #[cfg(all(target_arch = "x86_64", cloth_avx512))]
-    if std::arch::is_x86_feature_detected!("avx512f") {
+    if has_avx512() {
         v.push(Isa::Avx512);
     }
     v
