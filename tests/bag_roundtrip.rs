@@ -630,3 +630,117 @@ fn messages_on_a_channel_without_type_are_an_unknown_type_error() {
         "cloth_sim/msg/Skeleton"
     );
 }
+
+/// 40 payloads of 300 kB on two topics (12 MB: past `SYNC_EVERY`, so the thread syncs while
+/// writing), each filled from its index.
+fn big_payloads() -> Vec<(usize, u64, Vec<u8>)> {
+    (0..40usize)
+        .map(|i| {
+            let mut p = vec![0u8, 1, 0, 0];
+            p.extend((0..300_000).map(|k| (k * 7 + i * 13) as u8));
+            (i % 2, 1_000 + i as u64, p)
+        })
+        .collect()
+}
+
+fn two_topics(w: &mut BagWriter) -> [cloth_sim::bag::TopicId; 2] {
+    [
+        w.add_topic(&point_topic("/a", QosProfile::reliable(10)))
+            .unwrap(),
+        w.add_topic(&point_topic("/b", QosProfile::reliable(10)))
+            .unwrap(),
+    ]
+}
+
+#[test]
+fn background_writer_gives_the_direct_writers_bytes() {
+    use cloth_sim::bag::{background::SYNC_EVERY, BackgroundWriter};
+    let dir = scratch("background");
+    let msgs = big_payloads();
+    let total: usize = msgs.iter().map(|m| m.2.len()).sum();
+    assert!(
+        total as u64 > SYNC_EVERY,
+        "the syncs while writing are exercised"
+    );
+    for compression in [Compression::None, Compression::Zstd] {
+        let opts = WriterOptions {
+            compression,
+            ..WriterOptions::default()
+        };
+        let out = dir.join("x.mcap");
+        let mut w = BagWriter::create(&out, opts.clone()).unwrap();
+        let ids = two_topics(&mut w);
+        for (t, ns, p) in &msgs {
+            w.write(ids[*t], *ns, *ns, p).unwrap();
+        }
+        w.finish().unwrap();
+        let direct = fs::read(&out).unwrap();
+
+        let mut w = BagWriter::create(&out, opts).unwrap();
+        let ids = two_topics(&mut w);
+        let mut bg = BackgroundWriter::spawn(w).unwrap();
+        for (t, ns, p) in &msgs {
+            // Recycled buffers come back empty, whatever they held.
+            let mut b = bg.buffer();
+            assert!(b.is_empty());
+            b.extend_from_slice(p);
+            bg.write(ids[*t], *ns, *ns, b).unwrap();
+        }
+        let summary = bg.finish().unwrap();
+        assert_eq!(summary.message_count, 40);
+        assert!(
+            fs::read(&out).unwrap() == direct,
+            "{compression:?}: the background writer's file differs"
+        );
+        assert_eq!(
+            entries(&dir),
+            vec!["x.mcap".to_string()],
+            "no temp file left"
+        );
+    }
+}
+
+#[test]
+fn background_writer_reports_a_failed_write_and_leaves_no_output() {
+    use cloth_sim::bag::BackgroundWriter;
+    let dir = scratch("background-error");
+    let out = dir.join("x.mcap");
+    let mut w = BagWriter::create(&out, WriterOptions::default()).unwrap();
+    let ids = two_topics(&mut w);
+    let mut other = BagWriter::create(dir.join("other.mcap"), WriterOptions::default()).unwrap();
+    let _ = two_topics(&mut other);
+    let unknown = other
+        .add_topic(&point_topic("/c", QosProfile::reliable(10)))
+        .unwrap();
+    drop(other);
+    let mut bg = BackgroundWriter::spawn(w).unwrap();
+    bg.write(ids[0], 1, 1, vec![0, 1, 0, 0]).unwrap();
+    // A topic this writer never added: the thread stops on it; the error reaches a later
+    // write or finish, naming the topic.
+    let mut err = bg.write(unknown, 2, 2, vec![0, 1, 0, 0]).err();
+    for k in 0..200 {
+        if err.is_some() {
+            break;
+        }
+        err = bg.write(ids[1], 3 + k, 3 + k, vec![0, 1, 0, 0]).err();
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    let err = match err {
+        Some(e) => e,
+        None => bg.finish().expect_err("the unknown topic fails the output"),
+    };
+    assert!(err.to_string().contains("unknown topic id 2"), "{err}");
+    assert!(entries(&dir).is_empty(), "left behind: {:?}", entries(&dir));
+}
+
+#[test]
+fn dropped_background_writer_leaves_no_output_and_no_temp_file() {
+    use cloth_sim::bag::BackgroundWriter;
+    let dir = scratch("background-drop");
+    let mut w = BagWriter::create(dir.join("a.mcap"), WriterOptions::default()).unwrap();
+    let ids = two_topics(&mut w);
+    let mut bg = BackgroundWriter::spawn(w).unwrap();
+    bg.write(ids[0], 1, 1, vec![0, 1, 0, 0]).unwrap();
+    drop(bg);
+    assert!(entries(&dir).is_empty(), "left behind: {:?}", entries(&dir));
+}

@@ -10,10 +10,12 @@
 //! ordered after a full scan. A bag of mocap input is small next to RAM; outputs are written
 //! streaming.
 
+pub mod background;
 pub mod cdr;
 pub mod reader;
 pub mod writer;
 
+pub use background::BackgroundWriter;
 pub use reader::{BagMessage, BagReader, StorageKind, TopicInfo};
 pub use writer::{
     offered_qos_yaml, BagWriter, Compression, Durability, History, QosProfile, Reliability,

@@ -475,6 +475,16 @@ impl BagWriter {
         Ok(())
     }
 
+    /// Pushes what has reached the temporary file to the disk, so that [`finish`](Self::finish)
+    /// syncs only the rest. Buffered chunks stay buffered: the file's bytes are unchanged.
+    pub fn sync_written(&self) -> Result<(), BagError> {
+        // fdatasync of another descriptor of the same file: the writer's own sits inside the
+        // MCAP and buffer layers.
+        fs::File::open(&self.tmp_file)
+            .and_then(|f| f.sync_data())
+            .map_err(|e| BagError::io(self.tmp_file.clone(), e))
+    }
+
     /// Messages written so far.
     pub fn message_count(&self) -> u64 {
         self.topics.iter().map(|t| t.count).sum()

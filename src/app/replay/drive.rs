@@ -6,14 +6,15 @@ use std::path::Path;
 use super::write::{open_output, Sink};
 use super::{ReplayConfig, ReplayError};
 use crate::app::driver::Driver;
-use crate::bag::{BagWriter, TopicId};
+use crate::bag::{BackgroundWriter, TopicId};
 use crate::skeleton::filter::RawSample;
 
 /// The simulation and the output it is written to.
 pub(super) struct Run {
     pub driver: Driver,
     pub sink: Sink,
-    pub writer: BagWriter,
+    /// The output, written on its own thread while the simulation goes on.
+    pub writer: BackgroundWriter,
     ids: [TopicId; 3],
     diag_name: String,
     first_sample: Option<f64>,
@@ -29,7 +30,7 @@ impl Run {
         Ok(Run {
             driver,
             sink: Sink::new(config),
-            writer,
+            writer: BackgroundWriter::spawn(writer)?,
             ids,
             diag_name: format!("{}: cloth", config.node_fqn),
             first_sample: None,

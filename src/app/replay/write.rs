@@ -3,7 +3,7 @@
 
 use crate::app::driver::{Driver, FrameEvent};
 use crate::app::output::{stamp, OutputBuilder};
-use crate::bag::{BagWriter, QosProfile, TopicId, TopicSpec};
+use crate::bag::{BackgroundWriter, BagWriter, QosProfile, TopicId, TopicSpec};
 use crate::ros::msgs::diagnostic_msgs::DiagnosticArray;
 use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::visualization_msgs::MarkerArray;
@@ -28,7 +28,6 @@ pub(super) struct Sink {
     pub(super) out: OutputBuilder,
     frames: Vec<FrameOut>,
     used: usize,
-    diag: Vec<u8>,
     error: Option<CdrError>,
     pub(super) max_penetration: f64,
     pub(super) max_distance: f64,
@@ -47,7 +46,6 @@ impl Sink {
             out: OutputBuilder::new(config.skeleton.fixed_frame.clone()),
             frames: Vec::new(),
             used: 0,
-            diag: Vec::new(),
             error: None,
             max_penetration: 0.0,
             max_distance: 0.0,
@@ -97,7 +95,7 @@ impl Sink {
     pub fn flush(
         &mut self,
         driver: &Driver,
-        writer: &mut BagWriter,
+        writer: &mut BackgroundWriter,
         ids: &[TopicId; 3],
         name: &str,
     ) -> Result<(), ReplayError> {
@@ -107,11 +105,15 @@ impl Sink {
         for f in &mut self.frames[..self.used] {
             let event = f.event.take().expect("emitted");
             let diag: DiagnosticArray = self.out.diagnostics(name, driver, &event, None, &[]);
-            write_cdr_bytes(&diag, &mut self.diag)?;
+            let mut diag_bytes = writer.buffer();
+            write_cdr_bytes(&diag, &mut diag_bytes)?;
             let ns = stamp(event.time).to_nanos().max(0) as u64;
-            writer.write(ids[0], ns, ns, &f.cloud)?;
-            writer.write(ids[1], ns, ns, &f.markers)?;
-            writer.write(ids[2], ns, ns, &self.diag)?;
+            // The encoded buffers go to the writer's thread; recycled ones take their place.
+            let cloud = std::mem::replace(&mut f.cloud, writer.buffer());
+            let markers = std::mem::replace(&mut f.markers, writer.buffer());
+            writer.write(ids[0], ns, ns, cloud)?;
+            writer.write(ids[1], ns, ns, markers)?;
+            writer.write(ids[2], ns, ns, diag_bytes)?;
             self.written += 3;
         }
         self.used = 0;
