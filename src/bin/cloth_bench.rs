@@ -171,10 +171,10 @@ fn run(cli: Cli) -> Result<()> {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()?;
-            let run = FrameRun {
-                integ,
+            let run = study::frame::FrameRun {
+                integrator: integ,
                 threads,
-                rate,
+                rate_hz: rate,
                 frames,
                 engine,
             };
@@ -236,191 +236,31 @@ fn timed_study(
 }
 
 /// The default skirt on the demo dancer's first pose.
-/// What `cloth_bench frame` times.
-struct FrameRun {
-    integ: Integrator,
-    threads: usize,
-    rate: f64,
-    frames: usize,
-    engine: bool,
-}
-
-/// One frame's cost: wall ms of the step and of building the cloud and mesh messages.
-#[derive(Clone, Copy)]
-struct FrameCost {
-    step_ms: f64,
-    output_ms: f64,
-}
-
-/// The default skirt on the dancer, framed one by one.
-enum FrameSubject {
-    /// The engine's defaults, stepped directly.
-    Engine(Box<cloth_sim::sim::Simulation>),
-    /// The node's configuration through its driver, each frame's cloud and mesh built.
-    Node(
-        Box<cloth_sim::app::Driver>,
-        Box<cloth_sim::app::OutputBuilder>,
-    ),
-}
-
-impl FrameSubject {
-    fn new(run: &FrameRun, dancer: &cloth_sim::skeleton::demo::HulaDancer) -> Result<Self> {
-        use cloth_sim::sim::{BodyModel, GarmentSpec, SimParams, Simulation, SkirtSpec};
-        if run.engine {
-            let params = SimParams {
-                integrator: run.integ,
-                threads: run.threads,
-                ..Default::default()
-            };
-            let sim = Simulation::new(
-                &GarmentSpec::Skirt(SkirtSpec::default()),
-                BodyModel::default_adult(),
-                params,
-                &dancer.pose_at(0.0),
-            )?;
-            return Ok(FrameSubject::Engine(Box::new(sim)));
-        }
-        let mut config = cloth_sim::app::replay::ReplayConfig::defaults().driver;
-        config.sim.integrator = run.integ;
-        config.sim.threads = run.threads;
-        config.rate_hz = run.rate;
-        let out = cloth_sim::app::OutputBuilder::new("world");
-        Ok(FrameSubject::Node(
-            Box::new(cloth_sim::app::Driver::new(config)?),
-            Box::new(out),
-        ))
-    }
-
-    /// Frame `k` (the dancer's pose at k / rate).
-    fn step(
-        &mut self,
-        dancer: &cloth_sim::skeleton::demo::HulaDancer,
-        k: u64,
-        rate: f64,
-    ) -> Result<FrameCost> {
-        let pose = dancer.pose_at(k as f64 / rate);
-        let t = Instant::now();
-        match self {
-            FrameSubject::Engine(sim) => {
-                sim.step_frame(&pose, 1.0 / rate)?;
-                let step_ms = t.elapsed().as_secs_f64() * 1e3;
-                Ok(FrameCost {
-                    step_ms,
-                    output_ms: 0.0,
-                })
-            }
-            FrameSubject::Node(driver, out) => {
-                let mut output_ms = 0.0;
-                let sample = cloth_sim::skeleton::filter::RawSample::from_pose(&pose);
-                driver.push(&sample, &mut |e, sim| {
-                    let t = Instant::now();
-                    std::hint::black_box(out.cloud(sim, e.time));
-                    std::hint::black_box(out.markers(sim, e));
-                    output_ms += t.elapsed().as_secs_f64() * 1e3;
-                });
-                let step_ms = t.elapsed().as_secs_f64() * 1e3 - output_ms;
-                Ok(FrameCost { step_ms, output_ms })
-            }
-        }
-    }
-
-    fn sim(&self) -> Result<&cloth_sim::sim::Simulation> {
-        match self {
-            FrameSubject::Engine(sim) => Ok(sim),
-            FrameSubject::Node(driver, _) => driver
-                .sim()
-                .ok_or_else(|| anyhow::anyhow!("the driver placed no cloth on the dancer")),
-        }
-    }
-}
-
-/// Time `run.frames` frames of the default skirt on the dancer, one by one.
-fn skirt_frames(run: &FrameRun, json: bool) -> Result<()> {
-    let dancer = cloth_sim::skeleton::demo::HulaDancer::default();
-    let mut subject = FrameSubject::new(run, &dancer)?;
-    let mut k = 0u64;
-    for _ in 0..60 {
-        subject.step(&dancer, k, run.rate)?;
-        k += 1;
-    }
-    let mut costs = Vec::with_capacity(run.frames);
-    let s0 = subject.sim()?.stats().substeps;
-    let cpu0 = study::output::cpu_seconds();
-    for _ in 0..run.frames {
-        costs.push(subject.step(&dancer, k, run.rate)?);
-        k += 1;
-    }
-    let cpu = study::output::cpu_seconds() - cpu0;
-    let sim = subject.sim()?;
-    if sim.stats().non_finite_events > 0 {
-        bail!(
-            "the skirt blew up ({} non-finite events)",
-            sim.stats().non_finite_events
-        );
-    }
-    let substeps = sim.stats().substeps - s0;
-    report_frames(run, sim, &costs, substeps, cpu, json);
-    Ok(())
-}
-
-/// Print the frame study: wall quantiles of step + output, CPU per frame and core share.
-fn report_frames(
-    run: &FrameRun,
-    sim: &cloth_sim::sim::Simulation,
-    costs: &[FrameCost],
-    substeps: u64,
-    cpu: f64,
-    json: bool,
-) {
-    let frames = costs.len();
-    let mut ms: Vec<f64> = costs.iter().map(|c| c.step_ms + c.output_ms).collect();
-    let total: f64 = ms.iter().sum();
-    let step_total: f64 = costs.iter().map(|c| c.step_ms).sum();
-    let output_total: f64 = costs.iter().map(|c| c.output_ms).sum();
-    ms.sort_by(f64::total_cmp);
-    let q = |f: f64| ms[((ms.len() - 1) as f64 * f).round() as usize];
-    let (median, p10, p90) = (q(0.5), q(0.1), q(0.9));
-    let rate_ps = (sim.particle_count() as u64 * substeps) as f64 / (step_total / 1e3);
-    // Node share of one core at `rate`: CPU per frame × frames per second.
-    let core_share = cpu / frames as f64 * run.rate;
-    let config = if run.engine { "engine" } else { "node" };
+/// Prints the frame study (`study::frame`).
+fn skirt_frames(run: &study::frame::FrameRun, json: bool) -> Result<()> {
+    let s = study::frame::run(run)?;
     if json {
-        let out = serde_json::json!({
-            "config": config,
-            "integrator": run.integ.name(),
-            "threads": run.threads,
-            "force_threads": sim.force_threads(),
-            "particles": sim.particle_count(),
-            "capsules": sim.capsules().len(),
-            "rate_hz": run.rate,
-            "frames": frames,
-            "substeps_per_frame": substeps as f64 / frames as f64,
-            "frame_ms_mean": total / frames as f64,
-            "frame_ms_median": median,
-            "frame_ms_p10": p10,
-            "frame_ms_p90": p90,
-            "frame_ms_min": ms[0],
-            "step_ms_mean": step_total / frames as f64,
-            "output_ms_mean": output_total / frames as f64,
-            "cpu_ms_per_frame": cpu * 1e3 / frames as f64,
-            "core_share_at_rate": core_share,
-            "particle_substeps_per_s": rate_ps,
-        });
-        println!("{out}");
+        println!("{}", serde_json::to_string(&s)?);
     } else {
         println!(
-            "default skirt ({config} configuration), {}, {} particles, {:.1} substeps/frame: median {median:.3} ms (p10 {p10:.3}, p90 {p90:.3}, min {:.3}; step {:.3}, output {:.3} mean), CPU {:.3} ms/frame = {:.1} % of a core at {} Hz, {rate_ps:.3e} particle-substeps/s",
-            run.integ.name(),
-            sim.particle_count(),
-            substeps as f64 / frames as f64,
-            ms[0],
-            step_total / frames as f64,
-            output_total / frames as f64,
-            cpu * 1e3 / frames as f64,
-            core_share * 100.0,
-            run.rate,
+            "default skirt ({} configuration), {}, {} particles, {:.1} substeps/frame: median {:.3} ms (p10 {:.3}, p90 {:.3}, min {:.3}; step {:.3}, output {:.3} mean), CPU {:.3} ms/frame = {:.1} % of a core at {} Hz, {:.3e} particle-substeps/s",
+            s.config,
+            s.integrator,
+            s.particles,
+            s.substeps_per_frame,
+            s.frame_ms_median,
+            s.frame_ms_p10,
+            s.frame_ms_p90,
+            s.frame_ms_min,
+            s.step_ms_mean,
+            s.output_ms_mean,
+            s.cpu_ms_per_frame,
+            s.core_share_at_rate * 100.0,
+            s.rate_hz,
+            s.particle_substeps_per_s,
         );
     }
+    Ok(())
 }
 
 /// The study's output folder, made and proved writable before any work: the default is a

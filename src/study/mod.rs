@@ -7,11 +7,13 @@
 //! - [`accuracy`]: error against cost per integrator and substep;
 //! - [`stability`]: the largest stable substep by bisection beside `2/√λmax`, and energy drift;
 //! - [`culling`]: capsule culling, broad phase and automatic substeps on the skirt scene;
+//! - [`frame`]: one frame of the default skirt as the node runs it (its driver and messages);
 //! - [`output`]: CPU time, error metrics, CSV/JSON/Markdown and the SVG plots.
 
 pub mod accuracy;
 pub mod culling;
 pub mod equilibrium;
+pub mod frame;
 pub mod output;
 pub mod scenes;
 pub mod stability;
