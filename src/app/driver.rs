@@ -9,9 +9,7 @@
 
 use crate::sim::body::Performer;
 use crate::sim::penetration::PenetrationStats;
-use crate::sim::{
-    BodyModel, Cloth, FrameReport, GarmentSpec, Real, SimError, SimParams, Simulation,
-};
+use crate::sim::{BodyModel, FrameReport, GarmentSpec, Real, SimError, SimParams, Simulation};
 use crate::skeleton::filter::{
     FilterOutcome, FilterParamError, FilterParams, RawSample, RejectReason, SampleFilter,
 };
@@ -143,9 +141,9 @@ fn fit_scale(fit: bool, pose: &Pose) -> Real {
 /// trunk there (girth + twice the contact skin: the band's own skin plus as much ease, so a
 /// bend of the back does not push the trunk through it) unless the configured one already
 /// does (from a skin inside that to 1 cm outside). Skirt, pāʻū (its inner layer; the others
-/// keep their spacing) and ti-leaf band alike. The length and hem are the garment's own. A fit
-/// the garment cannot be built with (more leaves than a smaller band holds) keeps the
-/// configured garment, which was validated.
+/// keep their spacing) and ti-leaf band alike. The length and hem are the garment's own. The
+/// fit may not build (more leaves than a smaller band holds): [`fitted_simulation`] then falls
+/// back to the configured garment.
 fn fitted_garment(
     config: &DriverConfig,
     body: &BodyModel,
@@ -170,10 +168,27 @@ fn fitted_garment(
     if (*w.hem_radius - *w.waist_radius).abs() >= w.length {
         *w.hem_radius = *w.waist_radius + 0.95 * w.length;
     }
-    if Cloth::build(&g).is_err() {
-        return config.garment.clone();
-    }
     g
+}
+
+/// The simulation of `config` placed on `pose`, its body and garment fitted to a performer of
+/// `scale`. A fitted garment the engine refuses (more leaves than a smaller band holds, cells
+/// of a wider pāʻū too coarse for self-contact) falls back to the configured garment, which
+/// was validated; the fit is only tried once, by building the simulation itself.
+fn fitted_simulation(
+    config: &DriverConfig,
+    pose: &Pose,
+    scale: Real,
+) -> Result<Simulation, SimError> {
+    let body = config.body.fitted(scale);
+    let garment = fitted_garment(config, &body, pose, scale);
+    match Simulation::new(&garment, body.clone(), config.sim, pose) {
+        // The same garment would fail the same way (a pose the engine refuses).
+        Err(_) if garment != config.garment => {
+            Simulation::new(&config.garment, body, config.sim, pose)
+        }
+        built => built,
+    }
 }
 
 fn check_rate(r: f64) -> Result<(), DriverError> {
@@ -301,13 +316,7 @@ impl Driver {
             if rebuild {
                 let pose = sim.pose().clone();
                 let scale = fit_scale(config.fit, &pose);
-                let body = config.body.fitted(scale);
-                let mut fresh = Simulation::new(
-                    &fitted_garment(&config, &body, &pose, scale),
-                    body,
-                    config.sim,
-                    &pose,
-                )?;
+                let mut fresh = fitted_simulation(&config, &pose, scale)?;
                 std::mem::swap(sim, &mut fresh);
                 self.fit_scale = scale;
                 self.topology_changed = true;
@@ -441,12 +450,7 @@ impl Driver {
         let refit = (scale - self.fit_scale).abs() > FIT_DEAD_BAND * self.fit_scale;
         match &mut self.sim {
             Some(sim) if !refit => sim.reset_on_body(pose),
-            _ => match Simulation::new(
-                &fitted_garment(&self.config, &self.config.body.fitted(scale), pose, scale),
-                self.config.body.fitted(scale),
-                self.config.sim,
-                pose,
-            ) {
+            _ => match fitted_simulation(&self.config, pose, scale) {
                 Ok(sim) => {
                     self.sim = Some(sim);
                     self.fit_scale = scale;
@@ -532,6 +536,7 @@ impl Driver {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::Cloth;
     use crate::skeleton::demo::HulaDancer;
 
     fn feed(driver: &mut Driver, dancer: &HulaDancer, rate: f64, seconds: f64) -> Vec<FrameEvent> {
@@ -655,9 +660,29 @@ mod tests {
             .collect()
     }
 
-    /// A small performer (1.35 m): skirt, pāʻū and ti-leaf band alike get the ring that fits
-    /// their trunk (girth + two skins, at the scaled height); leaves that no longer fit round
-    /// the smaller band keep the configured (validated) garment.
+    /// The ring a built cloth hangs from, in the pelvis frame: radius and height of its first
+    /// piece's pinned top (a tube's waist ring; for a leaf, the midpoint of its top edge, which
+    /// lies on the band).
+    fn built_ring(cloth: &Cloth) -> (Real, Real) {
+        let top: Vec<[Real; 3]> = (0..cloth.piece_len)
+            .filter(|&p| cloth.pinned[p])
+            .map(|p| cloth.rest[p])
+            .collect();
+        let points = if cloth.wrap {
+            top
+        } else {
+            let n = top.len() as Real;
+            vec![[0, 1, 2].map(|k| top.iter().map(|q| q[k]).sum::<Real>() / n)]
+        };
+        let n = points.len() as Real;
+        let radius = points.iter().map(|q| q[0].hypot(q[1])).sum::<Real>() / n;
+        let height = points.iter().map(|q| q[2]).sum::<Real>() / n;
+        (radius, height)
+    }
+
+    /// A small performer (1.35 m): skirt, pāʻū and ti-leaf band alike are built on the ring
+    /// that fits their trunk (girth + two skins, at the scaled height); leaves that no longer
+    /// fit round the smaller band keep the configured (validated) garment.
     #[test]
     fn every_waist_garment_is_fitted_to_the_performer() {
         use crate::sim::{PauSpec, SkirtSpec, TiLeafSpec};
@@ -667,9 +692,6 @@ mod tests {
             ..Default::default()
         })
         .unwrap();
-        let pose = small.pose_at(0.5);
-        let scale = fit_scale(true, &pose);
-        assert!(scale < 0.9, "scale {scale}");
         // 16 leaves fit round the fitted band; the default 24 (as many as the configured band
         // nearly holds) do not.
         let ti = TiLeafSpec {
@@ -683,34 +705,41 @@ mod tests {
             GarmentSpec::TiLeaf(ti),
             GarmentSpec::TiLeaf(crowded),
         ];
+        // f32 trigonometry around the ring; fitting moves it by a skin or more.
+        let near = |a: Real, b: Real| (a - b).abs() < 1e-5;
         for (k, garment) in garments.into_iter().enumerate() {
-            assert!(
-                Cloth::build(&garment).is_ok(),
-                "{k}: the configured one builds"
-            );
             let cfg = DriverConfig {
                 garment: garment.clone(),
                 ..Default::default()
             };
-            let body = cfg.body.fitted(scale);
-            let mut fitted = fitted_garment(&cfg, &body, &pose, scale);
+            let mut d = Driver::new(cfg.clone()).unwrap();
+            d.push(&RawSample::from_pose(&small.pose_at(0.5)), &mut |_, _| {});
+            let scale = d.fit_scale();
+            assert!(scale < 0.9, "{k}: scale {scale}");
+            let sim = d.sim().expect("placed on the first pose");
+            let (radius, height) = built_ring(sim.cloth());
             let mut configured = garment.clone();
-            let (w, c) = (fitted.waist_mut().unwrap(), configured.waist_mut().unwrap());
+            let c = configured.waist_mut().unwrap();
             if k == 3 {
-                assert_eq!(
-                    *w.waist_radius, *c.waist_radius,
+                assert!(
+                    near(radius, *c.waist_radius),
                     "crowded leaves keep the band"
                 );
+                assert!(near(height, *c.waist_height), "and its height");
                 continue;
             }
-            assert_eq!(*w.waist_height, *c.waist_height * scale, "{k}");
+            let fitted_height = *c.waist_height * scale;
+            assert!(near(height, fitted_height), "{k}: height {height}");
+            // The fitted body (the simulation's own) on the pose it was placed on.
             let skin = cfg.sim.collision.thickness;
-            let girth = body.girth_radius(&pose, cfg.sim.collision.radius_scale, *w.waist_height);
+            let girth =
+                sim.body()
+                    .girth_radius(sim.pose(), cfg.sim.collision.radius_scale, fitted_height);
             assert!(
                 girth > 0.0 && girth + 2.0 * skin < *c.waist_radius - skin,
                 "{k}: {girth}"
             );
-            assert_eq!(*w.waist_radius, girth + 2.0 * skin, "{k}");
+            assert!(near(radius, girth + 2.0 * skin), "{k}: radius {radius}");
         }
     }
 
@@ -726,11 +755,7 @@ mod tests {
         let pose = d.last_pose().unwrap().clone();
         // The reference: a cloth built fresh on the same pose (as the first sample places it,
         // with the garment and body fitted to the performer as the driver fits them).
-        let cfg = d.config().clone();
-        let scale = d.fit_scale();
-        let body = cfg.body.fitted(scale);
-        let garment = fitted_garment(&cfg, &body, &pose, scale);
-        let fresh = Simulation::new(&garment, body, cfg.sim, &pose).unwrap();
+        let fresh = fitted_simulation(d.config(), &pose, d.fit_scale()).unwrap();
         let want = positions(&fresh);
         let far = |a: &[[f64; 3]]| {
             a.iter()
