@@ -1,7 +1,9 @@
 //! Costumes: self-collision (hash grid against all pairs, two sheets pressed together, the
 //! pāʻū's layers over a dance), each garment on the dancer, and a step allocating nothing.
 
-use cloth_sim::sim::self_contact::{layer_separation, SelfCollision, SelfContact, SelfContactLaw};
+use cloth_sim::sim::self_contact::{
+    layer_separation, layers_on_cylinders, SelfCollision, SelfContact, SelfContactLaw,
+};
 use cloth_sim::sim::{
     BodyModel, Cloth, GarmentSpec, PauSpec, Pins, Real, SheetSpec, SimParams, Simulation,
     SkirtSpec, TiLeafSpec,
@@ -261,22 +263,6 @@ fn two_sheets_pressed_together_are_pushed_to_the_contact_distance() {
     assert!(sheet_gap(&sim) < -0.05, "{}", sheet_gap(&sim));
 }
 
-/// A pāʻū's grid with every particle put on a vertical cylinder: layer `k` at radius
-/// `radius[k]`, rows 2.9 cm apart, particles at the grid's own angles.
-fn on_cylinders(cloth: &Cloth, rows: usize, radius: &[Real]) -> [Vec<Real>; 3] {
-    let m = cloth.piece_len;
-    let around = m / rows;
-    let mut x: [Vec<Real>; 3] = Default::default();
-    for p in 0..cloth.len() {
-        let (k, a, d) = (p / m, (p % m) / rows, p % rows);
-        let th = std::f32::consts::TAU * a as Real / around as Real;
-        x[0].push(radius[k] * th.cos());
-        x[1].push(radius[k] * th.sin());
-        x[2].push(-0.029 * d as Real);
-    }
-    x
-}
-
 #[test]
 fn layer_separation_is_the_signed_distance_to_the_inner_surface() {
     let (columns, rows) = (24, 8);
@@ -288,7 +274,7 @@ fn layer_separation_is_the_signed_distance_to_the_inner_surface() {
     .unwrap();
     let free_between_edges = columns * (rows - 2);
     let sep = |radius: &[Real]| {
-        let x = on_cylinders(&cloth, rows, radius);
+        let x = layers_on_cylinders(&cloth, radius, 0.029);
         layer_separation(&cloth, [&x[0], &x[1], &x[2]], 0, 1)
     };
     // Outer particles straight out from the inner ones (a convex polygon's vertex region):

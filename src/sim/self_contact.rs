@@ -521,6 +521,23 @@ pub fn layer_signed_distances(
         .collect()
 }
 
+/// A layered tube (a pāʻū's grid) with every particle on a vertical cylinder about the anchor's
+/// axis: piece `k` at radius `radius[k]`, each particle at its grid column's angle, rows
+/// `row_spacing` apart down from height 0. Exact shapes whose layer distances are known, for
+/// tests and studies of the layer measures and passes; it allocates.
+pub fn layers_on_cylinders(cloth: &Cloth, radius: &[Real], row_spacing: Real) -> [Vec<Real>; 3] {
+    let around = cloth.rows;
+    let mut x: [Vec<Real>; 3] = Default::default();
+    for p in 0..cloth.len() {
+        let (k, (a, d)) = (p / cloth.piece_len, cloth.grid_coords(p));
+        let th = std::f32::consts::TAU * a as Real / around as Real;
+        x[0].push(radius[k] * th.cos());
+        x[1].push(radius[k] * th.sin());
+        x[2].push(-row_spacing * d as Real);
+    }
+    x
+}
+
 type EdgeMap<T> = std::collections::HashMap<(usize, usize), T>;
 
 /// One layer's triangles with their pseudonormals (Bærentzen & Aanæs 2005): faces, edges

@@ -463,7 +463,7 @@ pub(super) fn piece_facing(cloth: &Cloth, k: usize) -> Real {
 mod tests {
     use super::*;
     use crate::sim::garment::{GarmentSpec, PauSpec};
-    use crate::sim::self_contact::{layer_signed_distances, SelfContactLaw};
+    use crate::sim::self_contact::{layer_signed_distances, layers_on_cylinders, SelfContactLaw};
 
     /// The default two-layer pāʻū's cloth at `columns × rows`.
     fn pau(columns: usize, rows: usize) -> Cloth {
@@ -473,21 +473,6 @@ mod tests {
             ..Default::default()
         }))
         .unwrap()
-    }
-
-    /// Every particle of a 2-layer pāʻū on concentric cylinders (radius `r[k]` for layer `k`).
-    fn on_cylinders(cloth: &Cloth, rows: usize, r: &[Real]) -> [Vec<Real>; 3] {
-        let m = cloth.piece_len;
-        let around = m / rows;
-        let mut x: [Vec<Real>; 3] = Default::default();
-        for p in 0..cloth.len() {
-            let (k, a, d) = (p / m, (p % m) / rows, p % rows);
-            let th = std::f32::consts::TAU * a as Real / around as Real;
-            x[0].push(r[k] * th.cos());
-            x[1].push(r[k] * th.sin());
-            x[2].push(-0.029 * d as Real);
-        }
-        x
     }
 
     fn listed(cloth: &Cloth, x: &[Vec<Real>; 3]) -> SelfContact {
@@ -516,7 +501,7 @@ mod tests {
         let (columns, rows) = (48, 12);
         let cloth = pau(columns, rows);
         for radii in [[0.2, 0.225], [0.2, 0.18]] {
-            let x = on_cylinders(&cloth, rows, &radii);
+            let x = layers_on_cylinders(&cloth, &radii, 0.029);
             let sc = listed(&cloth, &x);
             let mut lc = LayerContact::new(&cloth);
             lc.face_normals([&x[0], &x[1], &x[2]]);
@@ -563,7 +548,7 @@ mod tests {
         };
         let mut lc = LayerContact::new(&cloth);
         // In order, 2.5 cm apart: nothing moves.
-        let mut x = on_cylinders(&cloth, rows, &[0.2, 0.225]);
+        let mut x = layers_on_cylinders(&cloth, &[0.2, 0.225], 0.029);
         let before = x.clone();
         let mut v: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; n]);
         let sc = listed(&cloth, &x);
@@ -575,7 +560,7 @@ mod tests {
         assert_eq!(x, before);
         // Swapped (the outer layer 1 cm inside the inner one) and moving further the wrong way:
         // a few passes put every particle back on its side, at least the thickness out.
-        let mut x = on_cylinders(&cloth, rows, &[0.2, 0.19]);
+        let mut x = layers_on_cylinders(&cloth, &[0.2, 0.19], 0.029);
         let before = x.clone();
         for p in 0..n {
             let r = (x[0][p].powi(2) + x[1][p].powi(2)).sqrt();
