@@ -403,7 +403,7 @@ fn the_gathered_pau_hangs_in_folds_instead_of_puffing_out() {
         deepest = deepest.max(sim.last_report().max_penetration);
     }
     let hem = hem_radius(&sim, spec.rows);
-    let fabric = spec.fullness * spec.waist_radius;
+    let fabric = spec.fullness * spec.tube.waist_radius;
     eprintln!("hem radii {hem:?} m (fabric radius {fabric} m), deepest {deepest:.4} m");
     // The hem's circumference is at most 4/5 of the fabric's width: the rest is in folds.
     assert!(hem[0] < 0.8 * fabric, "{hem:?}");

@@ -6,7 +6,7 @@ mod common;
 
 use cloth_sim::sim::body::BoneSpec;
 use cloth_sim::sim::contact::Capsule;
-use cloth_sim::sim::garment::{Pins, SheetSpec, SkirtSpec};
+use cloth_sim::sim::garment::{Pins, SheetSpec, SkirtSpec, TubeGeometry};
 use cloth_sim::sim::stability::lambda_max;
 use cloth_sim::sim::{
     BodyModel, GarmentSpec, Integrator, Real, SimError, SimParams, Simulation, State,
@@ -535,8 +535,11 @@ fn a_skeleton_teleporting_one_metre_drags_the_skirt_along_intact() {
 fn a_garment_initialised_through_the_body_ends_outside_it() {
     // A skirt narrower than the hips and thighs: every free particle starts inside them.
     let spec = SkirtSpec {
-        waist_radius: 0.06,
-        hem_radius: 0.09,
+        tube: TubeGeometry {
+            waist_radius: 0.06,
+            hem_radius: 0.09,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let pose = standing_pose(0.0, 0.0, 0.0);

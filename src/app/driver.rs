@@ -157,16 +157,16 @@ fn fitted_garment(
     let Some(w) = g.waist_mut() else {
         return g;
     };
-    *w.waist_height *= scale;
+    w.waist_height *= scale;
     let skin = config.sim.collision.thickness;
-    let girth = body.girth_radius(pose, config.sim.collision.radius_scale, *w.waist_height);
+    let girth = body.girth_radius(pose, config.sim.collision.radius_scale, w.waist_height);
     let fit = girth + 2.0 * skin;
-    if girth > 0.0 && (*w.waist_radius < fit - skin || *w.waist_radius > fit + 0.01) {
-        *w.waist_radius = fit;
+    if girth > 0.0 && (w.waist_radius < fit - skin || w.waist_radius > fit + 0.01) {
+        w.waist_radius = fit;
     }
     // Keep the flare buildable: a narrower waist must not make the skirt shorter than its flare.
-    if (*w.hem_radius - *w.waist_radius).abs() >= w.length {
-        *w.hem_radius = *w.waist_radius + 0.95 * w.length;
+    if (w.hem_radius - w.waist_radius).abs() >= w.length {
+        w.hem_radius = w.waist_radius + 0.95 * w.length;
     }
     g
 }
@@ -718,17 +718,13 @@ mod tests {
             assert!(scale < 0.9, "{k}: scale {scale}");
             let sim = d.sim().expect("placed on the first pose");
             let (radius, height) = built_ring(sim.cloth());
-            let mut configured = garment.clone();
-            let c = configured.waist_mut().unwrap();
+            let c = garment.waist().unwrap();
             if k == 3 {
-                assert!(
-                    near(radius, *c.waist_radius),
-                    "crowded leaves keep the band"
-                );
-                assert!(near(height, *c.waist_height), "and its height");
+                assert!(near(radius, c.waist_radius), "crowded leaves keep the band");
+                assert!(near(height, c.waist_height), "and its height");
                 continue;
             }
-            let fitted_height = *c.waist_height * scale;
+            let fitted_height = c.waist_height * scale;
             assert!(near(height, fitted_height), "{k}: height {height}");
             // The fitted body (the simulation's own) on the pose it was placed on.
             let skin = cfg.sim.collision.thickness;
@@ -736,7 +732,7 @@ mod tests {
                 sim.body()
                     .girth_radius(sim.pose(), cfg.sim.collision.radius_scale, fitted_height);
             assert!(
-                girth > 0.0 && girth + 2.0 * skin < *c.waist_radius - skin,
+                girth > 0.0 && girth + 2.0 * skin < c.waist_radius - skin,
                 "{k}: {girth}"
             );
             assert!(near(radius, girth + 2.0 * skin), "{k}: radius {radius}");

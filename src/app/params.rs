@@ -24,7 +24,7 @@ use crate::ros::dds::parameters::{
 use crate::sim::material::Material;
 use crate::sim::params::{ClothParams, CollisionParams, Integrator, SimParams, WindParams};
 use crate::sim::self_contact::SelfCollision;
-use crate::sim::{BodyModel, Cloth, GarmentSpec, PauSpec, Real, TiLeafSpec};
+use crate::sim::{BodyModel, Cloth, GarmentSpec, PauSpec, Real, TiLeafSpec, TubeGeometry};
 use crate::skeleton::bvh::{BvhOptions, Units, UpAxis};
 use crate::skeleton::demo::{HulaDancer, HulaDancerParams};
 use crate::skeleton::filter::FilterParams;
@@ -325,14 +325,14 @@ pub fn specs() -> Vec<ParameterSpec> {
             "Skirt particles around the waist (a change rebuilds the cloth)"),
         row("garment.rows", skirt.rows as i64, Ints(2, 1024),
             "Skirt rows from waist to hem, waist ring included (a change rebuilds the cloth)"),
-        row("garment.waist_radius", dec(skirt.waist_radius), Floats(0.01, 1.0),
+        row("garment.waist_radius", dec(skirt.tube.waist_radius), Floats(0.01, 1.0),
             "Waist radius [m] (a change rebuilds the cloth)"),
-        row("garment.hem_radius", dec(skirt.hem_radius),
+        row("garment.hem_radius", dec(skirt.tube.hem_radius),
             FloatsAnd(0.01, 2.0, "|hem_radius - waist_radius| < length"),
             "Hem radius [m], larger than the waist flares (a change rebuilds the cloth)"),
-        row("garment.length", dec(skirt.length), Floats(0.02, 2.0),
+        row("garment.length", dec(skirt.tube.length), Floats(0.02, 2.0),
             "Length from waist to hem along the cloth [m] (a change rebuilds the cloth)"),
-        row("garment.waist_height", dec(skirt.waist_height), Floats(-0.5, 0.5),
+        row("garment.waist_height", dec(skirt.tube.waist_height), Floats(-0.5, 0.5),
             "Height of the waist ring above the pelvis joint [m] (a change rebuilds the cloth)"),
         // Wind (the paper's eq. 1).
         row("wind.strength", dec(wind.strength), Floats(0.0, 1000.0),
@@ -497,20 +497,23 @@ pub const GARMENT_TYPES: [&str; 3] = ["skirt", "pau", "ti_leaf"];
 
 /// The garment of the values.
 pub fn garment_of(v: &ParameterValues) -> Result<GarmentSpec, String> {
-    let skirt = crate::sim::SkirtSpec {
-        columns: count_of(v, "garment.columns")?,
-        rows: count_of(v, "garment.rows")?,
+    let tube = TubeGeometry {
         waist_radius: f32_of(v, "garment.waist_radius")?,
         hem_radius: f32_of(v, "garment.hem_radius")?,
         length: f32_of(v, "garment.length")?,
         waist_height: f32_of(v, "garment.waist_height")?,
     };
-    let flare = (skirt.hem_radius - skirt.waist_radius).abs();
-    if flare.is_nan() || flare >= skirt.length {
+    let skirt = crate::sim::SkirtSpec {
+        columns: count_of(v, "garment.columns")?,
+        rows: count_of(v, "garment.rows")?,
+        tube,
+    };
+    let flare = (tube.hem_radius - tube.waist_radius).abs();
+    if flare.is_nan() || flare >= tube.length {
         return Err(format!(
             "garment.hem_radius = {} with garment.waist_radius = {} and garment.length = {}: \
              the flare |hem_radius - waist_radius| = {flare} must be shorter than the length",
-            skirt.hem_radius, skirt.waist_radius, skirt.length
+            tube.hem_radius, tube.waist_radius, tube.length
         ));
     }
     let kind = str_of(v, "garment.type")?;
@@ -519,10 +522,7 @@ pub fn garment_of(v: &ParameterValues) -> Result<GarmentSpec, String> {
         "pau" => GarmentSpec::Pau(PauSpec {
             columns: skirt.columns,
             rows: skirt.rows,
-            waist_radius: skirt.waist_radius,
-            hem_radius: skirt.hem_radius,
-            length: skirt.length,
-            waist_height: skirt.waist_height,
+            tube,
             fullness: f32_of(v, "garment.fullness")?,
             layers: count_of(v, "garment.layers")?,
             layer_spacing: f32_of(v, "garment.layer_spacing")?,
@@ -531,10 +531,7 @@ pub fn garment_of(v: &ParameterValues) -> Result<GarmentSpec, String> {
             strips: count_of(v, "garment.strips")?,
             strip_width: f32_of(v, "garment.strip_width")?,
             rows: skirt.rows,
-            waist_radius: skirt.waist_radius,
-            hem_radius: skirt.hem_radius,
-            length: skirt.length,
-            waist_height: skirt.waist_height,
+            tube,
         }),
         other => {
             return Err(format!(

@@ -30,16 +30,16 @@ pub enum Anchor {
     Pelvis,
 }
 
-/// A skirt: a tube from a waist ring to a hem.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SkirtSpec {
-    /// Particles around (≥ 3).
-    pub columns: usize,
-    /// Rows from waist to hem, including the waist ring (≥ 2).
-    pub rows: usize,
-    /// Waist radius, m.
+/// Where a garment worn at the waist hangs: a ring at the waist, a hem (leaf tips) below it,
+/// the cloth between them a straight cone where placed. One place for what skirt, pāʻū and
+/// ti-leaf specs share (`garment.waist_radius`, `hem_radius`, `length`, `waist_height`), so
+/// fitting ([`GarmentSpec::waist_mut`]) and validation read the same fields.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TubeGeometry {
+    /// Waist ring (a ti-leaf band; a pāʻū's inner layer) radius, m.
     pub waist_radius: Real,
-    /// Hem radius, m (larger flares).
+    /// Hem (leaf tip) radius where placed, m (larger than the waist flares; a pāʻū's fabric
+    /// then hangs as it likes).
     pub hem_radius: Real,
     /// Length from waist to hem along the cloth, m.
     pub length: Real,
@@ -47,15 +47,57 @@ pub struct SkirtSpec {
     pub waist_height: Real,
 }
 
+impl Default for TubeGeometry {
+    fn default() -> Self {
+        TubeGeometry {
+            waist_radius: 0.15,
+            hem_radius: 0.34,
+            length: 0.55,
+            waist_height: 0.08,
+        }
+    }
+}
+
+impl TubeGeometry {
+    /// Radii and length positive (`garment` names the garment in the error: "skirt", ...).
+    fn check_lengths(&self, garment: &str) -> Result<(), GarmentError> {
+        positive(&format!("{garment} waist_radius"), self.waist_radius)?;
+        positive(&format!("{garment} hem_radius"), self.hem_radius)?;
+        positive(&format!("{garment} length"), self.length)
+    }
+
+    /// The flare `hem_radius − waist_radius`, which must be shorter than the length.
+    fn flare(&self, garment: &str) -> Result<Real, GarmentError> {
+        let dr = self.hem_radius - self.waist_radius;
+        if dr.abs() >= self.length {
+            return Err(GarmentError::Invalid(format!(
+                "{garment} flare |hem_radius - waist_radius| = {} must be shorter than its \
+                 length {}",
+                dr.abs(),
+                self.length
+            )));
+        }
+        Ok(dr)
+    }
+}
+
+/// A skirt: a tube from a waist ring to a hem.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SkirtSpec {
+    /// Particles around (≥ 3).
+    pub columns: usize,
+    /// Rows from waist to hem, including the waist ring (≥ 2).
+    pub rows: usize,
+    /// Waist ring, hem and length.
+    pub tube: TubeGeometry,
+}
+
 impl Default for SkirtSpec {
     fn default() -> Self {
         SkirtSpec {
             columns: 48,
             rows: 20,
-            waist_radius: 0.15,
-            hem_radius: 0.34,
-            length: 0.55,
-            waist_height: 0.08,
+            tube: TubeGeometry::default(),
         }
     }
 }
@@ -67,14 +109,8 @@ pub struct PauSpec {
     pub columns: usize,
     /// Rows from waist to hem, including the waist ring (≥ 2).
     pub rows: usize,
-    /// Waist radius of the inner layer, m.
-    pub waist_radius: Real,
-    /// Hem radius of the inner layer where it is placed, m (the fabric then hangs as it likes).
-    pub hem_radius: Real,
-    /// Length from waist to hem along the cloth, m.
-    pub length: Real,
-    /// Height of the waist ring above the pelvis joint, m.
-    pub waist_height: Real,
+    /// The inner layer's waist ring and hem, and the length.
+    pub tube: TubeGeometry,
     /// Fabric width over the inner waist's circumference, [1, 6] (2–3 for a real pāʻū). Every
     /// layer is cut from the same width (as a pāʻū's panels are), so outer layers, on a longer
     /// waist, are gathered a little less, and every layer has the same fabric cells.
@@ -90,10 +126,7 @@ impl Default for PauSpec {
         PauSpec {
             columns: 48,
             rows: 20,
-            waist_radius: 0.15,
-            hem_radius: 0.34,
-            length: 0.55,
-            waist_height: 0.08,
+            tube: TubeGeometry::default(),
             fullness: 2.5,
             layers: 2,
             layer_spacing: 0.035,
@@ -115,14 +148,9 @@ pub struct TiLeafSpec {
     pub strip_width: Real,
     /// Rows from band to tip, including the pinned top (≥ 2).
     pub rows: usize,
-    /// Band radius, m.
-    pub waist_radius: Real,
-    /// Radius of the leaf tips where placed, m.
-    pub hem_radius: Real,
-    /// Leaf length, m.
-    pub length: Real,
-    /// Height of the band above the pelvis joint, m.
-    pub waist_height: Real,
+    /// The band (`waist_radius`, `waist_height`), the leaf tips where placed (`hem_radius`)
+    /// and the leaf length.
+    pub tube: TubeGeometry,
 }
 
 impl Default for TiLeafSpec {
@@ -131,10 +159,10 @@ impl Default for TiLeafSpec {
             strips: 24,
             strip_width: 0.035,
             rows: 20,
-            waist_radius: 0.15,
-            hem_radius: 0.30,
-            length: 0.55,
-            waist_height: 0.08,
+            tube: TubeGeometry {
+                hem_radius: 0.30,
+                ..TubeGeometry::default()
+            },
         }
     }
 }
@@ -208,37 +236,23 @@ pub enum GarmentSpec {
     Sheets(Vec<SheetSpec>),
 }
 
-/// The ring a garment worn at the waist hangs from, as [`GarmentSpec::waist_mut`] lends it
-/// (one place for what skirt, pāʻū and ti-leaf specs share).
-#[derive(Debug)]
-pub struct WaistMut<'a> {
-    /// Waist ring (band; a pāʻū's inner layer) radius, m.
-    pub waist_radius: &'a mut Real,
-    /// Hem (leaf tip) radius where placed, m.
-    pub hem_radius: &'a mut Real,
-    /// Length from waist to hem, m.
-    pub length: Real,
-    /// Height of the ring above the pelvis joint, m.
-    pub waist_height: &'a mut Real,
-}
-
 impl GarmentSpec {
-    /// The waist ring of a garment worn at the waist (`None` for sheets).
-    pub fn waist_mut(&mut self) -> Option<WaistMut<'_>> {
-        macro_rules! waist {
-            ($s:expr) => {
-                Some(WaistMut {
-                    waist_radius: &mut $s.waist_radius,
-                    hem_radius: &mut $s.hem_radius,
-                    length: $s.length,
-                    waist_height: &mut $s.waist_height,
-                })
-            };
-        }
+    /// Where a garment worn at the waist hangs (`None` for sheets).
+    pub fn waist(&self) -> Option<&TubeGeometry> {
         match self {
-            GarmentSpec::Skirt(s) => waist!(s),
-            GarmentSpec::Pau(s) => waist!(s),
-            GarmentSpec::TiLeaf(s) => waist!(s),
+            GarmentSpec::Skirt(s) => Some(&s.tube),
+            GarmentSpec::Pau(s) => Some(&s.tube),
+            GarmentSpec::TiLeaf(s) => Some(&s.tube),
+            GarmentSpec::Sheet(_) | GarmentSpec::Sheets(_) => None,
+        }
+    }
+
+    /// Where a garment worn at the waist hangs, to fit it (`None` for sheets).
+    pub fn waist_mut(&mut self) -> Option<&mut TubeGeometry> {
+        match self {
+            GarmentSpec::Skirt(s) => Some(&mut s.tube),
+            GarmentSpec::Pau(s) => Some(&mut s.tube),
+            GarmentSpec::TiLeaf(s) => Some(&mut s.tube),
             GarmentSpec::Sheet(_) | GarmentSpec::Sheets(_) => None,
         }
     }
@@ -399,18 +413,10 @@ fn build_skirt(s: &SkirtSpec) -> Result<Cloth, GarmentError> {
             s.rows
         )));
     }
-    positive("skirt waist_radius", s.waist_radius)?;
-    positive("skirt hem_radius", s.hem_radius)?;
-    positive("skirt length", s.length)?;
-    let dr = s.hem_radius - s.waist_radius;
-    if dr.abs() >= s.length {
-        return Err(GarmentError::Invalid(format!(
-            "skirt flare |hem_radius - waist_radius| = {} must be shorter than its length {}",
-            dr.abs(),
-            s.length
-        )));
-    }
-    let drop = (s.length * s.length - dr * dr).sqrt();
+    let g = &s.tube;
+    g.check_lengths("skirt")?;
+    let dr = g.flare("skirt")?;
+    let drop = (g.length * g.length - dr * dr).sqrt();
     let (c, r) = (s.columns, s.rows);
     // Index layout: around-major (p = around·rows + down), so 32 consecutive particles are a
     // narrow vertical strip and the broad phase's tile boxes stay small; the around direction
@@ -420,8 +426,8 @@ fn build_skirt(s: &SkirtSpec) -> Result<Cloth, GarmentError> {
         let a = std::f32::consts::TAU * col as Real / c as Real;
         for row in 0..r {
             let t = row as Real / (r - 1) as Real;
-            let rad = s.waist_radius + t * dr;
-            let z = s.waist_height - t * drop;
+            let rad = g.waist_radius + t * dr;
+            let z = g.waist_height - t * drop;
             rest.push([rad * a.cos(), rad * a.sin(), z]);
         }
     }
@@ -458,9 +464,8 @@ fn build_pau(s: &PauSpec) -> Result<Cloth, GarmentError> {
     check_count("pau columns", s.columns, 8, 1024)?;
     check_count("pau rows", s.rows, 2, 1024)?;
     check_count("pau layers", s.layers, 1, 3)?;
-    positive("pau waist_radius", s.waist_radius)?;
-    positive("pau hem_radius", s.hem_radius)?;
-    positive("pau length", s.length)?;
+    let g = &s.tube;
+    g.check_lengths("pau")?;
     if !(s.fullness.is_finite() && (1.0..=6.0).contains(&s.fullness)) {
         return Err(GarmentError::Invalid(format!(
             "pau fullness must be in [1, 6] (fabric width over the waist; below 1 the fabric \
@@ -471,39 +476,32 @@ fn build_pau(s: &PauSpec) -> Result<Cloth, GarmentError> {
     if s.layers > 1 {
         positive("pau layer_spacing", s.layer_spacing)?;
     }
-    let dr = s.hem_radius - s.waist_radius;
-    if dr.abs() >= s.length {
-        return Err(GarmentError::Invalid(format!(
-            "pau flare |hem_radius - waist_radius| = {} must be shorter than its length {}",
-            dr.abs(),
-            s.length
-        )));
-    }
+    let dr = g.flare("pau")?;
     // Every layer is cut from fabric `fullness` times the inner waist: the outer layer's waist
     // must be shorter than that, and no layer is placed wider than its fabric (the flare is
     // cut down where the outer layer's hem would need more).
-    let fabric_radius = s.fullness * s.waist_radius;
+    let fabric_radius = s.fullness * g.waist_radius;
     let outer = (s.layers - 1) as Real * s.layer_spacing;
-    if s.waist_radius + outer > fabric_radius {
+    if g.waist_radius + outer > fabric_radius {
         return Err(GarmentError::Invalid(format!(
             "pau: the outer layer's waist (radius {} m) is longer than its fabric (fullness {} \
              × the inner waist {} m); raise garment.fullness or lower garment.layers or \
              garment.layer_spacing",
-            s.waist_radius + outer,
+            g.waist_radius + outer,
             s.fullness,
-            s.waist_radius
+            g.waist_radius
         )));
     }
-    let dr = dr.min(fabric_radius - outer - s.waist_radius);
-    let drop = (s.length * s.length - dr * dr).sqrt();
+    let dr = dr.min(fabric_radius - outer - g.waist_radius);
+    let drop = (g.length * g.length - dr * dr).sqrt();
     let (c, r) = (s.columns, s.rows);
     let mut pieces = Vec::with_capacity(s.layers);
     for layer in 0..s.layers {
         let out = layer as Real * s.layer_spacing;
-        let rw = s.waist_radius + out;
+        let rw = g.waist_radius + out;
         // The fabric laid flat and closed into a tube: a cylinder of its own circumference,
         // the same for every layer.
-        let rf = s.fullness * s.waist_radius;
+        let rf = s.fullness * g.waist_radius;
         let mut rest = Vec::with_capacity(c * r);
         let mut pattern = Vec::with_capacity(c * r);
         for col in 0..c {
@@ -514,9 +512,9 @@ fn build_pau(s: &PauSpec) -> Result<Cloth, GarmentError> {
             for row in 0..r {
                 let t = row as Real / (r - 1) as Real;
                 let rad = rw + t * dr + seed * t.min(0.25) * 4.0;
-                let z = s.waist_height - t * drop;
+                let z = g.waist_height - t * drop;
                 rest.push([rad * a.cos(), rad * a.sin(), z]);
-                pattern.push([rf * a.cos(), rf * a.sin(), -t * s.length]);
+                pattern.push([rf * a.cos(), rf * a.sin(), -t * g.length]);
             }
         }
         let pinned = (0..c * r).map(|p| p % r == 0).collect();
@@ -535,10 +533,9 @@ fn build_ti_leaf(s: &TiLeafSpec) -> Result<Cloth, GarmentError> {
     check_count("ti_leaf strips", s.strips, 1, 512)?;
     check_count("ti_leaf rows", s.rows, 2, 1024)?;
     positive("ti_leaf strip_width", s.strip_width)?;
-    positive("ti_leaf waist_radius", s.waist_radius)?;
-    positive("ti_leaf hem_radius", s.hem_radius)?;
-    positive("ti_leaf length", s.length)?;
-    let band = std::f32::consts::TAU * s.waist_radius;
+    let g = &s.tube;
+    g.check_lengths("ti_leaf")?;
+    let band = std::f32::consts::TAU * g.waist_radius;
     let used = s.strips as Real * s.strip_width;
     if used > band {
         return Err(GarmentError::Invalid(format!(
@@ -546,19 +543,12 @@ fn build_ti_leaf(s: &TiLeafSpec) -> Result<Cloth, GarmentError> {
              2π·{} = {band} m; at most {} fit",
             s.strips,
             s.strip_width,
-            s.waist_radius,
+            g.waist_radius,
             (band / s.strip_width).floor()
         )));
     }
-    let dr = s.hem_radius - s.waist_radius;
-    if dr.abs() >= s.length {
-        return Err(GarmentError::Invalid(format!(
-            "ti_leaf flare |hem_radius - waist_radius| = {} must be shorter than its length {}",
-            dr.abs(),
-            s.length
-        )));
-    }
-    let drop = (s.length * s.length - dr * dr).sqrt();
+    let dr = g.flare("ti_leaf")?;
+    let drop = (g.length * g.length - dr * dr).sqrt();
     let (j, r) = (LEAF_COLUMNS, s.rows);
     let mut pieces = Vec::with_capacity(s.strips);
     for k in 0..s.strips {
@@ -570,11 +560,11 @@ fn build_ti_leaf(s: &TiLeafSpec) -> Result<Cloth, GarmentError> {
             let w = (across as Real / (j - 1) as Real - 0.5) * s.strip_width;
             for row in 0..r {
                 let t = row as Real / (r - 1) as Real;
-                let rad = s.waist_radius + t * dr;
+                let rad = g.waist_radius + t * dr;
                 rest.push([
                     rad * er[0] + w * et[0],
                     rad * er[1] + w * et[1],
-                    s.waist_height - t * drop,
+                    g.waist_height - t * drop,
                 ]);
             }
         }
@@ -1088,8 +1078,11 @@ mod tests {
         .unwrap_err();
         assert!(e.to_string().contains("columns"));
         let e = Cloth::build(&GarmentSpec::Skirt(SkirtSpec {
-            length: 0.1,
-            hem_radius: 0.5,
+            tube: TubeGeometry {
+                length: 0.1,
+                hem_radius: 0.5,
+                ..Default::default()
+            },
             ..Default::default()
         }))
         .unwrap_err();
@@ -1174,13 +1167,15 @@ mod tests {
         let springs = all_springs(&cloth);
         assert!(springs.iter().all(|s| s.0 / (c * r) == s.1 / (c * r)));
         for layer in 0..3 {
-            let rw = spec.waist_radius + layer as Real * spec.layer_spacing;
+            let rw = spec.tube.waist_radius + layer as Real * spec.layer_spacing;
             // Every layer is cut as wide: fullness × the inner waist.
-            let width = spec.fullness * std::f32::consts::TAU * spec.waist_radius;
+            let width = spec.fullness * std::f32::consts::TAU * spec.tube.waist_radius;
             // Around: a chord of the fabric's own circumference.
-            let chord =
-                2.0 * spec.fullness * spec.waist_radius * (std::f32::consts::PI / c as Real).sin();
-            let down = spec.length / (r - 1) as Real;
+            let chord = 2.0
+                * spec.fullness
+                * spec.tube.waist_radius
+                * (std::f32::consts::PI / c as Real).sin();
+            let down = spec.tube.length / (r - 1) as Real;
             for &(i, j, l0, kind) in &springs {
                 if i / (c * r) != layer || kind != SpringKind::Stretch {
                     continue;
@@ -1198,11 +1193,11 @@ mod tests {
                     )
                 })
                 .sum();
-            let gather = spec.fullness * spec.waist_radius / rw;
+            let gather = spec.fullness * spec.tube.waist_radius / rw;
             assert!((ring * gather - c as Real * chord).abs() < 1e-3 * width);
             // Area of the fabric, not of the gathered placement.
             let area: Real = cloth.area[layer * c * r..(layer + 1) * c * r].iter().sum();
-            assert!((area - c as Real * chord * spec.length).abs() < 1e-3 * area);
+            assert!((area - c as Real * chord * spec.tube.length).abs() < 1e-3 * area);
         }
         // In place the gathered fabric is compressed: Hooke springs would push hard, the
         // pāʻū's buckle and push only as its bend springs do (bend sheet value 1 N/m here; what
@@ -1254,7 +1249,7 @@ mod tests {
             }
         }
         let area = cloth.total_area();
-        let expect = s as Real * spec.strip_width * spec.length;
+        let expect = s as Real * spec.strip_width * spec.tube.length;
         assert!((area - expect).abs() < 1e-3 * expect, "{area} vs {expect}");
         assert_eq!(cloth.pinned.iter().filter(|p| **p).count(), s * j);
         assert_eq!(cloth.triangles.len(), s * 2 * (j - 1) * (r - 1));

@@ -44,7 +44,9 @@ pub mod world;
 pub type Real = f32;
 
 pub use body::{BodyModel, Frame};
-pub use garment::{Anchor, Cloth, GarmentSpec, PauSpec, Pins, SheetSpec, SkirtSpec, TiLeafSpec};
+pub use garment::{
+    Anchor, Cloth, GarmentSpec, PauSpec, Pins, SheetSpec, SkirtSpec, TiLeafSpec, TubeGeometry,
+};
 pub use params::{ClothParams, CollisionParams, Integrator, SimParams, WindParams};
 pub use simd::Lanes;
 pub use world::{Energy, FrameReport, SimError, Simulation, State, Stats};
