@@ -681,7 +681,7 @@ fn background_writer_gives_the_direct_writers_bytes() {
         let mut bg = BackgroundWriter::spawn(w).unwrap();
         for (t, ns, p) in &msgs {
             // Recycled buffers come back empty, whatever they held.
-            let mut b = bg.buffer();
+            let mut b = bg.buffer(ids[*t]);
             assert!(b.is_empty());
             b.extend_from_slice(p);
             bg.write(ids[*t], *ns, *ns, b).unwrap();

@@ -31,7 +31,10 @@ struct Job {
 /// A bag writer running on a thread of its own (see the module docs).
 pub struct BackgroundWriter {
     jobs: Option<SyncSender<Job>>,
-    spent: Receiver<Vec<u8>>,
+    spent: Receiver<(TopicId, Vec<u8>)>,
+    /// Written buffers by topic: a topic's messages are alike in size, so a buffer handed out
+    /// again for its own topic does not grow.
+    pools: Vec<Vec<Vec<u8>>>,
     thread: Option<JoinHandle<Result<BagWriter, BagError>>>,
 }
 
@@ -39,7 +42,7 @@ impl BackgroundWriter {
     /// Moves `writer` (topics added) onto a new thread.
     pub fn spawn(writer: BagWriter) -> Result<Self, BagError> {
         let (jobs, queue) = sync_channel::<Job>(QUEUE);
-        let (give_back, spent) = sync_channel::<Vec<u8>>(QUEUE + 1);
+        let (give_back, spent) = sync_channel::<(TopicId, Vec<u8>)>(QUEUE + 1);
         let thread = std::thread::Builder::new()
             .name("bag writer".into())
             .spawn(move || write_all(writer, queue, give_back))
@@ -47,13 +50,25 @@ impl BackgroundWriter {
         Ok(BackgroundWriter {
             jobs: Some(jobs),
             spent,
+            pools: Vec::new(),
             thread: Some(thread),
         })
     }
 
-    /// An empty payload buffer: one the thread has written and given back, or a new one.
-    pub fn buffer(&self) -> Vec<u8> {
-        let mut b = self.spent.try_recv().unwrap_or_default();
+    /// An empty payload buffer for a message on `topic`: one of that topic the thread has
+    /// written and given back, or a new one.
+    pub fn buffer(&mut self, topic: TopicId) -> Vec<u8> {
+        while let Ok((t, b)) = self.spent.try_recv() {
+            if self.pools.len() <= t.0 {
+                self.pools.resize_with(t.0 + 1, Vec::new);
+            }
+            self.pools[t.0].push(b);
+        }
+        let mut b = self
+            .pools
+            .get_mut(topic.0)
+            .and_then(|p| p.pop())
+            .unwrap_or_default();
         b.clear();
         b
     }
@@ -121,7 +136,7 @@ impl Drop for BackgroundWriter {
 fn write_all(
     mut writer: BagWriter,
     queue: Receiver<Job>,
-    give_back: SyncSender<Vec<u8>>,
+    give_back: SyncSender<(TopicId, Vec<u8>)>,
 ) -> Result<BagWriter, BagError> {
     let mut unsynced = 0u64;
     for job in queue {
@@ -132,7 +147,7 @@ fn write_all(
             unsynced = 0;
         }
         // A full return queue only means the producer has buffers enough.
-        let _ = give_back.try_send(job.data);
+        let _ = give_back.try_send((job.topic, job.data));
     }
     Ok(writer)
 }

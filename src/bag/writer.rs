@@ -226,7 +226,7 @@ impl TopicSpec {
 
 /// A topic added to a [`BagWriter`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct TopicId(usize);
+pub struct TopicId(pub(crate) usize);
 
 /// What was written, returned by [`BagWriter::finish`].
 #[derive(Clone, Debug, PartialEq, Eq)]

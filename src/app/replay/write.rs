@@ -105,12 +105,12 @@ impl Sink {
         for f in &mut self.frames[..self.used] {
             let event = f.event.take().expect("emitted");
             let diag: DiagnosticArray = self.out.diagnostics(name, driver, &event, None, &[]);
-            let mut diag_bytes = writer.buffer();
+            let mut diag_bytes = writer.buffer(ids[2]);
             write_cdr_bytes(&diag, &mut diag_bytes)?;
             let ns = stamp(event.time).to_nanos().max(0) as u64;
             // The encoded buffers go to the writer's thread; recycled ones take their place.
-            let cloud = std::mem::replace(&mut f.cloud, writer.buffer());
-            let markers = std::mem::replace(&mut f.markers, writer.buffer());
+            let cloud = std::mem::replace(&mut f.cloud, writer.buffer(ids[0]));
+            let markers = std::mem::replace(&mut f.markers, writer.buffer(ids[1]));
             writer.write(ids[0], ns, ns, cloud)?;
             writer.write(ids[1], ns, ns, markers)?;
             writer.write(ids[2], ns, ns, diag_bytes)?;
