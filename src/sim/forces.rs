@@ -923,14 +923,7 @@ impl Pack {
             return;
         }
         let idx = &self.idx[..n];
-        let ld = |a: &[Real], pad: Real| {
-            let mut v = [pad; MAX_LANES];
-            for (d, &i) in v.iter_mut().zip(idx) {
-                *d = a[i];
-            }
-            // SAFETY: `v` holds MAX_LANES ≥ LANES values.
-            unsafe { V::load(v.as_ptr()) }
-        };
+        let ld = |a: &[Real], pad: Real| gather_lanes::<V>(a, idx, pad);
         let s = &job.state;
         let pos = [ld(s.x, FAR), ld(s.y, FAR), ld(s.z, FAR)];
         let vel = [ld(s.vx, 0.0), ld(s.vy, 0.0), ld(s.vz, 0.0)];
@@ -957,6 +950,18 @@ impl Pack {
         }
         self.n = 0;
     }
+}
+
+/// `a[idx[k]]` in lane k, `pad` past `idx` (a function, not a closure: a closure is not
+/// always inlined into the `target_feature` kernel, and its vector load then becomes a call).
+#[inline(always)]
+fn gather_lanes<V: Vector>(a: &[Real], idx: &[usize], pad: Real) -> V {
+    let mut v = [pad; MAX_LANES];
+    for (d, &i) in v.iter_mut().zip(idx) {
+        *d = a[i];
+    }
+    // SAFETY: `v` holds MAX_LANES ≥ LANES values.
+    unsafe { V::load(v.as_ptr()) }
 }
 
 /// Bounding box of particles `t0..t1`.
