@@ -12,12 +12,13 @@ for t in 1 2; do for i in 1 2; do $B throughput --grid 128 --capsules 16 --threa
 for t in 1 2; do for i in 1 2; do $B throughput --grid 32 --capsules 16 --threads $t --json --seconds 1; done; done
 for i in 1 2 3; do $B frame --frames 300 --json; done
 for i in 1 2; do $B frame --frames 300 --engine --json; done
-for i in 1 2; do /usr/bin/time -f "replay wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qm_$i.mcap >/dev/null 2>/tmp/qm_err_$i; tail -1 /tmp/qm_err_$i; done
-for i in 1 2; do /usr/bin/time -f "replay fast_implicit wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qmf_$i.mcap --ros-args -p integrator:=fast_implicit >/dev/null 2>/tmp/qmf_err_$i; tail -1 /tmp/qmf_err_$i; done
+# A fresh output each time: replacing an old 42 MB file frees it inside rename (about 20 ms).
+for i in 1 2; do rm -f /tmp/qm_$i.mcap; /usr/bin/time -f "replay wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qm_$i.mcap >/dev/null 2>/tmp/qm_err_$i; tail -1 /tmp/qm_err_$i; done
+for i in 1 2; do rm -f /tmp/qmf_$i.mcap; /usr/bin/time -f "replay fast_implicit wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qmf_$i.mcap --ros-args -p integrator:=fast_implicit >/dev/null 2>/tmp/qmf_err_$i; tail -1 /tmp/qmf_err_$i; done
 uptime
 echo "== costumes (CPU s per 3.98 simulated s)"
 for g in "skirt" "pau -p garment.layers:=2 -p cloth.self_collision:=auto" "pau -p garment.layers:=2 -p cloth.self_collision:=off" "pau -p garment.layers:=3 -p cloth.self_collision:=auto" "pau -p garment.layers:=3 -p cloth.self_collision:=off" "ti_leaf -p cloth.self_collision:=auto" "ti_leaf -p cloth.self_collision:=off"; do
-  for i in 1 2; do /usr/bin/time -f "costume $g: wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qc.mcap --ros-args -p cloth.material:=cotton -p garment.type:=$g >/dev/null 2>/tmp/qc_err; tail -1 /tmp/qc_err; done
+  for i in 1 2; do rm -f /tmp/qc.mcap; /usr/bin/time -f "costume $g: wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qc.mcap --ros-args -p cloth.material:=cotton -p garment.type:=$g >/dev/null 2>/tmp/qc_err; tail -1 /tmp/qc_err; done
 done
 uptime
 $B skirt --seconds 2 --repeats 2 --out /tmp/qm_skirt
