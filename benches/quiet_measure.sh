@@ -23,3 +23,12 @@ done
 uptime
 $B skirt --seconds 2 --repeats 2 --out /tmp/qm_skirt
 uptime
+echo "== the node on the demo dancer with a subscriber on points and markers (node_probe, 30 s)"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=71
+target/release/cloth_node --ros-args --params-file config/cloth_sim.demo.yaml >/tmp/qm_node.log 2>&1 &
+NP=$!
+sleep 3
+bash launch_scripts/cargo_patched.sh bench --locked --bench node_probe -- --seconds 30 --pid $NP 2>/tmp/qm_probe.err
+kill -INT $NP
+wait $NP
+uptime
