@@ -184,7 +184,12 @@ fn fitted_simulation(
     let garment = fitted_garment(config, &body, pose, scale);
     match Simulation::new(&garment, body.clone(), config.sim, pose) {
         // The same garment would fail the same way (a pose the engine refuses).
-        Err(_) if garment != config.garment => {
+        Err(e) if garment != config.garment => {
+            // Said, not silent: the cloth then hangs at the configured waist.
+            log::warn!(
+                "body.fit: the garment fitted to this performer (scale {scale:.2}) is refused \
+                 ({e}); the configured garment is used"
+            );
             Simulation::new(&config.garment, body, config.sim, pose)
         }
         built => built,
