@@ -583,38 +583,36 @@ pub(crate) fn sweep_with<V: Vector>(job: &Job<'_>, out: &mut Block<'_>) -> Count
         tested: 0,
         culled: (job.caps_total - job.caps.len()) as u64 * (hi - lo) as u64,
     };
-    // Tiles a run at a time, then the run's contacts while its particles are still in L1.
+    // A run at a time (springs, gather, then contacts) while its particles are still in L1.
+    // The springs go family by family over the whole run: a call per tile had the loop's
+    // set-up (a dozen pointers) for two vectors.
     let mut r0 = lo;
     while r0 < hi {
         let r1 = (r0 + RUN).min(hi);
-        let mut t0 = r0;
-        while t0 < r1 {
-            let t1 = (t0 + TILE).min(r1);
-            tile::<V>(job, out, stride, t0, t1);
-            t0 = t1;
-        }
+        run_springs::<V>(job, out, stride, r0, r1);
         run_contacts::<V>(job, out, r0, r1, &mut counts);
         r0 = r1;
     }
     counts
 }
 
-/// Forces of one tile's particles `t0..t1`.
+/// Spring and external forces of particles `r0..r1`. Every spring a particle's gather reads
+/// is written first: springs `p − o < p` are from this run or an earlier one (or the halo).
 #[inline(always)]
-fn tile<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, stride: usize, t0: usize, t1: usize) {
+fn run_springs<V: Vector>(job: &Job<'_>, out: &mut Block<'_>, stride: usize, r0: usize, r1: usize) {
     let base = halo(job.max_offset);
     for (fi, fam) in job.families.iter().enumerate() {
-        let end = t1.min(fam.len());
-        if t0 < end {
-            family_range::<V>(job, fam, out, fi * 3 * stride, base, t0, end);
+        let end = r1.min(fam.len());
+        if r0 < end {
+            family_range::<V>(job, fam, out, fi * 3 * stride, base, r0, end);
         }
     }
-    let mut p = t0;
-    while p + V::LANES <= t1 {
+    let mut p = r0;
+    while p + V::LANES <= r1 {
         gather::<V>(job, out, stride, p);
         p += V::LANES;
     }
-    while p < t1 {
+    while p < r1 {
         gather::<Scalar>(job, out, stride, p);
         p += 1;
     }
