@@ -256,7 +256,7 @@ pub(crate) fn scratch_len(families: usize, block: usize, max_offset: usize) -> u
 
 /// Particles whose contacts are evaluated together, capsule by capsule: their state (24 bytes a
 /// particle) stays in L1 across the capsules.
-const RUN: usize = 8 * TILE;
+const RUN: usize = 16 * TILE;
 
 fn scratch_stride(block: usize, max_offset: usize) -> usize {
     block + halo(max_offset) + MAX_LANES
