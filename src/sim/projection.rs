@@ -29,7 +29,7 @@
 //! get inside it: at the automatic substep (~0.13 ms) that is over 35 m/s.
 
 use crate::sim::contact::{point_capsule, CapsuleFrame};
-use crate::sim::simd::{Isa, Mask, Vector};
+use crate::sim::simd::{Mask, Vector};
 use crate::sim::springs::StateViewMut;
 use crate::sim::Real;
 
@@ -110,14 +110,16 @@ impl Fresh<'_> {
 /// Particles one [`chunk_bits`] call decides.
 const CHUNK: usize = 32;
 
+#[cfg(test)]
 crate::sim::simd::simd_dispatch! {
-    /// Bit `j` set when free particle `i0 + j` (of [`CHUNK`], fewer at the end) could be deeper
-    /// than the allowance. Vectors, not a branch per particle: almost every particle is left
-    /// out, in no pattern a branch predictor learns.
+    /// [`chunk_bits_with`] on one instruction set (for the tests that compare them).
     fn chunk_bits(c: &Candidates<'_>, i0: usize, inv_mass: &[Real], v: [&[Real]; 3]) -> u32
         => chunk_bits_with
 }
 
+/// Bit `j` set when free particle `i0 + j` (of [`CHUNK`], fewer at the end) could be deeper
+/// than the allowance. Vectors, not a branch per particle: almost every particle is left
+/// out, in no pattern a branch predictor learns.
 #[inline(always)]
 fn chunk_bits_with<V: Vector>(
     c: &Candidates<'_>,
@@ -186,10 +188,20 @@ fn deepest(body: &ProjectionBody<'_>, p: [Real; 3], only_inner: bool) -> Option<
     best
 }
 
-/// Moves every candidate particle ([`Candidates`], free: `inv_mass > 0`) that is deeper
-/// than the allowance back out (see the module docs).
-pub(crate) fn project_out(
-    isa: Isa,
+crate::sim::simd::simd_dispatch! {
+    /// Moves every candidate particle ([`Candidates`], free: `inv_mass > 0`) that is deeper
+    /// than the allowance back out (see the module docs). One call on the instruction set for
+    /// the whole scan: a call per chunk cost a third of it.
+    pub(crate) fn project_out(
+        body: &ProjectionBody<'_>,
+        candidates: &Candidates<'_>,
+        inv_mass: &[Real],
+        p: StateViewMut<'_>,
+    ) -> ProjectionReport => project_out_with
+}
+
+#[inline(always)]
+fn project_out_with<V: Vector>(
     body: &ProjectionBody<'_>,
     candidates: &Candidates<'_>,
     inv_mass: &[Real],
@@ -198,7 +210,7 @@ pub(crate) fn project_out(
     let mut report = ProjectionReport::default();
     for i0 in (0..inv_mass.len()).step_by(CHUNK) {
         let v = [&p.vx[..], &p.vy[..], &p.vz[..]];
-        let mut bits = chunk_bits(isa, candidates, i0, inv_mass, v);
+        let mut bits = chunk_bits_with::<V>(candidates, i0, inv_mass, v);
         while bits != 0 {
             let i = i0 + bits.trailing_zeros() as usize;
             bits &= bits - 1;
