@@ -15,7 +15,7 @@
 //! wrong side). Prints one JSON object: the smallest separation, the most particles on the wrong
 //! side at once, the samples with any, those particles by row, the deepest body penetration and the CPU time.
 //! `--layer-pass` turns on the experimental point–triangle layer pass
-//! (`sim::self_contact::LayerContact`; demo only, the node's driver keeps it off).
+//! (`sim::self_contact::LayerContact`; the node keeps it off).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -148,7 +148,9 @@ fn main() -> Result<()> {
     } else {
         let path = clip_path.ok_or(anyhow!("usage: costume_study (--demo | CLIP.bvh)"))?;
         let clip = ClipSource::open(&path, opts, &node.skeleton.naming)?;
-        let mut driver = Driver::new(node.driver.clone())?;
+        let mut config = node.driver.clone();
+        config.layer_pass = layer_pass;
+        let mut driver = Driver::new(config)?;
         let dt = clip.clip().frame_time();
         let n = if seconds.is_finite() {
             ((seconds / dt).floor() as usize + 1).min(clip.frames())

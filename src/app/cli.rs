@@ -106,6 +106,8 @@ pub struct ReplayArgs {
     pub up: Option<UpAxis>,
     /// `--bvh-scale` and `--bvh-mirror` (units and up axis from the fields above).
     pub bvh: BvhOptions,
+    /// `--layer-pass` (hidden): the experimental layer pass, for studies.
+    pub layer_pass: bool,
 }
 
 /// Parses `INPUT --out OUTPUT [OPTIONS]`.
@@ -136,6 +138,7 @@ pub fn replay_args(args: &[String]) -> Result<ReplayArgs, UsageError> {
                 }
             }
             "--bvh-mirror" => r.bvh.mirror = true,
+            "--layer-pass" => r.layer_pass = true,
             "--summary-json" => r.summary = Some(o.value(&a, inline)?.into()),
             "--settle" => r.settle = o.number(&a, inline, 0.0)?,
             "--progress" => r.progress = Some(true),

@@ -38,6 +38,10 @@ pub struct DriverConfig {
     pub fit: bool,
     /// `skeleton.smoothing`: the one-euro filter on accepted poses (`None`: off).
     pub smoothing: Option<OneEuroParams>,
+    /// The experimental layer pass (`Simulation::set_layer_pass`); no node parameter, for
+    /// studies (`cloth_replay --layer-pass`, `costume_study --layer-pass`).
+    #[doc(hidden)]
+    pub layer_pass: bool,
 }
 
 impl Default for DriverConfig {
@@ -50,6 +54,7 @@ impl Default for DriverConfig {
             filter: FilterParams::default(),
             fit: true,
             smoothing: None,
+            layer_pass: false,
         }
     }
 }
@@ -182,13 +187,17 @@ fn fitted_simulation(
 ) -> Result<Simulation, SimError> {
     let body = config.body.fitted(scale);
     let garment = fitted_garment(config, &body, pose, scale);
-    match Simulation::new(&garment, body.clone(), config.sim, pose) {
+    let built = match Simulation::new(&garment, body.clone(), config.sim, pose) {
         // The same garment would fail the same way (a pose the engine refuses).
         Err(_) if garment != config.garment => {
             Simulation::new(&config.garment, body, config.sim, pose)
         }
         built => built,
-    }
+    };
+    built.map(|mut sim| {
+        sim.set_layer_pass(config.layer_pass);
+        sim
+    })
 }
 
 fn check_rate(r: f64) -> Result<(), DriverError> {
@@ -322,6 +331,7 @@ impl Driver {
                 self.topology_changed = true;
             } else {
                 sim.set_params(config.sim)?;
+                sim.set_layer_pass(config.layer_pass);
             }
         }
         self.filter.set_params(config.filter.clone())?;

@@ -732,6 +732,7 @@ pub fn driver_config(v: &ParameterValues) -> Result<DriverConfig, String> {
         body: body_of(v)?,
         rate_hz: f64_of(v, "sim.rate_hz")?,
         filter,
+        layer_pass: false,
         smoothing: if bool_of(v, "skeleton.smoothing")? {
             Some(crate::skeleton::smoothing::OneEuroParams {
                 min_cutoff: f64_of(v, "skeleton.smoothing_min_cutoff")?,

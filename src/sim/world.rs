@@ -1119,6 +1119,7 @@ impl Simulation {
             friction: self.params.collision.friction,
             interval: self.layer_since,
             max_step: 0.5 * self.params.cloth.self_distance,
+            max_move: self.params.cloth.self_distance,
         };
         self.layer_since = 0.0;
         let s = &mut self.state;

@@ -136,8 +136,10 @@ impl ReplayConfig {
         let mut bvh = args.bvh;
         bvh.units = args.units.unwrap_or(node.skeleton.bvh.units);
         bvh.up = args.up.unwrap_or(node.skeleton.bvh.up);
+        let mut driver = node.driver;
+        driver.layer_pass = args.layer_pass;
         Ok(ReplayConfig {
-            driver: node.driver,
+            driver,
             skeleton: node.skeleton,
             texture: node.texture,
             topics,

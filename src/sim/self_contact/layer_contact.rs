@@ -43,9 +43,14 @@ pub struct LayerLaw {
     pub friction: Real,
     /// Time since the last pass, s (the slip friction is measured over).
     pub interval: Real,
-    /// Deepest crossing undone, m: deeper, the nearest surface may be the wrong sheet of a
-    /// tangle (a fold of one layer through a cell of the other), and the side is not trusted.
+    /// Deepest crossing undone where the closest surface was found through the pair list
+    /// (another part of the layer than the particle's own correspondent), m: deeper, it may be
+    /// the wrong sheet of a tangle (a fold of one layer through a cell of the other), and the
+    /// side is not trusted. Through the correspondent's patch the bound is the patch's own
+    /// reach ([`LayerContact::reach`]).
     pub max_step: Real,
+    /// Most a particle is moved in one pass, m (a deep crossing is undone over several).
+    pub max_move: Real,
 }
 
 /// What a pass did.
@@ -57,6 +62,8 @@ pub struct LayerCount {
     pub corrected: u64,
     /// Of those, particles that were on the wrong side.
     pub crossed: u64,
+    /// Of those, particles whose closest surface was found through their correspondent.
+    pub by_correspondent: u64,
 }
 
 /// Which side of the other layer a particle belongs on.
@@ -91,11 +98,41 @@ pub struct LayerContact {
     facing: Vec<Real>,
     /// Unit outward normal of each triangle, this pass.
     normal: Vec<[Real; 3]>,
-    /// Nearest listed vertex of the layer inside / outside each particle, and its squared
-    /// distance.
-    below: Vec<(u32, Real)>,
-    above: Vec<(u32, Real)>,
+    /// Grid rows (around, wrapping) and columns (down) of a piece.
+    around: usize,
+    down: usize,
+    /// Radius of the ball around a particle's correspondent that its patch covers on the rest
+    /// shape, m: within it the correspondent's side is trusted.
+    reach: Real,
+    /// Nearest candidate vertex of the layer inside / outside each particle, its squared
+    /// distance, and whether it came from the correspondent's patch.
+    below: Vec<Nearest>,
+    above: Vec<Nearest>,
 }
+
+/// A particle's nearest candidate vertex of a neighbouring layer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Nearest {
+    vertex: u32,
+    d2: Real,
+    patch: bool,
+}
+
+impl Nearest {
+    const NONE: Nearest = Nearest {
+        vertex: NONE,
+        d2: Real::MAX,
+        patch: false,
+    };
+}
+
+/// Grid steps around a particle's correspondent (the same row and column in the neighbouring
+/// layer) whose vertices are candidates: a 5 × 5 patch, so a particle has candidates however
+/// far it went through, and the nearest of them is a corner of the triangle it crossed.
+pub const PATCH: usize = 2;
+
+/// Hops of the local descent from the nearest candidate vertex to a closer one on its ring.
+const HOPS: usize = 2;
 
 impl LayerContact {
     /// The pass for `cloth`; empty (and never active) unless it is a garment of layers.
@@ -121,6 +158,7 @@ impl LayerContact {
             }
         }
         let facing = (0..cloth.pieces).map(|k| piece_facing(cloth, k)).collect();
+        let reach = if layered { patch_reach(cloth) } else { 0.0 };
         LayerContact {
             piece_len: cloth.piece_len.max(1),
             normal: vec![[0.0; 3]; tris.len()],
@@ -130,9 +168,17 @@ impl LayerContact {
             ring,
             open,
             facing,
-            below: vec![(NONE, 0.0); n],
-            above: vec![(NONE, 0.0); n],
+            around: cloth.rows,
+            down: cloth.columns,
+            reach,
+            below: vec![Nearest::NONE; n],
+            above: vec![Nearest::NONE; n],
         }
+    }
+
+    /// Radius within which a particle's side of its correspondent's patch is trusted, m.
+    pub fn reach(&self) -> Real {
+        self.reach
     }
 
     /// True for a garment of layers.
@@ -142,7 +188,7 @@ impl LayerContact {
 
     /// Move every particle that is closer than the thickness to a neighbouring layer's surface,
     /// or on its wrong side, back out (and that layer's triangle the other way); candidates from
-    /// `pairs`' list.
+    /// the correspondent's patch and `pairs`' list.
     pub fn enforce(
         &mut self,
         law: &LayerLaw,
@@ -161,15 +207,16 @@ impl LayerContact {
         self.face_normals([&*x[0], &*x[1], &*x[2]]);
         self.nearest(pairs, [&*x[0], &*x[1], &*x[2]]);
         for p in 0..self.below.len() {
-            for (side, (j, _)) in [
+            for (side, near) in [
                 (Side::Outside, self.below[p]),
                 (Side::Inside, self.above[p]),
             ] {
-                if j == NONE {
+                if near.vertex == NONE {
                     continue;
                 }
                 let q = [x[0][p], x[1][p], x[2][p]];
-                let Some(c) = self.closest(q, j as usize, [&*x[0], &*x[1], &*x[2]]) else {
+                let xs = [&*x[0], &*x[1], &*x[2]];
+                let Some(c) = self.closest_descending(q, near.vertex as usize, xs) else {
                     continue;
                 };
                 count.tested += 1;
@@ -177,15 +224,19 @@ impl LayerContact {
                     Side::Outside => (c.signed, c.normal),
                     Side::Inside => (-c.signed, scale(c.normal, -1.0)),
                 };
-                // Deeper than `max_step` the nearest surface may be the wrong sheet of a
-                // tangle: left to the penalty contact.
+                // Found through the correspondent, the side holds as far as its patch reaches;
+                // found elsewhere in the layer, the nearest surface may be the wrong sheet of
+                // a tangle beyond `max_step`: left to the penalty contact.
+                let bound = if near.patch { self.reach } else { law.max_step };
                 let deficit = law.thickness - s;
-                if deficit <= 0.0 || s < -law.max_step {
+                if deficit <= 0.0 || s < -bound {
                     continue;
                 }
-                if separate(law, p, &c, n, deficit, &mut x, &mut v, inv_mass) {
+                let step = deficit.min(law.max_move);
+                if separate(law, p, &c, n, step, &mut x, &mut v, inv_mass) {
                     count.corrected += 1;
                     count.crossed += (s < 0.0) as u64;
+                    count.by_correspondent += near.patch as u64;
                 }
             }
         }
@@ -205,11 +256,25 @@ impl LayerContact {
         }
     }
 
-    /// Each particle's nearest listed vertex in the layer inside and outside it.
+    /// Each particle's nearest candidate vertex in the layer inside and outside it: its
+    /// correspondent's patch first, then the pair list's vertices that are strictly nearer.
     fn nearest(&mut self, pairs: &SelfContact, x: [&[Real]; 3]) {
-        self.below.iter_mut().for_each(|b| *b = (NONE, Real::MAX));
-        self.above.iter_mut().for_each(|b| *b = (NONE, Real::MAX));
+        self.below.iter_mut().for_each(|b| *b = Nearest::NONE);
+        self.above.iter_mut().for_each(|b| *b = Nearest::NONE);
         let m = self.piece_len;
+        let layers = self.below.len() / m;
+        let d2 = |i: usize, j: usize| {
+            (x[0][i] - x[0][j]).powi(2) + (x[1][i] - x[1][j]).powi(2) + (x[2][i] - x[2][j]).powi(2)
+        };
+        for p in 0..self.below.len() {
+            let k = p / m;
+            if k > 0 {
+                self.below[p] = self.nearest_in_patch(p, p - m, &d2);
+            }
+            if k + 1 < layers {
+                self.above[p] = self.nearest_in_patch(p, p + m, &d2);
+            }
+        }
         let (pi, pj) = pairs.pairs();
         for (&i, &j) in pi.iter().zip(pj) {
             let (i, j) = (i as usize, j as usize);
@@ -221,17 +286,77 @@ impl LayerContact {
             } else {
                 continue;
             };
-            let d2 = (x[0][i] - x[0][j]).powi(2)
-                + (x[1][i] - x[1][j]).powi(2)
-                + (x[2][i] - x[2][j]).powi(2);
-            // Strictly nearer only: ties keep the first in list order (deterministic).
-            if d2 < self.below[outer].1 {
-                self.below[outer] = (inner as u32, d2);
+            let d = d2(i, j);
+            // Strictly nearer only: ties keep the patch's, then the first in list order
+            // (deterministic).
+            if d < self.below[outer].d2 {
+                self.below[outer] = Nearest {
+                    vertex: inner as u32,
+                    d2: d,
+                    patch: false,
+                };
             }
-            if d2 < self.above[inner].1 {
-                self.above[inner] = (outer as u32, d2);
+            if d < self.above[inner].d2 {
+                self.above[inner] = Nearest {
+                    vertex: outer as u32,
+                    d2: d,
+                    patch: false,
+                };
             }
         }
+    }
+
+    /// The vertex of the patch around `corr` (in its layer's grid) nearest to particle `p`.
+    fn nearest_in_patch(
+        &self,
+        p: usize,
+        corr: usize,
+        d2: &impl Fn(usize, usize) -> Real,
+    ) -> Nearest {
+        let (m, around, down) = (self.piece_len, self.around, self.down);
+        let base = corr - corr % m;
+        let (a, d) = ((corr % m) / down, corr % down);
+        let mut best = Nearest::NONE;
+        let r = PATCH as isize;
+        for da in -r..=r {
+            let aa = (a as isize + da).rem_euclid(around as isize) as usize;
+            let rows = d.saturating_sub(PATCH)..(d + PATCH + 1).min(down);
+            for dd in rows {
+                let j = base + aa * down + dd;
+                let e = d2(p, j);
+                if e < best.d2 {
+                    best = Nearest {
+                        vertex: j as u32,
+                        d2: e,
+                        patch: true,
+                    };
+                }
+            }
+        }
+        best
+    }
+
+    /// [`Self::closest`] on the ring of `j`, then on the ring of the closest triangle's corner
+    /// nearest to `q` while that is another vertex (a few hops): the nearest vertex need not
+    /// be a corner of the closest triangle on a sheared or folded mesh.
+    fn closest_descending(&self, q: [Real; 3], j: usize, x: [&[Real]; 3]) -> Option<Closest> {
+        let mut j = j;
+        let mut best = self.closest(q, j, x)?;
+        for _ in 0..HOPS {
+            let k = (0..3)
+                .max_by(|&a, &b| best.bary[a].total_cmp(&best.bary[b]))
+                .unwrap_or(0);
+            let corner = best.tri[k];
+            if corner == j {
+                break;
+            }
+            j = corner;
+            match self.closest(q, j, x) {
+                Some(c) if c.signed.abs() < best.signed.abs() => best = c,
+                _ => break,
+            }
+        }
+        Some(best)
     }
 
     fn ring(&self, v: usize) -> &[u32] {
@@ -370,6 +495,31 @@ fn separate(
         }
     }
     true
+}
+
+/// Smallest rest distance from a particle to the outer ring of its [`PATCH`] (the vertices
+/// [`PATCH`] grid steps away, around or down): a point nearer its correspondent than this is
+/// within the patch on the rest shape.
+fn patch_reach(cloth: &Cloth) -> Real {
+    let (around, down, m) = (cloth.rows, cloth.columns, cloth.piece_len.max(1));
+    let r = PATCH as isize;
+    let mut reach = Real::MAX;
+    for p in 0..m {
+        let (a, d) = ((p / down) as isize, (p % down) as isize);
+        for (da, dd) in (-r..=r).flat_map(|i| (-r..=r).map(move |j| (i, j))) {
+            let dd2 = d + dd;
+            if da.abs().max(dd.abs()) != r || dd2 < 0 || dd2 >= down as isize {
+                continue;
+            }
+            let j = (a + da).rem_euclid(around as isize) as usize * down + dd2 as usize;
+            reach = reach.min(norm(sub(cloth.rest[p], cloth.rest[j])));
+        }
+    }
+    if reach == Real::MAX {
+        0.0
+    } else {
+        reach
+    }
 }
 
 /// parry's edge `e` of a triangle: its two corners.
@@ -511,7 +661,7 @@ mod tests {
             let mut compared = 0;
             for (q, w) in whole.iter().enumerate() {
                 let p = m + q;
-                let (Some(w), j) = (w, lc.below[p].0) else {
+                let (Some(w), j) = (w, lc.below[p].vertex) else {
                     continue;
                 };
                 assert_ne!(j, NONE, "{p}");
@@ -545,6 +695,7 @@ mod tests {
             friction: 0.3,
             interval: 1.0 / 240.0,
             max_step: 0.015,
+            max_move: 0.03,
         };
         let mut lc = LayerContact::new(&cloth);
         // In order, 2.5 cm apart: nothing moves.
@@ -604,5 +755,100 @@ mod tests {
                 / m as Real
         };
         assert!(radial(1) - radial(0) > -0.05, "{} {}", radial(0), radial(1));
+    }
+
+    /// Every free particle of one mass, the layers 2.5 cm apart on cylinders.
+    fn in_order(columns: usize, rows: usize) -> (Cloth, [Vec<Real>; 3], Vec<Real>, LayerLaw) {
+        let cloth = pau(columns, rows);
+        let x = layers_on_cylinders(&cloth, &[0.2, 0.225], 0.029);
+        let inv_mass = vec![1e3; cloth.len()];
+        let law = LayerLaw {
+            thickness: 0.005,
+            friction: 0.3,
+            interval: 1.0 / 240.0,
+            max_step: 0.015,
+            max_move: 0.03,
+        };
+        (cloth, x, inv_mass, law)
+    }
+
+    #[test]
+    fn a_particle_pushed_deep_through_a_cell_is_brought_back() {
+        let (cloth, mut x, inv_mass, law) = in_order(48, 12);
+        let m = cloth.piece_len;
+        let mut lc = LayerContact::new(&cloth);
+        // An outer particle 3 cm inside the inner layer: deeper than `max_step`, within the
+        // correspondent patch's reach; no pair listed, so only the patch finds it.
+        let p = m + 5 * cloth.columns + 6;
+        let r = x[0][p].hypot(x[1][p]);
+        for k in 0..2 {
+            x[k][p] *= (0.2 - 0.03) / r;
+        }
+        assert!(lc.reach() > 0.03 + law.thickness, "{}", lc.reach());
+        let xs = |x: &[Vec<Real>; 3]| {
+            crate::sim::self_contact::layer_separation(&cloth, [&x[0], &x[1], &x[2]], 0, 1)
+        };
+        assert!(xs(&x).inside >= 1);
+        let start = x.clone();
+        let empty = SelfContact::new(&cloth);
+        let mut v: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; cloth.len()]);
+        let mut undone = 0;
+        for _ in 0..3 {
+            let [x0, x1, x2] = &mut x;
+            let [v0, v1, v2] = &mut v;
+            let c = lc.enforce(&law, &empty, [x0, x1, x2], [v0, v1, v2], &inv_mass);
+            undone += c.by_correspondent;
+        }
+        assert!(undone >= 1, "{undone}");
+        let sep = xs(&x);
+        assert_eq!(sep.inside, 0, "{sep:?}");
+        // No particle moved further than the deepest deficit (3 cm + the thickness).
+        let moved = (0..cloth.len())
+            .map(|i| norm(std::array::from_fn(|k| x[k][i] - start[k][i])))
+            .fold(0.0, Real::max);
+        assert!(moved < 0.035 + 1e-4, "{moved}");
+    }
+
+    #[test]
+    fn layers_swapped_deeper_than_the_window_are_put_back_in_order() {
+        let (cloth, _, inv_mass, law) = in_order(48, 12);
+        let n = cloth.len();
+        let mut lc = LayerContact::new(&cloth);
+        // The outer layer 3 cm inside the inner one: every particle deeper than `max_step`.
+        let mut x = layers_on_cylinders(&cloth, &[0.2, 0.17], 0.029);
+        let before = x.clone();
+        let mut v: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; n]);
+        for _ in 0..6 {
+            let sc = listed(&cloth, &x);
+            let [x0, x1, x2] = &mut x;
+            let [v0, v1, v2] = &mut v;
+            lc.enforce(&law, &sc, [x0, x1, x2], [v0, v1, v2], &inv_mass);
+        }
+        let xs = [&x[0][..], &x[1][..], &x[2][..]];
+        let sep = crate::sim::self_contact::layer_separation(&cloth, xs, 0, 1);
+        assert_eq!(sep.inside, 0, "{sep:?}");
+        assert!(sep.min_signed > 0.99 * law.thickness, "{sep:?}");
+        // Equal masses: the moves sum to nothing, the impulses too.
+        for k in 0..3 {
+            let dx: Real = (0..n).map(|p| x[k][p] - before[k][p]).sum();
+            let dv: Real = v[k].iter().sum();
+            assert!(dx.abs() < 1e-3 && dv.abs() < 1e-2, "{k}: {dx} {dv}");
+        }
+    }
+
+    #[test]
+    fn the_patch_reach_is_the_rest_distance_to_its_outer_ring() {
+        let cloth = pau(48, 12);
+        let lc = LayerContact::new(&cloth);
+        // Two grid steps down the rest shape is the shortest way out of the patch here, or
+        // two steps around at the gathered waist: either way between 1 and 2 × 2 cells.
+        let down = norm(sub(cloth.rest[1], cloth.rest[0]));
+        assert!(
+            lc.reach() > 0.0 && lc.reach() <= 2.0 * down + 1e-6,
+            "{} {down}",
+            lc.reach()
+        );
+        let skirt = Cloth::build(&crate::sim::garment::GarmentSpec::Skirt(Default::default()));
+        assert_eq!(LayerContact::new(&skirt.unwrap()).reach(), 0.0);
     }
 }
