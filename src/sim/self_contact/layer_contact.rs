@@ -62,8 +62,8 @@ pub struct LayerCount {
     pub corrected: u64,
     /// Of those, particles that were on the wrong side.
     pub crossed: u64,
-    /// Of those, particles whose closest surface was found through their correspondent.
-    pub by_correspondent: u64,
+    /// Of those, particles deeper than the shallow window (`max_step`), seen going through.
+    pub deep: u64,
 }
 
 /// Which side of the other layer a particle belongs on.
@@ -108,6 +108,14 @@ pub struct LayerContact {
     /// distance, and whether it came from the correspondent's patch.
     below: Vec<Nearest>,
     above: Vec<Nearest>,
+    /// Positions at the last pass.
+    last: [Vec<Real>; 3],
+    /// Each particle's signed distance to the layer inside / outside it at the last pass,
+    /// positive on its own side (NaN: not measured).
+    last_signed: Vec<[Real; 2]>,
+    /// Particles that went through the layer inside / outside them (seen passing, not a
+    /// sign that flipped at a distance) and are not back yet.
+    through: Vec<[bool; 2]>,
 }
 
 /// A particle's nearest candidate vertex of a neighbouring layer.
@@ -173,6 +181,9 @@ impl LayerContact {
             reach,
             below: vec![Nearest::NONE; n],
             above: vec![Nearest::NONE; n],
+            last: std::array::from_fn(|_| vec![0.0; n]),
+            last_signed: vec![[Real::NAN; 2]; n],
+            through: vec![[false; 2]; n],
         }
     }
 
@@ -224,23 +235,53 @@ impl LayerContact {
                     Side::Outside => (c.signed, c.normal),
                     Side::Inside => (-c.signed, scale(c.normal, -1.0)),
                 };
-                // Found through the correspondent, the side holds as far as its patch reaches;
-                // found elsewhere in the layer, the nearest surface may be the wrong sheet of
-                // a tangle beyond `max_step`: left to the penalty contact.
-                let bound = if near.patch { self.reach } else { law.max_step };
                 let deficit = law.thickness - s;
-                if deficit <= 0.0 || s < -bound {
+                let through = self.went_through(law, p, side as usize, near, s, xs);
+                // Shallow, the side is trusted. Deeper, the nearest surface may be the wrong
+                // sheet of a tangle (the sign flips where a particle far from a folded layer
+                // crosses its medial axis): undone only after the particle was seen going
+                // through, and within its correspondent's patch; else left to the penalty.
+                let trusted = s >= -law.max_step || (through && near.patch && s >= -self.reach);
+                if deficit <= 0.0 || !trusted {
                     continue;
                 }
                 let step = deficit.min(law.max_move);
                 if separate(law, p, &c, n, step, &mut x, &mut v, inv_mass) {
                     count.corrected += 1;
                     count.crossed += (s < 0.0) as u64;
-                    count.by_correspondent += near.patch as u64;
+                    count.deep += (s < -law.max_step) as u64;
                 }
             }
         }
+        for k in 0..3 {
+            self.last[k].copy_from_slice(x[k]);
+        }
         count
+    }
+
+    /// Whether particle `p` is through the layer on `side` (0 inside it, 1 outside): on the
+    /// wrong side now (`s < 0`) after the right side at the last pass, by a change of distance
+    /// its own motion and its nearest vertex's can account for (a path through the surface),
+    /// or still through since. Updates the history.
+    fn went_through(
+        &mut self,
+        law: &LayerLaw,
+        p: usize,
+        side: usize,
+        near: Nearest,
+        s: Real,
+        x: [&[Real]; 3],
+    ) -> bool {
+        let j = near.vertex as usize;
+        // Motion relative to the surface: a jump of the whole garment moves nothing through.
+        let rel: [Real; 3] =
+            std::array::from_fn(|k| (x[k][p] - self.last[k][p]) - (x[k][j] - self.last[k][j]));
+        let was = self.last_signed[p][side];
+        let passed = was >= 0.0 && was - s <= norm(rel) + law.thickness;
+        let through = s < 0.0 && (passed || self.through[p][side]);
+        self.through[p][side] = through;
+        self.last_signed[p][side] = s;
+        through
     }
 
     fn face_normals(&mut self, x: [&[Real]; 3]) {
@@ -792,12 +833,17 @@ mod tests {
         let start = x.clone();
         let empty = SelfContact::new(&cloth);
         let mut v: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; cloth.len()]);
+        // The pass saw it on its side before.
+        let mut seen = layers_on_cylinders(&cloth, &[0.2, 0.225], 0.029);
+        let [s0, s1, s2] = &mut seen;
+        let [v0, v1, v2] = &mut v;
+        lc.enforce(&law, &empty, [s0, s1, s2], [v0, v1, v2], &inv_mass);
         let mut undone = 0;
         for _ in 0..3 {
             let [x0, x1, x2] = &mut x;
             let [v0, v1, v2] = &mut v;
             let c = lc.enforce(&law, &empty, [x0, x1, x2], [v0, v1, v2], &inv_mass);
-            undone += c.by_correspondent;
+            undone += c.deep;
         }
         assert!(undone >= 1, "{undone}");
         let sep = xs(&x);
@@ -814,10 +860,16 @@ mod tests {
         let (cloth, _, inv_mass, law) = in_order(48, 12);
         let n = cloth.len();
         let mut lc = LayerContact::new(&cloth);
-        // The outer layer 3 cm inside the inner one: every particle deeper than `max_step`.
+        let mut v: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; n]);
+        // In order, then the outer layer 3 cm inside the inner one: every particle deeper
+        // than `max_step`, seen going through.
+        let mut x = layers_on_cylinders(&cloth, &[0.2, 0.225], 0.029);
+        let sc = listed(&cloth, &x);
+        let [x0, x1, x2] = &mut x;
+        let [v0, v1, v2] = &mut v;
+        lc.enforce(&law, &sc, [x0, x1, x2], [v0, v1, v2], &inv_mass);
         let mut x = layers_on_cylinders(&cloth, &[0.2, 0.17], 0.029);
         let before = x.clone();
-        let mut v: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; n]);
         for _ in 0..6 {
             let sc = listed(&cloth, &x);
             let [x0, x1, x2] = &mut x;
@@ -850,5 +902,22 @@ mod tests {
         );
         let skirt = Cloth::build(&crate::sim::garment::GarmentSpec::Skirt(Default::default()));
         assert_eq!(LayerContact::new(&skirt.unwrap()).reach(), 0.0);
+    }
+
+    #[test]
+    fn a_deep_crossing_not_seen_going_through_is_left_alone() {
+        // Found crossed 3 cm deep on the first pass (as where the side's sign flips at a
+        // distance from a folded layer): the side is not trusted, nothing moves.
+        let (cloth, _, inv_mass, law) = in_order(48, 12);
+        let mut lc = LayerContact::new(&cloth);
+        let mut x = layers_on_cylinders(&cloth, &[0.2, 0.17], 0.029);
+        let before = x.clone();
+        let mut v: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; cloth.len()]);
+        let sc = listed(&cloth, &x);
+        let [x0, x1, x2] = &mut x;
+        let [v0, v1, v2] = &mut v;
+        let c = lc.enforce(&law, &sc, [x0, x1, x2], [v0, v1, v2], &inv_mass);
+        assert!(c.tested > 0 && c.corrected == 0, "{c:?}");
+        assert_eq!(x, before);
     }
 }
