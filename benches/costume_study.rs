@@ -14,6 +14,10 @@
 //! (`sim::self_contact::layer_crossing_distances`: triangles and pseudonormals, negative on the
 //! wrong side). Prints one JSON object: the smallest separation, the most particles on the wrong
 //! side at once, the samples with any, those particles by row, the deepest body penetration and the CPU time.
+//! `crossing_onsets` classifies each particle found on the wrong side after the right side
+//! at the previous sample (use `--every 1`): arriving from within 1 cm of the other layer
+//! (it went through), with its distance unchanged to within 1 cm (the sign flipped at a
+//! distance: the closest point jumped to another sheet of a folded layer), or other.
 //! `--layer-pass` turns on the experimental point–triangle layer pass
 //! (`sim::self_contact::LayerContact`; the node keeps it off).
 
@@ -45,7 +49,17 @@ struct Layers {
     layer_corrections: u64,
     layer_crossings: u64,
     frames: u64,
+    /// The last sample's separations (all layer pairs, in order), to classify onsets.
+    last: Vec<Option<Real>>,
+    /// Particles found on the wrong side after the right side at the last sample: from
+    /// within 1 cm of the other layer (going through it), with the distance unchanged to
+    /// within 1 cm (the sign flipped at a distance), and the rest.
+    onsets: [u64; 3],
 }
+
+/// Onsets: a crossing seen arriving from within this of the surface, or at a distance
+/// unchanged to within this, m.
+const ONSET_NEAR: Real = 0.01;
 
 impl Layers {
     fn record(&mut self, sim: &Simulation, measure: bool) {
@@ -69,8 +83,10 @@ impl Layers {
         // A tube's particles are around-major: the row is the index in the grid row.
         let rows = c.columns;
         self.inside_by_row.resize(rows, 0);
+        let mut all = Vec::new();
         for k in 1..c.pieces {
             let d = layer_crossing_distances(c, [&s.x, &s.y, &s.z], k - 1, k);
+            all.extend_from_slice(&d);
             let mut inside = 0;
             for (q, d) in d.iter().enumerate() {
                 let Some(d) = *d else { continue };
@@ -84,6 +100,22 @@ impl Layers {
             crossed |= inside > 0;
         }
         self.frames_crossed += crossed as u64;
+        for (now, was) in all.iter().zip(&self.last) {
+            let (Some(now), Some(was)) = (*now, *was) else {
+                continue;
+            };
+            if now < 0.0 && was >= 0.0 {
+                let kind = if was < ONSET_NEAR {
+                    0
+                } else if (-now - was).abs() < ONSET_NEAR {
+                    1
+                } else {
+                    2
+                };
+                self.onsets[kind] += 1;
+            }
+        }
+        self.last = all;
     }
 }
 
@@ -184,6 +216,11 @@ fn main() -> Result<()> {
         "layer_most_inside": layers.most_inside,
         "samples_with_a_crossing": layers.frames_crossed,
         "inside_by_row": layers.inside_by_row,
+        "crossing_onsets": {
+            "from_within_1cm": layers.onsets[0],
+            "sign_flip_same_distance_1cm": layers.onsets[1],
+            "other": layers.onsets[2],
+        },
         "max_penetration_m": layers.max_penetration,
         "self_contacts_per_frame": layers.self_contacts as f64 / layers.frames.max(1) as f64,
         "self_list_rebuilds_per_frame": layers.rebuilds as f64 / layers.frames.max(1) as f64,
