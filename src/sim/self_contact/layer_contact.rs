@@ -253,8 +253,8 @@ impl LayerContact {
                 }
             }
         }
-        for k in 0..3 {
-            self.last[k].copy_from_slice(x[k]);
+        for (last, x) in self.last.iter_mut().zip(&x) {
+            last.copy_from_slice(x);
         }
         count
     }
@@ -822,8 +822,8 @@ mod tests {
         // correspondent patch's reach; no pair listed, so only the patch finds it.
         let p = m + 5 * cloth.columns + 6;
         let r = x[0][p].hypot(x[1][p]);
-        for k in 0..2 {
-            x[k][p] *= (0.2 - 0.03) / r;
+        for c in x.iter_mut().take(2) {
+            c[p] *= (0.2 - 0.03) / r;
         }
         assert!(lc.reach() > 0.03 + law.thickness, "{}", lc.reach());
         let xs = |x: &[Vec<Real>; 3]| {
