@@ -83,9 +83,12 @@ fn stepping_allocates_nothing_for_any_integrator() {
 /// Run inside the one test, on its thread.
 fn stepping_a_layered_pau_and_ti_leaves_with_self_collision_allocates_nothing() {
     use cloth_sim::sim::{PauSpec, TiLeafSpec};
-    for garment in [
-        GarmentSpec::Pau(PauSpec::default()),
-        GarmentSpec::TiLeaf(TiLeafSpec::default()),
+    // The pāʻū with the experimental layer pass too (its history and candidates are sized
+    // with the garment).
+    for (garment, layer_pass) in [
+        (GarmentSpec::Pau(PauSpec::default()), false),
+        (GarmentSpec::Pau(PauSpec::default()), true),
+        (GarmentSpec::TiLeaf(TiLeafSpec::default()), false),
     ] {
         let mut sim = Simulation::new(
             &garment,
@@ -94,6 +97,7 @@ fn stepping_a_layered_pau_and_ti_leaves_with_self_collision_allocates_nothing() 
             &common::swaying(0.0),
         )
         .unwrap();
+        sim.set_layer_pass(layer_pass);
         let poses: Vec<_> = (1..=10).map(|f| common::swaying(f as f64 / 60.0)).collect();
         sim.step_frame(&poses[0], 1.0 / 60.0).unwrap();
         // One force thread: every allocation of a step is on this one, counted apart from the
