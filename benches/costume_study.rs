@@ -16,7 +16,7 @@
 //! side at once, the samples with any, those particles by row, the deepest body penetration and the CPU time.
 //! `crossing_onsets` classifies each particle found on the wrong side after the right side
 //! at the previous sample (use `--every 1`): arriving from within 1 cm of the other layer
-//! (it went through), with its distance unchanged to within 1 cm (the sign flipped at a
+//! (it went through), with its distance unchanged to within 2 mm (the sign flipped at a
 //! distance: the closest point jumped to another sheet of a folded layer), or other.
 //! `--layer-pass` turns on the experimental point–triangle layer pass
 //! (`sim::self_contact::LayerContact`; the node keeps it off).
@@ -53,13 +53,15 @@ struct Layers {
     last: Vec<Option<Real>>,
     /// Particles found on the wrong side after the right side at the last sample: from
     /// within 1 cm of the other layer (going through it), with the distance unchanged to
-    /// within 1 cm (the sign flipped at a distance), and the rest.
+    /// within 2 mm (the sign flipped at a distance), and the rest.
     onsets: [u64; 3],
 }
 
-/// Onsets: a crossing seen arriving from within this of the surface, or at a distance
-/// unchanged to within this, m.
+/// Onsets: a crossing seen arriving from within this of the surface, m.
 const ONSET_NEAR: Real = 0.01;
+/// Onsets: a crossing seen at a distance unchanged to within this, m (a particle going through
+/// at speed lands this symmetric by chance only: 2 mm in the 3–10 cm these are seen at).
+const ONSET_FLIP: Real = 0.002;
 
 impl Layers {
     fn record(&mut self, sim: &Simulation, measure: bool) {
@@ -107,7 +109,7 @@ impl Layers {
             if now < 0.0 && was >= 0.0 {
                 let kind = if was < ONSET_NEAR {
                     0
-                } else if (-now - was).abs() < ONSET_NEAR {
+                } else if (-now - was).abs() < ONSET_FLIP {
                     1
                 } else {
                     2
@@ -218,7 +220,7 @@ fn main() -> Result<()> {
         "inside_by_row": layers.inside_by_row,
         "crossing_onsets": {
             "from_within_1cm": layers.onsets[0],
-            "sign_flip_same_distance_1cm": layers.onsets[1],
+            "sign_flip_same_distance_2mm": layers.onsets[1],
             "other": layers.onsets[2],
         },
         "max_penetration_m": layers.max_penetration,
