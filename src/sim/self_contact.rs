@@ -538,6 +538,86 @@ pub fn layers_on_cylinders(cloth: &Cloth, radius: &[Real], row_spacing: Real) ->
     x
 }
 
+/// Particles on the wrong side by the generalized winding number (Jacobson et al. 2013,
+/// "Robust inside-outside segmentation using generalized winding numbers"): piece `outer`'s
+/// free particles inside piece `inner`'s tube, plus `inner`'s inside-out of `outer`'s. Each
+/// tube is closed by two fans (waist and hem rings about their centroids), so the number is
+/// 0 outside and ±1 inside, and it changes only where a particle goes through the surface
+/// or a cap; unlike the pseudonormal's sign it does not flip where a particle far from a
+/// folded layer crosses the fold's medial axis. Returns (outer inside inner, inner outside
+/// outer). For studies; it allocates.
+pub fn layer_winding_crossings(
+    cloth: &Cloth,
+    x: [&[Real]; 3],
+    inner: usize,
+    outer: usize,
+) -> (usize, usize) {
+    let m = cloth.piece_len;
+    let inside = |piece: usize, q: usize| -> bool {
+        let closed = closed_tube(cloth, x, piece);
+        let p = [x[0][q], x[1][q], x[2][q]];
+        let w: f64 = closed.iter().map(|t| solid_angle(t, p)).sum::<f64>();
+        (w / (4.0 * std::f64::consts::PI)).abs() > 0.5
+    };
+    let free = |k: usize| (k * m..(k + 1) * m).filter(|&p| !cloth.pinned[p]);
+    let a = free(outer).filter(|&p| inside(inner, p)).count();
+    let b = free(inner).filter(|&p| !inside(outer, p)).count();
+    (a, b)
+}
+
+/// Piece `k`'s triangles (positions) closed by a fan over each open ring, each fan triangle
+/// running its boundary edge the other way from the tube's triangle on it.
+fn closed_tube(cloth: &Cloth, x: [&[Real]; 3], k: usize) -> Vec<[[Real; 3]; 3]> {
+    let m = cloth.piece_len;
+    let pos = |i: usize| [x[0][i], x[1][i], x[2][i]];
+    let tris: Vec<[usize; 3]> = cloth
+        .triangles
+        .iter()
+        .map(|t| t.map(|v| v as usize))
+        .filter(|t| t[0] / m == k)
+        .collect();
+    let mut count: EdgeMap<u8> = Default::default();
+    for t in &tris {
+        for e in 0..3 {
+            let (a, b) = (t[e], t[(e + 1) % 3]);
+            *count.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    let down = cloth.columns;
+    // The waist and hem rings' centroids (row 0 and the last row of the piece).
+    let centre = |row: usize| {
+        let ring: Vec<usize> = (0..cloth.rows).map(|a| k * m + a * down + row).collect();
+        scale(
+            ring.iter().fold([0.0; 3], |c, &i| add(c, pos(i))),
+            1.0 / ring.len() as Real,
+        )
+    };
+    let (top, bottom) = (centre(0), centre(down - 1));
+    let mut out: Vec<[[Real; 3]; 3]> = tris.iter().map(|t| t.map(pos)).collect();
+    for t in &tris {
+        for e in 0..3 {
+            let (a, b) = (t[e], t[(e + 1) % 3]);
+            if count[&(a.min(b), a.max(b))] == 1 {
+                let c = if (a % m) % down == 0 { top } else { bottom };
+                out.push([pos(b), pos(a), c]);
+            }
+        }
+    }
+    out
+}
+
+/// Signed solid angle of triangle `t` seen from `p` (Van Oosterom & Strackee 1983), in f64.
+fn solid_angle(t: &[[Real; 3]; 3], p: [Real; 3]) -> f64 {
+    let v = |i: usize| -> [f64; 3] { std::array::from_fn(|k| (t[i][k] - p[k]) as f64) };
+    let (a, b, c) = (v(0), v(1), v(2));
+    let d = |u: [f64; 3], w: [f64; 3]| u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
+    let n = |u: [f64; 3]| d(u, u).sqrt();
+    let det = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+        + a[2] * (b[0] * c[1] - b[1] * c[0]);
+    let den = n(a) * n(b) * n(c) + d(a, b) * n(c) + d(a, c) * n(b) + d(b, c) * n(a);
+    2.0 * det.atan2(den)
+}
+
 type EdgeMap<T> = std::collections::HashMap<(usize, usize), T>;
 
 /// One layer's triangles with their pseudonormals (Bærentzen & Aanæs 2005): faces, edges
@@ -725,5 +805,26 @@ mod tests {
         assert!(sc.spring_neighbours(id(1, 3), id(9, 5)));
         assert!(!sc.spring_neighbours(id(0, 0), id(7, 0)));
         assert!(!sc.spring_neighbours(id(0, 0), id(0, 3)));
+    }
+
+    #[test]
+    fn the_winding_number_counts_swapped_cylinders_and_not_ordered_ones() {
+        let cloth = Cloth::build(&GarmentSpec::Pau(PauSpec {
+            columns: 48,
+            rows: 12,
+            ..Default::default()
+        }))
+        .unwrap();
+        let free = (0..cloth.piece_len).filter(|&p| !cloth.pinned[p]).count();
+        let x = layers_on_cylinders(&cloth, &[0.2, 0.225], 0.029);
+        assert_eq!(
+            layer_winding_crossings(&cloth, [&x[0], &x[1], &x[2]], 0, 1),
+            (0, 0)
+        );
+        let x = layers_on_cylinders(&cloth, &[0.2, 0.18], 0.029);
+        let (a, b) = layer_winding_crossings(&cloth, [&x[0], &x[1], &x[2]], 0, 1);
+        // Every free particle of each layer is on the wrong side (the hem row too: the caps
+        // close the tubes).
+        assert_eq!((a, b), (free, free));
     }
 }
