@@ -14,9 +14,10 @@
 //! (`sim::self_contact::layer_crossing_distances`: triangles and pseudonormals, negative on the
 //! wrong side). Prints one JSON object: the smallest separation, the most particles on the wrong
 //! side at once, the samples with any, those particles by row, the deepest body penetration and the CPU time.
-//! `winding_*`: the same count by the generalized winding number of each layer's tube closed
-//! at waist and hem (`sim::self_contact::layer_winding_crossings`), which changes only where a
-//! particle goes through a surface (or under a hem).
+//! `passages_by_winding_number`: particles whose generalized winding number of the other
+//! layer changed by more than ½ since the previous sample
+//! (`sim::self_contact::layer_winding_numbers`; it jumps by 1 only where a particle goes
+//! through that layer; use `--every 1`).
 //! `crossing_onsets` classifies each particle found on the wrong side after the right side
 //! at the previous sample (use `--every 1`): arriving from within 1 cm of the other layer
 //! (it went through), with its distance unchanged to within 2 mm (the sign flipped at a
@@ -33,7 +34,7 @@ use cloth_sim::app::params;
 use cloth_sim::app::Driver;
 use cloth_sim::ros::args::RosArgs;
 use cloth_sim::ros::param_file::collect_overrides;
-use cloth_sim::sim::self_contact::{layer_crossing_distances, layer_winding_crossings};
+use cloth_sim::sim::self_contact::{layer_crossing_distances, layer_winding_numbers};
 use cloth_sim::sim::{Real, Simulation};
 use cloth_sim::skeleton::bvh::BvhOptions;
 use cloth_sim::skeleton::demo::HulaDancer;
@@ -58,10 +59,10 @@ struct Layers {
     /// within 1 cm of the other layer (going through it), with the distance unchanged to
     /// within 2 mm (the sign flipped at a distance), and the rest.
     onsets: [u64; 3],
-    /// By the winding number (`layer_winding_crossings`): most particles on the wrong side at
-    /// once (both ways, all pairs), and samples with any.
-    winding_most: usize,
-    winding_samples: u64,
+    /// The last sample's winding numbers (`layer_winding_numbers`, all pairs in order), and
+    /// the particles whose number changed by more than ½ since: passages through a layer.
+    last_winding: Vec<f64>,
+    passages: u64,
 }
 
 /// Onsets: a crossing seen arriving from within this of the surface, m.
@@ -93,10 +94,9 @@ impl Layers {
         let rows = c.columns;
         self.inside_by_row.resize(rows, 0);
         let mut all = Vec::new();
-        let mut winding = 0;
+        let mut winding = Vec::new();
         for k in 1..c.pieces {
-            let (a, b) = layer_winding_crossings(c, [&s.x, &s.y, &s.z], k - 1, k);
-            winding += a + b;
+            winding.extend(layer_winding_numbers(c, [&s.x, &s.y, &s.z], k - 1, k));
             let d = layer_crossing_distances(c, [&s.x, &s.y, &s.z], k - 1, k);
             all.extend_from_slice(&d);
             let mut inside = 0;
@@ -112,8 +112,9 @@ impl Layers {
             crossed |= inside > 0;
         }
         self.frames_crossed += crossed as u64;
-        self.winding_most = self.winding_most.max(winding);
-        self.winding_samples += (winding > 0) as u64;
+        let jumped = winding.iter().zip(&self.last_winding);
+        self.passages += jumped.filter(|(w, v)| (*w - *v).abs() > 0.5).count() as u64;
+        self.last_winding = winding;
         for (now, was) in all.iter().zip(&self.last) {
             let (Some(now), Some(was)) = (*now, *was) else {
                 continue;
@@ -230,8 +231,7 @@ fn main() -> Result<()> {
         "layer_most_inside": layers.most_inside,
         "samples_with_a_crossing": layers.frames_crossed,
         "inside_by_row": layers.inside_by_row,
-        "winding_most_on_the_wrong_side": layers.winding_most,
-        "winding_samples_with_a_crossing": layers.winding_samples,
+        "passages_by_winding_number": layers.passages,
         "crossing_onsets": {
             "from_within_1cm": layers.onsets[0],
             "sign_flip_same_distance_2mm": layers.onsets[1],

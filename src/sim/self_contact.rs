@@ -538,72 +538,39 @@ pub fn layers_on_cylinders(cloth: &Cloth, radius: &[Real], row_spacing: Real) ->
     x
 }
 
-/// Particles on the wrong side by the generalized winding number (Jacobson et al. 2013,
-/// "Robust inside-outside segmentation using generalized winding numbers"): piece `outer`'s
-/// free particles inside piece `inner`'s tube, plus `inner`'s inside-out of `outer`'s. Each
-/// tube is closed by two fans (waist and hem rings about their centroids), so the number is
-/// 0 outside and ±1 inside, and it changes only where a particle goes through the surface
-/// or a cap; unlike the pseudonormal's sign it does not flip where a particle far from a
-/// folded layer crosses the fold's medial axis. Returns (outer inside inner, inner outside
-/// outer). For studies; it allocates.
-pub fn layer_winding_crossings(
+/// Generalized winding number (Jacobson et al. 2013, "Robust inside-outside segmentation
+/// using generalized winding numbers") of piece `inner`'s surface at each particle of piece
+/// `outer` (in order), then of piece `outer`'s surface at each particle of `inner`. Of an open
+/// tube it is not an integer, but it is smooth away from the surface and jumps by exactly 1
+/// across it: between two close samples of a particle, a change by more than ½ means it went
+/// through the other layer (a change of sign of the pseudonormal distance without one means
+/// it did not: the closest point jumped to another sheet of a fold, or it went round a hem).
+/// For studies; it allocates.
+pub fn layer_winding_numbers(
     cloth: &Cloth,
     x: [&[Real]; 3],
     inner: usize,
     outer: usize,
-) -> (usize, usize) {
+) -> Vec<f64> {
     let m = cloth.piece_len;
-    let inside = |piece: usize, q: usize| -> bool {
-        let closed = closed_tube(cloth, x, piece);
-        let p = [x[0][q], x[1][q], x[2][q]];
-        let w: f64 = closed.iter().map(|t| solid_angle(t, p)).sum::<f64>();
-        (w / (4.0 * std::f64::consts::PI)).abs() > 0.5
+    let surface = |k: usize| -> Vec<[[Real; 3]; 3]> {
+        cloth
+            .triangles
+            .iter()
+            .filter(|t| t[0] as usize / m == k)
+            .map(|t| t.map(|v| [x[0][v as usize], x[1][v as usize], x[2][v as usize]]))
+            .collect()
     };
-    let free = |k: usize| (k * m..(k + 1) * m).filter(|&p| !cloth.pinned[p]);
-    let a = free(outer).filter(|&p| inside(inner, p)).count();
-    let b = free(inner).filter(|&p| !inside(outer, p)).count();
-    (a, b)
-}
-
-/// Piece `k`'s triangles (positions) closed by a fan over each open ring, each fan triangle
-/// running its boundary edge the other way from the tube's triangle on it.
-fn closed_tube(cloth: &Cloth, x: [&[Real]; 3], k: usize) -> Vec<[[Real; 3]; 3]> {
-    let m = cloth.piece_len;
-    let pos = |i: usize| [x[0][i], x[1][i], x[2][i]];
-    let tris: Vec<[usize; 3]> = cloth
-        .triangles
-        .iter()
-        .map(|t| t.map(|v| v as usize))
-        .filter(|t| t[0] / m == k)
+    let winding = |tris: &[[[Real; 3]; 3]], p: usize| {
+        let q = [x[0][p], x[1][p], x[2][p]];
+        tris.iter().map(|t| solid_angle(t, q)).sum::<f64>() / (4.0 * std::f64::consts::PI)
+    };
+    let (si, so) = (surface(inner), surface(outer));
+    let mut w: Vec<f64> = (outer * m..(outer + 1) * m)
+        .map(|p| winding(&si, p))
         .collect();
-    let mut count: EdgeMap<u8> = Default::default();
-    for t in &tris {
-        for e in 0..3 {
-            let (a, b) = (t[e], t[(e + 1) % 3]);
-            *count.entry((a.min(b), a.max(b))).or_insert(0) += 1;
-        }
-    }
-    let down = cloth.columns;
-    // The waist and hem rings' centroids (row 0 and the last row of the piece).
-    let centre = |row: usize| {
-        let ring: Vec<usize> = (0..cloth.rows).map(|a| k * m + a * down + row).collect();
-        scale(
-            ring.iter().fold([0.0; 3], |c, &i| add(c, pos(i))),
-            1.0 / ring.len() as Real,
-        )
-    };
-    let (top, bottom) = (centre(0), centre(down - 1));
-    let mut out: Vec<[[Real; 3]; 3]> = tris.iter().map(|t| t.map(pos)).collect();
-    for t in &tris {
-        for e in 0..3 {
-            let (a, b) = (t[e], t[(e + 1) % 3]);
-            if count[&(a.min(b), a.max(b))] == 1 {
-                let c = if (a % m) % down == 0 { top } else { bottom };
-                out.push([pos(b), pos(a), c]);
-            }
-        }
-    }
-    out
+    w.extend((inner * m..(inner + 1) * m).map(|p| winding(&so, p)));
+    w
 }
 
 /// Signed solid angle of triangle `t` seen from `p` (Van Oosterom & Strackee 1983), in f64.
@@ -808,23 +775,45 @@ mod tests {
     }
 
     #[test]
-    fn the_winding_number_counts_swapped_cylinders_and_not_ordered_ones() {
+    fn the_winding_number_jumps_by_one_through_a_layer_and_not_round_its_hem() {
         let cloth = Cloth::build(&GarmentSpec::Pau(PauSpec {
             columns: 48,
             rows: 12,
             ..Default::default()
         }))
         .unwrap();
-        let free = (0..cloth.piece_len).filter(|&p| !cloth.pinned[p]).count();
-        let x = layers_on_cylinders(&cloth, &[0.2, 0.225], 0.029);
-        assert_eq!(
-            layer_winding_crossings(&cloth, [&x[0], &x[1], &x[2]], 0, 1),
-            (0, 0)
-        );
-        let x = layers_on_cylinders(&cloth, &[0.2, 0.18], 0.029);
-        let (a, b) = layer_winding_crossings(&cloth, [&x[0], &x[1], &x[2]], 0, 1);
-        // Every free particle of each layer is on the wrong side (the hem row too: the caps
-        // close the tubes).
-        assert_eq!((a, b), (free, free));
+        let m = cloth.piece_len;
+        let (rows, p) = (cloth.columns, m + 10 * cloth.columns + 5);
+        let mut x = layers_on_cylinders(&cloth, &[0.2, 0.225], 0.029);
+        let (th, hem) = (x[1][p].atan2(x[0][p]), -0.029 * (rows - 1) as Real);
+        // Outer particle `p` at radius r and height z.
+        let w_at = |x: &mut [Vec<Real>; 3], r: Real, z: Real| {
+            (x[0][p], x[1][p], x[2][p]) = (r * th.cos(), r * th.sin(), z);
+            layer_winding_numbers(&cloth, [&x[0], &x[1], &x[2]], 0, 1)[p - m]
+        };
+        // Straight through the inner layer at mid height, in 2 mm steps: one jump by 1.
+        let z = -0.029 * 5.5;
+        let path: Vec<f64> = (0..=20)
+            .map(|k| w_at(&mut x, 0.221 - 0.002 * k as Real, z))
+            .collect();
+        let jumps = path
+            .windows(2)
+            .filter(|w| (w[1] - w[0]).abs() > 0.5)
+            .count();
+        assert_eq!(jumps, 1, "{path:?}");
+        assert!((path[20] - path[0]).abs() > 0.9, "{path:?}");
+        // Round the hem (down below it, in, and up inside) in 1 cm steps: no jump, though the
+        // particle ends on the wrong side.
+        let mut round: Vec<f64> = (0..=10)
+            .map(|k| w_at(&mut x, 0.22, hem - 0.01 * k as Real))
+            .collect();
+        round.extend((1..=6).map(|k| w_at(&mut x, 0.22 - 0.01 * k as Real, hem - 0.1)));
+        round.extend((1..=15).map(|k| w_at(&mut x, 0.16, hem - 0.1 + 0.01 * k as Real)));
+        let big = round
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f64::max);
+        assert!(big < 0.5, "{round:?}");
+        assert!((round[round.len() - 1] - round[0]).abs() > 0.3, "{round:?}");
     }
 }
