@@ -2,7 +2,8 @@
 //! pāʻū's layers over a dance), each garment on the dancer, and a step allocating nothing.
 
 use cloth_sim::sim::self_contact::{
-    layer_separation, layers_on_cylinders, SelfCollision, SelfContact, SelfContactLaw,
+    layer_crossing_distances, layer_separation, layer_winding_numbers, layers_on_cylinders,
+    SelfCollision, SelfContact, SelfContactLaw,
 };
 use cloth_sim::sim::{
     BodyModel, Cloth, GarmentSpec, PauSpec, Pins, Real, SheetSpec, SimParams, Simulation,
@@ -365,6 +366,58 @@ fn without_self_collision_the_layers_pass_through_each_other() {
     // Measured: about 370 of the 880 measured particles inside, 8 cm deep.
     assert!(inside > 100, "{inside}");
     assert!(closest < -0.02, "{closest}");
+}
+
+/// Over the first `frames` of the demo dance (60 Hz, every frame): the particles that went
+/// through the other layer (their winding number of it jumped by more than ½ in a frame),
+/// and those the pseudonormal distance found newly on the wrong side.
+fn passages_over_the_dance(self_collision: SelfCollision, frames: usize) -> (usize, usize) {
+    let mut params = SimParams::default();
+    params.cloth.self_collision = self_collision;
+    let dancer = HulaDancer::default();
+    let mut sim = on_dancer(&GarmentSpec::Pau(PauSpec::default()), params);
+    let measure = |sim: &Simulation| {
+        let s = sim.state();
+        let x = [&s.x[..], &s.y[..], &s.z[..]];
+        let w = layer_winding_numbers(sim.cloth(), x, 0, 1);
+        (w, layer_crossing_distances(sim.cloth(), x, 0, 1))
+    };
+    let (mut w0, mut d0) = measure(&sim);
+    let (mut passages, mut onsets) = (0, 0);
+    for f in 1..=frames {
+        sim.step_frame(&dancer.pose_at(f as f64 / 60.0), 1.0 / 60.0)
+            .unwrap();
+        let (w, d) = measure(&sim);
+        passages += w
+            .iter()
+            .zip(&w0)
+            .filter(|(a, b)| (*a - *b).abs() > 0.5)
+            .count();
+        let flipped = |(a, b): (&Option<Real>, &Option<Real>)| {
+            a.zip(*b).is_some_and(|(a, b)| a < 0.0 && b >= 0.0)
+        };
+        onsets += d.iter().zip(&d0).filter(|p| flipped(*p)).count();
+        (w0, d0) = (w, d);
+    }
+    (passages, onsets)
+}
+
+#[test]
+fn with_self_collision_no_particle_goes_through_the_other_layer_on_the_dance() {
+    // Issue 14: the pseudonormal distance finds particles on the wrong side (their closest
+    // point jumps to another sheet of a folded layer, or they are round its hem), but none
+    // got there through the layer: its winding number never jumps (measured over 1 s: 0
+    // passages; the costume study finds none over the demo's 10 s and both CMU clips).
+    let (passages, onsets) = passages_over_the_dance(SelfCollision::Auto, 60);
+    eprintln!("with self-collision: {passages} passages, {onsets} wrong-side onsets");
+    assert_eq!(passages, 0);
+    assert!(
+        onsets > 0,
+        "the distance's sign flipped nowhere: the check checks nothing"
+    );
+    // Without self-collision the layers do go through each other.
+    let (passages, _) = passages_over_the_dance(SelfCollision::Off, 60);
+    assert!(passages > 100, "{passages}");
 }
 
 /// Hem radius of each layer of `sim` (mean horizontal distance of the hem row from the pelvis),
