@@ -378,8 +378,9 @@ impl Simulation {
     }
 
     /// Turn the layer pass (`self_contact::LayerContact`, with self-collision on a layered
-    /// tube) on. Off by default: experimental, it does not yet keep the layers apart on the
-    /// motion-capture clips (see README "Self-collision").
+    /// tube) on. Off by default: with self-collision no particle goes through the other layer
+    /// on the demo or the CMU clips (winding number), so it has nothing to undo there, and on
+    /// the salsa it caused a few passages itself (see README "Self-collision").
     #[doc(hidden)]
     pub fn set_layer_pass(&mut self, on: bool) {
         self.layer_pass = on;
