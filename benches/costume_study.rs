@@ -14,8 +14,16 @@
 //! (`sim::self_contact::layer_crossing_distances`: triangles and pseudonormals, negative on the
 //! wrong side). Prints one JSON object: the smallest separation, the most particles on the wrong
 //! side at once, the samples with any, those particles by row, the deepest body penetration and the CPU time.
+//! `passages_by_winding_number`: particles whose generalized winding number of the other
+//! layer changed by more than ½ since the previous sample
+//! (`sim::self_contact::layer_winding_numbers`; it jumps by 1 only where a particle goes
+//! through that layer; use `--every 1`).
+//! `crossing_onsets` classifies each particle found on the wrong side after the right side
+//! at the previous sample (use `--every 1`): arriving from within 1 cm of the other layer
+//! (it went through), with its distance unchanged to within 2 mm (the sign flipped at a
+//! distance: the closest point jumped to another sheet of a folded layer), or other.
 //! `--layer-pass` turns on the experimental point–triangle layer pass
-//! (`sim::self_contact::LayerContact`; demo only, the node's driver keeps it off).
+//! (`sim::self_contact::LayerContact`; the node keeps it off).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -26,7 +34,7 @@ use cloth_sim::app::params;
 use cloth_sim::app::Driver;
 use cloth_sim::ros::args::RosArgs;
 use cloth_sim::ros::param_file::collect_overrides;
-use cloth_sim::sim::self_contact::layer_crossing_distances;
+use cloth_sim::sim::self_contact::{layer_crossing_distances, layer_winding_numbers};
 use cloth_sim::sim::{Real, Simulation};
 use cloth_sim::skeleton::bvh::BvhOptions;
 use cloth_sim::skeleton::demo::HulaDancer;
@@ -45,7 +53,23 @@ struct Layers {
     layer_corrections: u64,
     layer_crossings: u64,
     frames: u64,
+    /// The last sample's separations (all layer pairs, in order), to classify onsets.
+    last: Vec<Option<Real>>,
+    /// Particles found on the wrong side after the right side at the last sample: from
+    /// within 1 cm of the other layer (going through it), with the distance unchanged to
+    /// within 2 mm (the sign flipped at a distance), and the rest.
+    onsets: [u64; 3],
+    /// The last sample's winding numbers (`layer_winding_numbers`, all pairs in order), and
+    /// the particles whose number changed by more than ½ since: passages through a layer.
+    last_winding: Vec<f64>,
+    passages: u64,
 }
+
+/// Onsets: a crossing seen arriving from within this of the surface, m.
+const ONSET_NEAR: Real = 0.01;
+/// Onsets: a crossing seen at a distance unchanged to within this, m (a particle going through
+/// at speed lands this symmetric by chance only: 2 mm in the 3–10 cm these are seen at).
+const ONSET_FLIP: Real = 0.002;
 
 impl Layers {
     fn record(&mut self, sim: &Simulation, measure: bool) {
@@ -69,8 +93,12 @@ impl Layers {
         // A tube's particles are around-major: the row is the index in the grid row.
         let rows = c.columns;
         self.inside_by_row.resize(rows, 0);
+        let mut all = Vec::new();
+        let mut winding = Vec::new();
         for k in 1..c.pieces {
+            winding.extend(layer_winding_numbers(c, [&s.x, &s.y, &s.z], k - 1, k));
             let d = layer_crossing_distances(c, [&s.x, &s.y, &s.z], k - 1, k);
+            all.extend_from_slice(&d);
             let mut inside = 0;
             for (q, d) in d.iter().enumerate() {
                 let Some(d) = *d else { continue };
@@ -84,6 +112,25 @@ impl Layers {
             crossed |= inside > 0;
         }
         self.frames_crossed += crossed as u64;
+        let jumped = winding.iter().zip(&self.last_winding);
+        self.passages += jumped.filter(|(w, v)| (*w - *v).abs() > 0.5).count() as u64;
+        self.last_winding = winding;
+        for (now, was) in all.iter().zip(&self.last) {
+            let (Some(now), Some(was)) = (*now, *was) else {
+                continue;
+            };
+            if now < 0.0 && was >= 0.0 {
+                let kind = if was < ONSET_NEAR {
+                    0
+                } else if (-now - was).abs() < ONSET_FLIP {
+                    1
+                } else {
+                    2
+                };
+                self.onsets[kind] += 1;
+            }
+        }
+        self.last = all;
     }
 }
 
@@ -148,7 +195,9 @@ fn main() -> Result<()> {
     } else {
         let path = clip_path.ok_or(anyhow!("usage: costume_study (--demo | CLIP.bvh)"))?;
         let clip = ClipSource::open(&path, opts, &node.skeleton.naming)?;
-        let mut driver = Driver::new(node.driver.clone())?;
+        let mut config = node.driver.clone();
+        config.layer_pass = layer_pass;
+        let mut driver = Driver::new(config)?;
         let dt = clip.clip().frame_time();
         let n = if seconds.is_finite() {
             ((seconds / dt).floor() as usize + 1).min(clip.frames())
@@ -182,6 +231,12 @@ fn main() -> Result<()> {
         "layer_most_inside": layers.most_inside,
         "samples_with_a_crossing": layers.frames_crossed,
         "inside_by_row": layers.inside_by_row,
+        "passages_by_winding_number": layers.passages,
+        "crossing_onsets": {
+            "from_within_1cm": layers.onsets[0],
+            "sign_flip_same_distance_2mm": layers.onsets[1],
+            "other": layers.onsets[2],
+        },
         "max_penetration_m": layers.max_penetration,
         "self_contacts_per_frame": layers.self_contacts as f64 / layers.frames.max(1) as f64,
         "self_list_rebuilds_per_frame": layers.rebuilds as f64 / layers.frames.max(1) as f64,

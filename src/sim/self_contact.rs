@@ -538,6 +538,53 @@ pub fn layers_on_cylinders(cloth: &Cloth, radius: &[Real], row_spacing: Real) ->
     x
 }
 
+/// Generalized winding number (Jacobson et al. 2013, "Robust inside-outside segmentation
+/// using generalized winding numbers") of piece `inner`'s surface at each particle of piece
+/// `outer` (in order), then of piece `outer`'s surface at each particle of `inner`. Of an open
+/// tube it is not an integer, but it is smooth away from the surface and jumps by exactly 1
+/// across it: between two close samples of a particle, a change by more than ½ means it went
+/// through the other layer (a change of sign of the pseudonormal distance without one means
+/// it did not: the closest point jumped to another sheet of a fold, or it went round a hem).
+/// For studies; it allocates.
+pub fn layer_winding_numbers(
+    cloth: &Cloth,
+    x: [&[Real]; 3],
+    inner: usize,
+    outer: usize,
+) -> Vec<f64> {
+    let m = cloth.piece_len;
+    let surface = |k: usize| -> Vec<[[Real; 3]; 3]> {
+        cloth
+            .triangles
+            .iter()
+            .filter(|t| t[0] as usize / m == k)
+            .map(|t| t.map(|v| [x[0][v as usize], x[1][v as usize], x[2][v as usize]]))
+            .collect()
+    };
+    let winding = |tris: &[[[Real; 3]; 3]], p: usize| {
+        let q = [x[0][p], x[1][p], x[2][p]];
+        tris.iter().map(|t| solid_angle(t, q)).sum::<f64>() / (4.0 * std::f64::consts::PI)
+    };
+    let (si, so) = (surface(inner), surface(outer));
+    let mut w: Vec<f64> = (outer * m..(outer + 1) * m)
+        .map(|p| winding(&si, p))
+        .collect();
+    w.extend((inner * m..(inner + 1) * m).map(|p| winding(&so, p)));
+    w
+}
+
+/// Signed solid angle of triangle `t` seen from `p` (Van Oosterom & Strackee 1983), in f64.
+fn solid_angle(t: &[[Real; 3]; 3], p: [Real; 3]) -> f64 {
+    let v = |i: usize| -> [f64; 3] { std::array::from_fn(|k| (t[i][k] - p[k]) as f64) };
+    let (a, b, c) = (v(0), v(1), v(2));
+    let d = |u: [f64; 3], w: [f64; 3]| u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
+    let n = |u: [f64; 3]| d(u, u).sqrt();
+    let det = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+        + a[2] * (b[0] * c[1] - b[1] * c[0]);
+    let den = n(a) * n(b) * n(c) + d(a, b) * n(c) + d(a, c) * n(b) + d(b, c) * n(a);
+    2.0 * det.atan2(den)
+}
+
 type EdgeMap<T> = std::collections::HashMap<(usize, usize), T>;
 
 /// One layer's triangles with their pseudonormals (Bærentzen & Aanæs 2005): faces, edges
@@ -725,5 +772,48 @@ mod tests {
         assert!(sc.spring_neighbours(id(1, 3), id(9, 5)));
         assert!(!sc.spring_neighbours(id(0, 0), id(7, 0)));
         assert!(!sc.spring_neighbours(id(0, 0), id(0, 3)));
+    }
+
+    #[test]
+    fn the_winding_number_jumps_by_one_through_a_layer_and_not_round_its_hem() {
+        let cloth = Cloth::build(&GarmentSpec::Pau(PauSpec {
+            columns: 48,
+            rows: 12,
+            ..Default::default()
+        }))
+        .unwrap();
+        let m = cloth.piece_len;
+        let (rows, p) = (cloth.columns, m + 10 * cloth.columns + 5);
+        let mut x = layers_on_cylinders(&cloth, &[0.2, 0.225], 0.029);
+        let (th, hem) = (x[1][p].atan2(x[0][p]), -0.029 * (rows - 1) as Real);
+        // Outer particle `p` at radius r and height z.
+        let w_at = |x: &mut [Vec<Real>; 3], r: Real, z: Real| {
+            (x[0][p], x[1][p], x[2][p]) = (r * th.cos(), r * th.sin(), z);
+            layer_winding_numbers(&cloth, [&x[0], &x[1], &x[2]], 0, 1)[p - m]
+        };
+        // Straight through the inner layer at mid height, in 2 mm steps: one jump by 1.
+        let z = -0.029 * 5.5;
+        let path: Vec<f64> = (0..=20)
+            .map(|k| w_at(&mut x, 0.221 - 0.002 * k as Real, z))
+            .collect();
+        let jumps = path
+            .windows(2)
+            .filter(|w| (w[1] - w[0]).abs() > 0.5)
+            .count();
+        assert_eq!(jumps, 1, "{path:?}");
+        assert!((path[20] - path[0]).abs() > 0.9, "{path:?}");
+        // Round the hem (down below it, in, and up inside) in 1 cm steps: no jump, though the
+        // particle ends on the wrong side.
+        let mut round: Vec<f64> = (0..=10)
+            .map(|k| w_at(&mut x, 0.22, hem - 0.01 * k as Real))
+            .collect();
+        round.extend((1..=6).map(|k| w_at(&mut x, 0.22 - 0.01 * k as Real, hem - 0.1)));
+        round.extend((1..=15).map(|k| w_at(&mut x, 0.16, hem - 0.1 + 0.01 * k as Real)));
+        let big = round
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f64::max);
+        assert!(big < 0.5, "{round:?}");
+        assert!((round[round.len() - 1] - round[0]).abs() > 0.3, "{round:?}");
     }
 }
