@@ -666,6 +666,29 @@ mod tests {
         .unwrap()
     }
 
+    /// One pass of `lc` over `x`, `v`, with the pair list of `x`.
+    fn pass(
+        lc: &mut LayerContact,
+        law: &LayerLaw,
+        cloth: &Cloth,
+        x: &mut [Vec<Real>; 3],
+        v: &mut [Vec<Real>; 3],
+        inv_mass: &[Real],
+    ) -> LayerCount {
+        let sc = listed(cloth, x);
+        let [x0, x1, x2] = x;
+        let [v0, v1, v2] = v;
+        lc.enforce(law, &sc, [x0, x1, x2], [v0, v1, v2], inv_mass)
+    }
+
+    /// Every particle of the two layers on its side, at least (almost) the thickness out.
+    fn assert_in_order(cloth: &Cloth, x: &[Vec<Real>; 3], law: &LayerLaw) {
+        let xs = [&x[0][..], &x[1][..], &x[2][..]];
+        let sep = crate::sim::self_contact::layer_separation(cloth, xs, 0, 1);
+        assert_eq!(sep.inside, 0, "{sep:?}");
+        assert!(sep.min_signed > 0.99 * law.thickness, "{sep:?}");
+    }
+
     fn listed(cloth: &Cloth, x: &[Vec<Real>; 3]) -> SelfContact {
         let n = cloth.len();
         let mut sc = SelfContact::new(cloth);
@@ -726,27 +749,14 @@ mod tests {
     #[test]
     fn crossed_layers_are_put_back_in_order_with_momentum_kept() {
         let (columns, rows) = (48, 12);
-        let cloth = pau(columns, rows);
+        let (cloth, _, inv_mass, law) = in_order(columns, rows);
         let n = cloth.len();
-        // Every particle free and of one mass, so momentum is kept exactly (a pinned waist
-        // would take up some of it).
-        let inv_mass = vec![1e3; n];
-        let law = LayerLaw {
-            thickness: 0.005,
-            friction: 0.3,
-            interval: 1.0 / 240.0,
-            max_step: 0.015,
-            max_move: 0.03,
-        };
         let mut lc = LayerContact::new(&cloth);
         // In order, 2.5 cm apart: nothing moves.
         let mut x = layers_on_cylinders(&cloth, &[0.2, 0.225], 0.029);
         let before = x.clone();
         let mut v: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; n]);
-        let sc = listed(&cloth, &x);
-        let [x0, x1, x2] = &mut x;
-        let [v0, v1, v2] = &mut v;
-        let c = lc.enforce(&law, &sc, [x0, x1, x2], [v0, v1, v2], &inv_mass);
+        let c = pass(&mut lc, &law, &cloth, &mut x, &mut v, &inv_mass);
         assert_eq!(c.corrected, 0, "{c:?}");
         assert!(c.tested as usize >= 2 * columns * (rows - 2), "{c:?}");
         assert_eq!(x, before);
@@ -767,19 +777,11 @@ mod tests {
         let p0: [Real; 3] = std::array::from_fn(|k| momentum(&v, k));
         let mut crossed = 0;
         for _ in 0..4 {
-            let sc = listed(&cloth, &x);
-            let [x0, x1, x2] = &mut x;
-            let [v0, v1, v2] = &mut v;
-            crossed += lc
-                .enforce(&law, &sc, [x0, x1, x2], [v0, v1, v2], &inv_mass)
-                .crossed;
+            crossed += pass(&mut lc, &law, &cloth, &mut x, &mut v, &inv_mass).crossed;
         }
         // Each crossed pair is found from one side or both.
         assert!(crossed as usize >= columns * (rows - 2), "{crossed}");
-        let xs = [&x[0][..], &x[1][..], &x[2][..]];
-        let sep = crate::sim::self_contact::layer_separation(&cloth, xs, 0, 1);
-        assert_eq!(sep.inside, 0, "{sep:?}");
-        assert!(sep.min_signed > 0.99 * law.thickness, "{sep:?}");
+        assert_in_order(&cloth, &x, &law);
         // Equal masses: the moves and the impulses sum to nothing.
         for k in 0..3 {
             let dx: Real = (0..n).map(|p| x[k][p] - before[k][p]).sum();
@@ -798,7 +800,8 @@ mod tests {
         assert!(radial(1) - radial(0) > -0.05, "{} {}", radial(0), radial(1));
     }
 
-    /// Every free particle of one mass, the layers 2.5 cm apart on cylinders.
+    /// Two layers in order on cylinders 2.5 cm apart, every particle free and of one mass (so
+    /// momentum is kept exactly: a pinned waist would take up some of it), and the pass's law.
     fn in_order(columns: usize, rows: usize) -> (Cloth, [Vec<Real>; 3], Vec<Real>, LayerLaw) {
         let cloth = pau(columns, rows);
         let x = layers_on_cylinders(&cloth, &[0.2, 0.225], 0.029);
@@ -864,22 +867,13 @@ mod tests {
         // In order, then the outer layer 3 cm inside the inner one: every particle deeper
         // than `max_step`, seen going through.
         let mut x = layers_on_cylinders(&cloth, &[0.2, 0.225], 0.029);
-        let sc = listed(&cloth, &x);
-        let [x0, x1, x2] = &mut x;
-        let [v0, v1, v2] = &mut v;
-        lc.enforce(&law, &sc, [x0, x1, x2], [v0, v1, v2], &inv_mass);
+        pass(&mut lc, &law, &cloth, &mut x, &mut v, &inv_mass);
         let mut x = layers_on_cylinders(&cloth, &[0.2, 0.17], 0.029);
         let before = x.clone();
         for _ in 0..6 {
-            let sc = listed(&cloth, &x);
-            let [x0, x1, x2] = &mut x;
-            let [v0, v1, v2] = &mut v;
-            lc.enforce(&law, &sc, [x0, x1, x2], [v0, v1, v2], &inv_mass);
+            pass(&mut lc, &law, &cloth, &mut x, &mut v, &inv_mass);
         }
-        let xs = [&x[0][..], &x[1][..], &x[2][..]];
-        let sep = crate::sim::self_contact::layer_separation(&cloth, xs, 0, 1);
-        assert_eq!(sep.inside, 0, "{sep:?}");
-        assert!(sep.min_signed > 0.99 * law.thickness, "{sep:?}");
+        assert_in_order(&cloth, &x, &law);
         // Equal masses: the moves sum to nothing, the impulses too.
         for k in 0..3 {
             let dx: Real = (0..n).map(|p| x[k][p] - before[k][p]).sum();
@@ -913,10 +907,7 @@ mod tests {
         let mut x = layers_on_cylinders(&cloth, &[0.2, 0.17], 0.029);
         let before = x.clone();
         let mut v: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; cloth.len()]);
-        let sc = listed(&cloth, &x);
-        let [x0, x1, x2] = &mut x;
-        let [v0, v1, v2] = &mut v;
-        let c = lc.enforce(&law, &sc, [x0, x1, x2], [v0, v1, v2], &inv_mass);
+        let c = pass(&mut lc, &law, &cloth, &mut x, &mut v, &inv_mass);
         assert!(c.tested > 0 && c.corrected == 0, "{c:?}");
         assert_eq!(x, before);
     }
