@@ -6,6 +6,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 
 use cloth_sim::sim::fast_implicit::SUPERNODAL_MIN;
 use cloth_sim::sim::{BodyModel, GarmentSpec, Integrator, SimParams, Simulation, SkirtSpec};
+use cloth_sim::skeleton::Pose;
 
 struct Counting;
 
@@ -21,6 +22,18 @@ fn count() {
 
 fn here() -> usize {
     ON_THIS_THREAD.with(|c| c.get())
+}
+
+/// Allocations while `sim` steps to each of `poses`, frame `k` lasting `frames[k % len]` s.
+fn allocations_stepping(sim: &mut Simulation, poses: &[Pose], frames: &[f64]) -> usize {
+    // One force thread: every allocation of a step is on this one, counted apart from the
+    // harness's (spawning the next test, reporting) on its own threads.
+    assert_eq!(sim.force_threads(), 1);
+    let before = here();
+    for (k, p) in poses.iter().enumerate() {
+        sim.step_frame(p, frames[k % frames.len()]).unwrap();
+    }
+    here() - before
 }
 
 unsafe impl GlobalAlloc for Counting {
@@ -61,19 +74,11 @@ fn stepping_allocates_nothing_for_any_integrator() {
         .unwrap();
         let poses: Vec<_> = (1..=20).map(|f| common::swaying(f as f64 / 60.0)).collect();
         sim.step_frame(&poses[0], 1.0 / 60.0).unwrap();
-        // One force thread: every allocation of a step is on this one, counted apart from the
-        // harness's (spawning the next test, reporting) on its own threads.
-        assert_eq!(sim.force_threads(), 1);
-        let before = here();
-        for p in &poses[1..] {
-            sim.step_frame(p, 1.0 / 60.0).unwrap();
-        }
-        let after = here();
+        let allocated = allocations_stepping(&mut sim, &poses[1..], &[1.0 / 60.0]);
         assert_eq!(
-            after - before,
-            0,
+            allocated, 0,
             "{integrator:?} allocated {} times in 19 frames",
-            after - before
+            allocated
         );
         let _ = Integrator::FbEuler;
     }
@@ -100,19 +105,12 @@ fn stepping_a_layered_pau_and_ti_leaves_with_self_collision_allocates_nothing() 
         sim.set_layer_pass(layer_pass);
         let poses: Vec<_> = (1..=10).map(|f| common::swaying(f as f64 / 60.0)).collect();
         sim.step_frame(&poses[0], 1.0 / 60.0).unwrap();
-        // One force thread: every allocation of a step is on this one, counted apart from the
-        // harness's (spawning the next test, reporting) on its own threads.
-        assert_eq!(sim.force_threads(), 1);
-        let before = here();
-        for p in &poses[1..] {
-            sim.step_frame(p, 1.0 / 60.0).unwrap();
-        }
-        let after = here();
+        let allocated = allocations_stepping(&mut sim, &poses[1..], &[1.0 / 60.0]);
         assert!(
             sim.last_report().self_pairs_tested > 0,
             "self-collision ran"
         );
-        assert_eq!(after - before, 0, "{} allocated", garment.type_name());
+        assert_eq!(allocated, 0, "{} allocated", garment.type_name());
     }
 }
 
@@ -133,7 +131,7 @@ fn fast_implicit_skirt(skirt: SkirtSpec) -> Simulation {
 
 /// `n` frames alternating 1/60 and 1/50 s (a changing frame length refactors the system matrix
 /// every frame), and the swaying pose at the end of each.
-fn alternating_frames(n: usize) -> (Vec<f64>, Vec<cloth_sim::skeleton::Pose>) {
+fn alternating_frames(n: usize) -> (Vec<f64>, Vec<Pose>) {
     let frames: Vec<f64> = (0..n)
         .map(|k| if k % 2 == 0 { 1.0 / 60.0 } else { 1.0 / 50.0 })
         .collect();
@@ -156,20 +154,13 @@ fn fast_implicit_refactors_without_allocating() {
     let (frames, poses) = alternating_frames(20);
     sim.step_frame(&poses[0], frames[0]).unwrap();
     let f0 = sim.solver_stats().factorizations;
-    // One force thread: every allocation of a step is on this one, counted apart from the
-    // harness's (spawning the next test, reporting) on its own threads.
-    assert_eq!(sim.force_threads(), 1);
-    let before = here();
-    for (p, d) in poses[1..].iter().zip(&frames[1..]) {
-        sim.step_frame(p, *d).unwrap();
-    }
-    let after = here();
+    let allocated = allocations_stepping(&mut sim, &poses[1..], &frames[1..]);
     assert_eq!(
         sim.solver_stats().factorizations - f0,
         19,
         "one refactorization per frame"
     );
-    assert_eq!(after - before, 0, "allocated {} times", after - before);
+    assert_eq!(allocated, 0, "allocated {} times", allocated);
 }
 
 #[test]
@@ -192,21 +183,13 @@ fn fast_implicit_refactors_a_large_skirt_without_allocating() {
         sim.step_frame(p, *d).unwrap();
     }
     let f0 = sim.solver_stats().factorizations;
-    // One force thread: every allocation of a step is on this one, counted apart from the
-    // harness's (spawning the next test, reporting) on its own threads.
-    assert_eq!(sim.force_threads(), 1);
-    let before = here();
-    for (p, d) in poses[2..].iter().zip(&frames[2..]) {
-        sim.step_frame(p, *d).unwrap();
-    }
-    let after = here();
+    let allocated = allocations_stepping(&mut sim, &poses[2..], &frames[2..]);
     let refactors = sim.solver_stats().factorizations - f0;
     assert!(refactors >= 4, "{refactors} refactorizations in 4 frames");
     assert_eq!(
-        after - before,
-        0,
+        allocated, 0,
         "allocated {} times in {refactors} refactorizations",
-        after - before
+        allocated
     );
 }
 

@@ -1,15 +1,16 @@
-//! The force evaluation: one sweep over the particles, tile by tile, with explicit SIMD
-//! ([`crate::sim::simd`]).
+//! The force evaluation: one sweep over the particles, a run of [`TILE`]s at a time, with
+//! explicit SIMD ([`crate::sim::simd`]).
 //!
-//! For each tile of [`TILE`] consecutive particles the sweep computes, while the tile is in L1:
-//! the external forces; each spring family's per-spring force for the springs starting in the
-//! tile (into the block's scratch); the gather `f[p] += t[p]; f[p] −= t[p − offset]` (the
-//! springs ending in the tile started at most `offset` particles earlier, so their forces are
-//! already there). Then, for a run of [`TILE`]s at a time (still in L1), capsule by capsule:
-//! the tiles whose boxes meet the capsule's, and in them the lanes within the capsule's reach.
-//! A vector with few such lanes has them packed with other vectors' into whole vectors before
-//! the contact force is evaluated (on the dancing skirt a tenth of the lanes of a vector that
-//! reaches a capsule are within reach); one with many is evaluated in place.
+//! For each run (`RUN` consecutive particles, whose state stays in L1) the sweep computes: each
+//! spring family's per-spring force for the springs starting in the run (into the block's
+//! scratch, family by family over the whole run: a loop per tile paid its set-up for two
+//! vectors); the external forces and the gather `f[p] += t[p]; f[p] −= t[p − offset]` (the
+//! springs ending in the run started at most `offset` particles earlier, so their forces are
+//! already there). Then, capsule by capsule: the run's tiles whose boxes meet the capsule's, and
+//! in them the lanes within the capsule's reach. A vector with few such lanes has them packed
+//! with other vectors' into whole vectors before the contact force is evaluated (on the dancing
+//! skirt a tenth of the lanes of a vector that reaches a capsule are within reach); one with many
+//! is evaluated in place.
 //!
 //! The work splits into blocks of whole tiles that share nothing but the state they read: a
 //! block recomputes the forces of the springs ending in it that start before it (its halo), so
@@ -254,8 +255,8 @@ pub(crate) fn scratch_len(families: usize, block: usize, max_offset: usize) -> u
     families * 3 * scratch_stride(block, max_offset)
 }
 
-/// Particles whose contacts are evaluated together, capsule by capsule: their state (24 bytes a
-/// particle) stays in L1 across the capsules.
+/// Particles whose springs, then contacts (capsule by capsule), are evaluated together: their
+/// state (24 bytes a particle, 12 kB) stays in L1 across the families and the capsules.
 const RUN: usize = 16 * TILE;
 
 fn scratch_stride(block: usize, max_offset: usize) -> usize {
