@@ -1,6 +1,7 @@
-//! The studies behind `cloth_bench accuracy | stability | culling`: speed against error, stability
-//! bounds beside theory, long-run energy, and what culling saves. Engine only (no ROS, no I/O
-//! besides writing the result files).
+//! The studies behind `cloth_bench accuracy | stability | culling | frame`: speed against error,
+//! stability bounds beside theory, long-run energy, what culling saves, and the node's frame. The
+//! engine only, except [`frame`], which runs the node's driver and builds its messages (no DDS);
+//! no I/O besides writing the result files.
 //!
 //! - [`scenes`]: the study scenes (spring–mass, pinned sheet, skirt on the demo dancer);
 //! - [`equilibrium`]: the static equilibrium of a spring net by Newton's method in `f64`;
