@@ -90,7 +90,7 @@ impl ServerNode {
             .unwrap();
         let store = ParameterStore::new(specs()).unwrap();
         let mut params = ParameterServer::new(&mut node, store).unwrap();
-        let control = ControlServices::new(&mut node).unwrap();
+        let mut control = ControlServices::new(&mut node).unwrap();
         rt.spawn(node.spinner().unwrap().spin());
 
         let stop = Arc::new(AtomicBool::new(false));

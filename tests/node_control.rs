@@ -1,6 +1,7 @@
-//! `cloth_node` as a process: `~/reset` and `~/pause` from a ros2-client peer, two nodes in two
-//! namespaces side by side without crossing, a remapped topic, a clean exit on SIGTERM, and
-//! one-line errors on bad input. Loopback, a leased private domain per test, every wait
+//! `cloth_node` as a process: `~/reset` and `~/pause` from a ros2-client peer, an idle node
+//! that sleeps until input instead of polling and still answers, two nodes in two namespaces
+//! side by side without crossing, a remapped topic, a clean exit on SIGTERM, and one-line
+//! errors on bad input. Loopback, a leased private domain per test, every wait
 //! bounded.
 
 mod node_support;
@@ -75,6 +76,45 @@ fn reset_and_pause_services_act_on_the_cloth() {
     let r = peer.call(&pause, SetBoolRequest { data: false });
     assert!(r.success, "resume: {}", r.message);
     assert!(next(&points, WAIT).is_some(), "frames again after resuming");
+}
+
+/// Times the main thread of `pid` has gone to sleep (`voluntary_ctxt_switches`).
+fn main_thread_sleeps(pid: u32) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/status")).unwrap();
+    let line = status
+        .lines()
+        .find(|l| l.starts_with("voluntary_ctxt_switches:"))
+        .expect("voluntary_ctxt_switches in /proc/PID/task/PID/status");
+    line.split_whitespace().nth(1).unwrap().parse().unwrap()
+}
+
+#[test]
+fn an_idle_node_sleeps_until_input_and_still_answers() {
+    let domain = support::domain();
+    // Waiting for a skeleton on TF that never comes: nothing is due but diagnostics.
+    let mut node = NodeProcess::start(&domain, &["-p", "skeleton.source:=tf"]);
+    let mut peer = Peer::new(&domain, "idle_peer");
+    let pause: Client<SetBoolRequest, SetBoolResponse> =
+        peer.client(&node.fqn(), "pause", "std_srvs", "SetBool");
+    node.wait_ready();
+    let r = peer.call(&pause, SetBoolRequest { data: false });
+    assert!(r.success, "resume: {}", r.message);
+
+    // A loop that polled every 2 ms slept 500 times a second; one that waits on its readers
+    // wakes for its idle bound (100 ms) and its diagnostics (1 s).
+    let (before, t0) = (main_thread_sleeps(node.pid()), Instant::now());
+    std::thread::sleep(Duration::from_secs(2));
+    let per_s = (main_thread_sleeps(node.pid()) - before) as f64 / t0.elapsed().as_secs_f64();
+    assert!(
+        per_s < 30.0,
+        "the idle node slept {per_s:.0} times a second"
+    );
+
+    // Requests still reach the waiting node, one after another.
+    for k in 0..20 {
+        let r = peer.call(&pause, SetBoolRequest { data: k % 2 == 0 });
+        assert!(r.success, "pause {k}: {}", r.message);
+    }
 }
 
 #[test]

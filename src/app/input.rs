@@ -234,6 +234,16 @@ impl TfSampler {
         }
     }
 
+    /// When a sample held back for lagging frames falls due without further messages (clock
+    /// time, as `sample`'s `now_s`): `None` when nothing newer than the last sample waits.
+    pub fn due_at(&self) -> Option<f64> {
+        let t = self.newest?;
+        if self.last_sampled.is_some_and(|l| t <= l) {
+            return None;
+        }
+        self.newest_since.map(|s| s + TF_GRACE_S)
+    }
+
     /// The sample at the newest joint stamp, if it is due at clock time `now_s` (see the
     /// module docs).
     pub fn sample(&mut self, now_s: f64) -> Option<RawSample> {

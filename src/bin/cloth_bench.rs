@@ -63,6 +63,10 @@ enum Command {
         /// The engine's defaults alone instead of the node's configuration and output.
         #[arg(long)]
         engine: bool,
+        /// One frame every 1/rate s of wall time, sleeping between frames as the node does,
+        /// instead of back to back.
+        #[arg(long)]
+        paced: bool,
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
@@ -154,6 +158,7 @@ fn run(cli: Cli) -> Result<()> {
             rate,
             frames,
             engine,
+            paced,
             json,
         } => {
             let Some(integ) = Integrator::from_name(&integrator) else {
@@ -177,6 +182,7 @@ fn run(cli: Cli) -> Result<()> {
                 rate_hz: rate,
                 frames,
                 engine,
+                paced,
             };
             pool.install(|| skirt_frames(&run, json))
         }

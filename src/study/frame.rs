@@ -25,6 +25,8 @@ pub struct FrameRun {
     pub frames: usize,
     /// The engine's defaults alone instead of the node's configuration and messages.
     pub engine: bool,
+    /// Frames at the wall rate, sleeping between them as the node does, instead of back to back.
+    pub paced: bool,
 }
 
 /// Frames stepped before timing.
@@ -174,7 +176,12 @@ pub fn run(run: &FrameRun) -> Result<FrameStudy, FrameError> {
     let mut costs = Vec::with_capacity(run.frames);
     let s0 = subject.sim()?.stats().substeps;
     let cpu0 = super::output::cpu_seconds();
+    let start = Instant::now();
     for k in WARM_UP..WARM_UP + run.frames as u64 {
+        if run.paced {
+            let due = std::time::Duration::from_secs_f64((k - WARM_UP) as f64 / run.rate_hz);
+            std::thread::sleep(due.saturating_sub(start.elapsed()));
+        }
         costs.push(subject.step(&dancer, k, run.rate_hz)?);
     }
     let cpu = super::output::cpu_seconds() - cpu0;
@@ -235,6 +242,7 @@ mod tests {
             rate_hz: 60.0,
             frames: 3,
             engine,
+            paced: false,
         })
         .unwrap()
     }

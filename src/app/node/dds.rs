@@ -1,7 +1,10 @@
 //! The node's [`Transport`] and [`Outlet`] on RustDDS (through ros2-client).
 
+use std::time::Instant;
+
 use log::Level;
 use ros2_client::{NodeName, QosProfile, Subscription};
+use rustdds::mio1;
 
 use super::transport::{InputNeeds, Outlet, OutletCounts, Taken, Transport};
 use super::NodeError;
@@ -41,6 +44,10 @@ pub struct DdsTransport {
     tf_static: Option<Subscription<TFMessage>>,
     skeleton: Option<Subscription<Skeleton>>,
     clock: Option<Subscription<Clock>>,
+    /// Every reader and service registered, so that [`Transport::wait`] returns when one has
+    /// something (a reader dropped leaves it with its socket).
+    poll: mio1::Poll,
+    events: mio1::Events,
     _context: ros2_client::Context,
 }
 
@@ -70,8 +77,13 @@ pub fn connect(
     let mut node = ctx
         .new_node(name, dds_params::node_options())
         .map_err(|e| NodeError::setup("cannot create the node", e))?;
-    let server = ParameterServer::with_names(&mut node, store, resolver)?;
-    let control = ControlServices::with_names(&mut node, resolver)?;
+    let mut server = ParameterServer::with_names(&mut node, store, resolver)?;
+    let mut control = ControlServices::with_names(&mut node, resolver)?;
+    let poll = mio1::Poll::new().map_err(|e| NodeError::setup("cannot make the node's poll", e))?;
+    let registered = server
+        .register(poll.registry())
+        .and_then(|()| control.register(poll.registry()));
+    registered.map_err(|e| NodeError::setup("cannot register the node's services", e))?;
     let mut transport = DdsTransport {
         node,
         resolver: resolver.clone(),
@@ -81,6 +93,8 @@ pub fn connect(
         tf_static: None,
         skeleton: None,
         clock: None,
+        poll,
+        events: mio1::Events::with_capacity(64),
         _context: ctx.clone(),
     };
     transport.subscribe(needs)?;
@@ -95,8 +109,10 @@ pub fn connect(
     Ok((transport, outlet, settings))
 }
 
+/// Subscribes `name` and registers the reader with `registry`.
 fn subscribe<M: RosMessage + 'static>(
     node: &mut ros2_client::Node,
+    registry: &mio1::Registry,
     resolver: &NameResolver,
     name: &str,
     qos: QosProfile,
@@ -108,8 +124,13 @@ fn subscribe<M: RosMessage + 'static>(
     let topic = node
         .create_topic(&topic_name, M::message_type_name(), &qos)
         .map_err(|e| NodeError::setup(&format!("cannot create topic {resolved}"), e))?;
-    node.create_subscription::<M>(&topic, Some(qos))
-        .map_err(|e| NodeError::setup(&format!("cannot subscribe to {resolved}"), e))
+    let mut sub = node
+        .create_subscription::<M>(&topic, Some(qos))
+        .map_err(|e| NodeError::setup(&format!("cannot subscribe to {resolved}"), e))?;
+    let interest = mio1::Interest::READABLE;
+    mio1::event::Source::register(&mut sub, registry, mio1::Token(0), interest)
+        .map_err(|e| NodeError::setup(&format!("cannot register the reader of {resolved}"), e))?;
+    Ok(sub)
 }
 
 fn advertise<M: RosMessage>(
@@ -142,21 +163,23 @@ fn take<M: RosMessage + 'static>(sub: &Option<Subscription<M>>) -> Taken<M> {
 impl Transport for DdsTransport {
     fn subscribe(&mut self, needs: &InputNeeds) -> Result<(), NodeError> {
         let (node, r) = (&mut self.node, &self.resolver);
+        let registry = self.poll.registry();
         if needs.tf && self.tf.is_none() {
-            self.tf = Some(subscribe(node, r, "/tf", qos::tf())?);
-            self.tf_static = Some(subscribe(node, r, "/tf_static", qos::tf_static())?);
+            self.tf = Some(subscribe(node, registry, r, "/tf", qos::tf())?);
+            let tf_static = subscribe(node, registry, r, "/tf_static", qos::tf_static())?;
+            self.tf_static = Some(tf_static);
         }
         match &needs.skeleton {
             Some(topic) if self.skeleton.is_none() => {
                 let depth = ros2_client::qos::History::KeepLast { depth: 20 };
                 let qos = qos::sensor_data().history(depth);
-                self.skeleton = Some(subscribe(node, r, topic, qos)?);
+                self.skeleton = Some(subscribe(node, registry, r, topic, qos)?);
             }
             Some(_) => {}
             None => self.skeleton = None,
         }
         if needs.clock && self.clock.is_none() {
-            self.clock = Some(subscribe(node, r, "/clock", qos::sensor_data())?);
+            self.clock = Some(subscribe(node, registry, r, "/clock", qos::sensor_data())?);
         } else if !needs.clock {
             self.clock = None;
         }
@@ -189,6 +212,26 @@ impl Transport for DdsTransport {
 
     fn poll_control(&mut self, handle: &mut dyn FnMut(ControlRequest) -> Reply) {
         self.control.poll(handle);
+    }
+
+    fn wait(&mut self, until: Instant) {
+        if self.server.saturated() || self.control.saturated() {
+            return;
+        }
+        let timeout = until.saturating_duration_since(Instant::now());
+        if timeout.is_zero() {
+            return;
+        }
+        // The events need no reading: every turn takes from every reader and service, which
+        // also drains their wake-ups.
+        match self.poll.poll(&mut self.events, Some(timeout)) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => {
+                log::warn!("cannot wait for DDS input ({e}); sleeping instead");
+                std::thread::sleep(timeout);
+            }
+        }
     }
 
     fn rosout(&mut self, level: Level, text: &str) {

@@ -73,6 +73,18 @@ impl<T: Transport, O: Outlet> Node<T, O> {
         }
     }
 
+    /// When [`hold_if_stopped`](Self::hold_if_stopped) next has work: when the input counts
+    /// as stopped, then every frame. `None` before any input.
+    pub(super) fn hold_wake(&self, turn: Instant) -> Option<Instant> {
+        self.inputs.last_input_stamp?;
+        let stops = self.inputs.last_input + INPUT_TIMEOUT;
+        Some(if turn < stops {
+            stops
+        } else {
+            turn + Duration::from_secs_f64(self.driver.period())
+        })
+    }
+
     /// Input stopped: settles on the last pose, in stamp time advanced by the wall clock (or
     /// up to /clock with use_sim_time: a paused simulation clock holds the cloth too).
     pub(super) fn hold_if_stopped(&mut self) {

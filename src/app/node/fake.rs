@@ -3,6 +3,7 @@
 //! [`ParameterStore`], so they are checked exactly as the DDS parameter services check them.
 
 use std::collections::VecDeque;
+use std::time::Instant;
 
 use log::Level;
 
@@ -127,6 +128,11 @@ impl Transport for FakeTransport {
 
     fn rosout(&mut self, level: Level, text: &str) {
         self.rosout_lines.push((level, text.to_string()));
+    }
+
+    fn wait(&mut self, until: Instant) {
+        // Nothing arrives in memory while the test sleeps.
+        std::thread::sleep(until.saturating_duration_since(Instant::now()));
     }
 }
 

@@ -267,6 +267,8 @@ pub(super) struct Inputs {
     pub last_input: Instant,
     /// Its stamp.
     pub last_input_stamp: Option<f64>,
+    /// A reader gave [`MAX_TAKE`] messages this turn and may hold more.
+    pub saturated: bool,
 }
 
 impl Inputs {
@@ -288,6 +290,7 @@ impl Inputs {
             waiting_log: RateLimited::new(WAITING_LOG_S),
             last_input: Instant::now(),
             last_input_stamp: None,
+            saturated: false,
         })
     }
 
@@ -305,16 +308,21 @@ impl<T: Transport, O: Outlet> Node<T, O> {
     pub(super) fn read_clock(&mut self) -> Result<(), NodeError> {
         self.transport.subscribe(&needs(&self.config))?;
         let mut newest = None;
+        let mut drained = false;
         for _ in 0..MAX_TAKE {
             match self.transport.take_clock() {
                 Some(Ok(c)) => newest = Some(c.clock.as_secs_f64()),
-                None => break,
+                None => {
+                    drained = true;
+                    break;
+                }
                 Some(Err(e)) => {
                     self.inputs.decode_errors += 1;
                     debug!("bad /clock message: {e}");
                 }
             }
         }
+        self.inputs.saturated |= !drained;
         if newest.is_some() {
             self.inputs.clock = newest;
         }
@@ -332,11 +340,15 @@ impl<T: Transport, O: Outlet> Node<T, O> {
         let source = self.config.skeleton.source;
         let reads_tf = !matches!(source, SkeletonSource::Demo | SkeletonSource::Bvh);
         for is_static in [true, false] {
+            let mut drained = false;
             for _ in 0..MAX_TAKE {
                 match self.transport.take_tf(is_static) {
                     Some(Ok(msg)) if reads_tf => self.insert_tf(&msg, is_static),
                     Some(Ok(_)) => {}
-                    None => break,
+                    None => {
+                        drained = true;
+                        break;
+                    }
                     Some(Err(e)) => {
                         self.inputs.decode_errors += 1;
                         let e = &e;
@@ -346,6 +358,7 @@ impl<T: Transport, O: Outlet> Node<T, O> {
                     }
                 }
             }
+            self.inputs.saturated |= !drained;
         }
     }
 
@@ -407,6 +420,7 @@ impl<T: Transport, O: Outlet> Node<T, O> {
 
     /// Skeleton messages as samples; refused ones counted and reported.
     fn take_skeletons(&mut self, samples: &mut Vec<RawSample>) {
+        let mut drained = false;
         for _ in 0..MAX_TAKE {
             let fixed_frame = &self.config.skeleton.fixed_frame;
             let inputs = &mut self.inputs;
@@ -423,7 +437,10 @@ impl<T: Transport, O: Outlet> Node<T, O> {
                         }
                     }
                 }
-                None => break,
+                None => {
+                    drained = true;
+                    break;
+                }
                 Some(Err(e)) => {
                     inputs.decode_errors += 1;
                     inputs
@@ -432,6 +449,7 @@ impl<T: Transport, O: Outlet> Node<T, O> {
                 }
             }
         }
+        self.inputs.saturated |= !drained;
     }
 
     /// Nothing yet: says again, now and then, what the node waits for.

@@ -44,8 +44,9 @@ use crate::ros::args::NameResolver;
 
 /// The node's name in code (`-r __node:=` renames it).
 pub const NODE_NAME: &str = "cloth_sim";
-/// Longest sleep of the loop: services and inputs are polled at least this often.
-const POLL: Duration = Duration::from_millis(2);
+/// Longest wait of the loop with nothing due: the shutdown flag and the log lines of other
+/// threads are seen at least this often. Messages and requests end a wait when they arrive.
+const IDLE_WAKE: Duration = Duration::from_millis(100);
 
 /// Why the node could not start or go on.
 #[derive(Debug, thiserror::Error)]
@@ -146,13 +147,14 @@ impl<T: Transport, O: Outlet> Node<T, O> {
         }
     }
 
-    /// Turns until `shutdown` is set, sleeping between turns.
+    /// Turns until `shutdown` is set, waiting between turns until the next is due or input
+    /// arrives.
     pub fn run(&mut self, shutdown: &AtomicBool) -> Result<(), NodeError> {
         while !shutdown.load(Ordering::SeqCst) {
             let wake = self.turn()?;
-            let now = Instant::now();
-            if wake > now {
-                std::thread::sleep(wake - now);
+            // A reader left at its bound still holds messages whose wake-up has been consumed.
+            if !self.inputs.saturated {
+                self.transport.wait(wake);
             }
         }
         info!("shutting down");
@@ -163,6 +165,7 @@ impl<T: Transport, O: Outlet> Node<T, O> {
     /// due, diagnostics. Returns when the next turn is due.
     pub fn turn(&mut self) -> Result<Instant, NodeError> {
         let turn = Instant::now();
+        self.inputs.saturated = false;
         self.apply_parameter_changes();
         self.serve_control();
         self.send_rosout();
@@ -182,9 +185,17 @@ impl<T: Transport, O: Outlet> Node<T, O> {
         Ok(self.wake_time(turn))
     }
 
-    /// The next demo tick or the next poll, whichever comes first.
+    /// The first of what falls due without input: the demo's or the clip's next frame, a
+    /// held-back TF sample, holding the last pose once input stops, the diagnostics.
     fn wake_time(&self, turn: Instant) -> Instant {
-        let mut wake = turn + POLL;
+        let mut wake = (turn + IDLE_WAKE).min(self.diag.next);
+        if let Some(w) = self.hold_wake(turn) {
+            wake = wake.min(w);
+        }
+        if let Some(due) = self.inputs.tf.due_at() {
+            let wait = Duration::from_secs_f64((due - pacing::wall_now()).max(0.0));
+            wake = wake.min(Instant::now() + wait);
+        }
         let source = self.config.skeleton.source;
         if source == SkeletonSource::Demo && self.inputs.demo.next_tick < wake {
             wake = self.inputs.demo.next_tick;

@@ -3,6 +3,8 @@
 //! sees only these, so it runs the same on RustDDS ([`super::dds`]) and on the in-memory
 //! fake of its unit tests ([`super::fake`]).
 
+use std::time::Instant;
+
 use log::Level;
 
 use crate::ros::dds::parameters::{ParameterValue, ParameterValues};
@@ -56,6 +58,9 @@ pub trait Transport {
     fn poll_control(&mut self, handle: &mut dyn FnMut(ControlRequest) -> Reply);
     /// Publishes one log line on `/rosout`.
     fn rosout(&mut self, level: Level, text: &str);
+    /// Sleeps until `until`, or less when a message or request arrives on any reader or
+    /// service (returns at once when the last poll of a service stopped at its bound).
+    fn wait(&mut self, until: Instant);
 }
 
 /// Counters of what an [`Outlet`] could not deliver.

@@ -44,7 +44,9 @@ use ros2_client::{
     MessageTypeName, Node, NodeOptions, Publisher, Server,
 };
 
-use super::services::{create_service, plain_resolver, serve, ServiceSetupError};
+use super::services::{
+    create_service, plain_resolver, serve, ServiceSetupError, MAX_REQUESTS_PER_POLL,
+};
 use super::{names, qos};
 use crate::ros::args::NameResolver;
 
@@ -881,6 +883,7 @@ pub struct ParameterServer {
     set_atomically: Server<SetParametersRequest, SetParametersAtomicallyResponse>,
     describe: Server<DescribeParametersRequest, DescribeParametersResponse>,
     events: Publisher<raw::ParameterEvent>,
+    saturated: bool,
 }
 
 impl ParameterServer {
@@ -943,6 +946,7 @@ impl ParameterServer {
             )?,
             events: node.create_publisher(&topic, Some(qos::parameter_events()))?,
             store,
+            saturated: false,
         };
         let declared: Vec<(String, ParameterValue)> = server
             .store
@@ -958,9 +962,27 @@ impl ParameterServer {
     /// a `/parameter_events` message per accepted change, and returns the names whose value
     /// changed since the last poll, from the services or from [`set`](Self::set).
     pub fn poll(&mut self) -> Vec<String> {
-        self.serve_reads();
-        self.serve_sets();
+        let reads = self.serve_reads();
+        let sets = self.serve_sets();
+        self.saturated = reads || sets;
         self.store.take_changed()
+    }
+
+    /// Registers the six services with `registry`: a request arriving makes its poll return.
+    pub fn register(&mut self, registry: &rustdds::mio1::Registry) -> std::io::Result<()> {
+        use super::services::register;
+        register(&mut self.list, registry)?;
+        register(&mut self.get, registry)?;
+        register(&mut self.get_types, registry)?;
+        register(&mut self.set, registry)?;
+        register(&mut self.set_atomically, registry)?;
+        register(&mut self.describe, registry)
+    }
+
+    /// Whether the last [`poll`](Self::poll) stopped at a service's bound, so requests may
+    /// still be waiting (their wake-up was consumed by the first take).
+    pub fn saturated(&self) -> bool {
+        self.saturated
     }
 
     /// Current values.
@@ -982,26 +1004,27 @@ impl ParameterServer {
         Ok(())
     }
 
-    fn serve_reads(&mut self) {
+    /// Answers the read services; true when one stopped at its bound.
+    fn serve_reads(&mut self) -> bool {
         let store = &self.store;
-        serve(&self.list, |req| ListParametersResponse {
+        let list = serve(&self.list, |req| ListParametersResponse {
             result: store.list(&req.prefixes, req.depth),
         });
-        serve(&self.get, |req| GetParametersResponse {
+        let get = serve(&self.get, |req| GetParametersResponse {
             values: req
                 .names
                 .iter()
                 .map(|n| ParameterValue::to_wire(store.get(n)))
                 .collect(),
         });
-        serve(&self.get_types, |req| GetParameterTypesResponse {
+        let types = serve(&self.get_types, |req| GetParameterTypesResponse {
             values: req
                 .names
                 .iter()
                 .map(|n| store.get(n).map_or(PARAMETER_NOT_SET, |v| v.kind().code()))
                 .collect(),
         });
-        serve(&self.describe, |req| DescribeParametersResponse {
+        let describe = serve(&self.describe, |req| DescribeParametersResponse {
             values: req
                 .names
                 .iter()
@@ -1011,12 +1034,14 @@ impl ParameterServer {
                 })
                 .collect(),
         });
+        [list, get, types, describe].contains(&MAX_REQUESTS_PER_POLL)
     }
 
-    fn serve_sets(&mut self) {
+    /// Answers the set services; true when one stopped at its bound.
+    fn serve_sets(&mut self) -> bool {
         let mut changed_all = Vec::new();
         let store = &mut self.store;
-        serve(&self.set, |req| SetParametersResponse {
+        let set = serve(&self.set, |req| SetParametersResponse {
             // Each parameter on its own, as rclcpp's set_parameters does.
             results: req
                 .parameter
@@ -1027,7 +1052,7 @@ impl ParameterServer {
                 })
                 .collect(),
         });
-        serve(&self.set_atomically, |req| {
+        let atomically = serve(&self.set_atomically, |req| {
             let params: Result<Vec<_>, String> = req.parameter.into_iter().map(decode).collect();
             let result = params.and_then(|p| store.set_all(p));
             SetParametersAtomicallyResponse {
@@ -1037,6 +1062,7 @@ impl ParameterServer {
         if !changed_all.is_empty() {
             self.publish_event(Vec::new(), changed_all);
         }
+        [set, atomically].contains(&MAX_REQUESTS_PER_POLL)
     }
 
     fn publish_event(

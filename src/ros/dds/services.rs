@@ -70,7 +70,7 @@ pub enum ServiceSetupError {
 }
 
 /// Requests taken from one service per poll, so a flood of requests cannot hold up the loop.
-const MAX_REQUESTS_PER_POLL: usize = 32;
+pub const MAX_REQUESTS_PER_POLL: usize = 32;
 
 /// The name resolver of `node` itself, with no remap rules: what a service of a node built
 /// without a command line is named by.
@@ -182,6 +182,20 @@ impl Reply {
 pub struct ControlServices {
     reset: Server<TriggerRequest, TriggerResponse>,
     pause: Server<SetBoolRequest, SetBoolResponse>,
+    saturated: bool,
+}
+
+/// Registers `server` with `registry`: a request arriving makes the poll return.
+pub fn register<Req, Resp>(
+    server: &mut Server<Req, Resp>,
+    registry: &rustdds::mio1::Registry,
+) -> std::io::Result<()>
+where
+    Req: Message + 'static,
+    Resp: Message + 'static,
+{
+    use rustdds::mio1::{event::Source, Interest, Token};
+    Source::register(server, registry, Token(0), Interest::READABLE)
 }
 
 impl ControlServices {
@@ -197,12 +211,25 @@ impl ControlServices {
         Ok(ControlServices {
             reset: create_service(node, resolver, "~/reset", "std_srvs", "Trigger")?,
             pause: create_service(node, resolver, "~/pause", "std_srvs", "SetBool")?,
+            saturated: false,
         })
+    }
+
+    /// Registers both services with `registry` (see [`register`]).
+    pub fn register(&mut self, registry: &rustdds::mio1::Registry) -> std::io::Result<()> {
+        register(&mut self.reset, registry)?;
+        register(&mut self.pause, registry)
+    }
+
+    /// Whether the last poll stopped at its bound, so requests may still be waiting: a
+    /// request's wake-up is consumed by the first take, so the next poll must not wait for one.
+    pub fn saturated(&self) -> bool {
+        self.saturated
     }
 
     /// Hands each pending request to `handle` and sends its reply. Never blocks; returns the
     /// number of requests handled.
-    pub fn poll(&self, mut handle: impl FnMut(ControlRequest) -> Reply) -> usize {
+    pub fn poll(&mut self, mut handle: impl FnMut(ControlRequest) -> Reply) -> usize {
         let resets = serve(&self.reset, |_| {
             let reply = handle(ControlRequest::Reset);
             TriggerResponse {
@@ -217,6 +244,7 @@ impl ControlServices {
                 message: reply.message,
             }
         });
+        self.saturated = resets == MAX_REQUESTS_PER_POLL || pauses == MAX_REQUESTS_PER_POLL;
         resets + pauses
     }
 }
