@@ -23,6 +23,7 @@
 //! resists as a bend spring of its length would, a bend spring is unchanged. Other garments keep
 //! `compression = 1`, bit for bit the Hooke springs of the seed paper.
 
+use crate::sim::simd::{Vector, MAX_LANES};
 use crate::sim::Real;
 
 /// Which cloth property a spring models.
@@ -237,13 +238,10 @@ impl Springs {
             let (dx, dy, dz) = (x[j] - x[i], y[j] - y[i], z[j] - z[i]);
             (dx * dx + dy * dy + dz * dz).sqrt()
         };
+        let isa = crate::sim::simd::Isa::detect();
         let mut e = 0.0f64;
         for fam in &self.families {
-            for p in 0..fam.len() {
-                let d = len(p, p + fam.offset) - fam.rest[p];
-                let k = effective_k(fam.k[p], d, fam.compression) as f64;
-                e += 0.5 * k * (d as f64) * (d as f64);
-            }
+            e += family_energy(isa, fam, [x, y, z]);
         }
         let l = &self.list;
         for s in 0..l.i.len() {
@@ -253,6 +251,45 @@ impl Springs {
         }
         e
     }
+}
+
+crate::sim::simd::simd_dispatch! {
+    /// `Σ ½ k' (L − L0)²` over the springs of `fam` at positions `x` (in spring order, in f64).
+    fn family_energy(fam: &SpringFamily, x: [&[Real]; 3]) -> f64 => family_energy_with
+}
+
+/// The lengths and constants in vectors, the sum lane by lane in f64: the same bits as a
+/// scalar loop (the square root was most of the frame's energy, 2 % of a replay).
+#[inline(always)]
+fn family_energy_with<V: Vector>(fam: &SpringFamily, x: [&[Real]; 3]) -> f64 {
+    let (o, n) = (fam.offset, fam.len());
+    assert!(x.iter().all(|a| a.len() >= n + o) && fam.k.len() == n);
+    let mut e = 0.0f64;
+    let mut add = |d: Real, k: Real| {
+        let k = effective_k(k, d, fam.compression) as f64;
+        e += 0.5 * k * (d as f64) * (d as f64);
+    };
+    let mut p = 0;
+    let (mut d, mut k) = ([0.0; MAX_LANES], [0.0; MAX_LANES]);
+    while p + V::LANES <= n {
+        // SAFETY: p + o + LANES ≤ n + o ≤ every array's length (asserted).
+        unsafe {
+            let ld = |a: &[Real], i: usize| V::load(a.as_ptr().add(i));
+            let [dx, dy, dz] = x.map(|a| ld(a, p + o) - ld(a, p));
+            let l = (dx * dx + dy * dy + dz * dz).sqrt();
+            (l - ld(&fam.rest, p)).store(d.as_mut_ptr());
+            ld(&fam.k, p).store(k.as_mut_ptr());
+        }
+        for lane in 0..V::LANES {
+            add(d[lane], k[lane]);
+        }
+        p += V::LANES;
+    }
+    for p in p..n {
+        let [dx, dy, dz] = x.map(|a| a[p + o] - a[p]);
+        add((dx * dx + dy * dy + dz * dz).sqrt() - fam.rest[p], fam.k[p]);
+    }
+    e
 }
 
 /// Positions and velocities of all particles, as slices (structure of arrays).
@@ -465,6 +502,53 @@ mod tests {
             }
             // Internal forces sum to zero.
             assert!(f[0].iter().sum::<Real>().abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn energy_gives_the_scalar_rules_bits_on_every_instruction_set() {
+        use crate::sim::garment::{Cloth, GarmentSpec};
+        // A pāʻū (buckling bend springs, softer in compression) bent out of its rest shape,
+        // so that springs are stretched and compressed, past the vectors' remainders too.
+        let mut cloth = Cloth::build(&GarmentSpec::Pau(crate::sim::PauSpec::default())).unwrap();
+        let n = cloth.len();
+        cloth
+            .springs
+            .set_stiffness([50.0, 20.0, 0.5], 0.05, &vec![1e-3; n]);
+        let wave = |i: usize, a: Real| 0.01 * ((i as Real) * a).sin();
+        let x: Vec<Real> = (0..n).map(|i| cloth.rest[i][0] + wave(i, 0.7)).collect();
+        let y: Vec<Real> = (0..n).map(|i| cloth.rest[i][1] + wave(i, 1.3)).collect();
+        let z: Vec<Real> = (0..n).map(|i| cloth.rest[i][2] + wave(i, 0.3)).collect();
+        let sp = &cloth.springs;
+        assert!(sp.families.iter().any(|f| f.compression != 1.0));
+        for fam in &sp.families {
+            let mut want = 0.0f64;
+            let (mut stretched, mut compressed) = (0, 0);
+            for p in 0..fam.len() {
+                let q = p + fam.offset;
+                let (dx, dy, dz) = (x[q] - x[p], y[q] - y[p], z[q] - z[p]);
+                let d = (dx * dx + dy * dy + dz * dz).sqrt() - fam.rest[p];
+                let k = if d < 0.0 {
+                    fam.k[p] * fam.compression
+                } else {
+                    fam.k[p]
+                } as f64;
+                want += 0.5 * k * (d as f64) * (d as f64);
+                (stretched, compressed) = (
+                    stretched + (d > 0.0) as usize,
+                    compressed + (d < 0.0) as usize,
+                );
+            }
+            assert!(stretched > 0 && compressed > 0 && want > 0.0);
+            for isa in crate::sim::simd::isas() {
+                let got = family_energy(isa, fam, [&x, &y, &z]);
+                assert_eq!(
+                    got.to_bits(),
+                    want.to_bits(),
+                    "{isa:?}, offset {}",
+                    fam.offset
+                );
+            }
         }
     }
 }
