@@ -8,7 +8,9 @@
 //! publishes each frame at once ([`outputs`]), so a frame's latency is the step itself. When
 //! input stops, the clock (wall, or `/clock` with `use_sim_time`) holds the last pose so the
 //! cloth settles. Nothing waits on a peer: a full publisher window drops a frame and counts
-//! it, and a machine too slow for the rate skips frames ([`pacing`]).
+//! it, and a machine too slow for the rate skips frames ([`pacing`]). Between turns the
+//! thread sleeps in [`Transport::wait`] until the next turn is due or a message or request
+//! arrives: no polling.
 //!
 //! DDS sits behind [`Transport`] and [`Outlet`]: [`dds`] is RustDDS, [`fake`] the in-memory
 //! pair the unit tests drive the node's logic with.
