@@ -50,6 +50,8 @@ struct Layers {
     max_penetration: Real,
     self_contacts: u64,
     rebuilds: u64,
+    refreshes: u64,
+    self_pairs: u64,
     layer_corrections: u64,
     layer_crossings: u64,
     frames: u64,
@@ -78,6 +80,8 @@ impl Layers {
         self.max_penetration = self.max_penetration.max(r.max_penetration);
         self.self_contacts += r.self_contacts;
         self.rebuilds += r.self_list_rebuilds;
+        self.refreshes += r.self_list_refreshes;
+        self.self_pairs += r.self_pairs_tested;
         self.layer_corrections += r.layer_corrections;
         self.layer_crossings += r.layer_crossings;
         if !measure {
@@ -240,6 +244,8 @@ fn main() -> Result<()> {
         "max_penetration_m": layers.max_penetration,
         "self_contacts_per_frame": layers.self_contacts as f64 / layers.frames.max(1) as f64,
         "self_list_rebuilds_per_frame": layers.rebuilds as f64 / layers.frames.max(1) as f64,
+        "self_list_refreshes_per_frame": layers.refreshes as f64 / layers.frames.max(1) as f64,
+        "self_pairs_tested_per_frame": layers.self_pairs as f64 / layers.frames.max(1) as f64,
         "layer_corrections_per_frame": layers.layer_corrections as f64 / layers.frames.max(1) as f64,
         "layer_crossings_undone_per_frame": layers.layer_crossings as f64 / layers.frames.max(1) as f64,
         "wall_s_with_measuring": wall,

@@ -131,8 +131,9 @@ fn the_pair_list_is_kept_until_a_particle_moves_half_its_skin() {
         }
     };
     assert_eq!(step(&x, false, &mut grid).rebuilds, 1);
-    // Jiggles below half the skin (d/2 = 15 mm) keep the list, and it still finds every
-    // contact the all-pairs pass finds.
+    // Jiggles of up to 10.4 mm (6 mm an axis) keep the hash grid's list (the near list is
+    // refreshed from it while no particle has moved (skin − near skin)/2 = 11.25 mm), and it
+    // still finds every contact the all-pairs pass finds.
     for _ in 0..5 {
         let before: [Vec<Real>; 3] = x.clone();
         for k in 0..3 {

@@ -30,6 +30,7 @@ use parry3d::query::PointQueryWithLocation;
 use parry3d::shape::{Triangle, TrianglePointLocation};
 
 use crate::sim::garment::Cloth;
+use crate::sim::simd::{Isa, Vector};
 use crate::sim::Real;
 
 mod layer_contact;
@@ -99,6 +100,8 @@ pub struct SelfContactCount {
     pub contacts: u64,
     /// Times the pair list was rebuilt from the hash grid.
     pub rebuilds: u64,
+    /// Times the near list was refreshed from the pair list.
+    pub refreshes: u64,
     /// Pairs within `d + skin` that did not fit in the list (0 unless the cloth is crumpled far
     /// beyond a garment's density).
     pub overflow: u64,
@@ -111,22 +114,34 @@ pub const PAIRS_PER_PARTICLE: usize = 24;
 /// Skin of the pair list, as a fraction of the contact distance.
 const SKIN: Real = 1.0;
 
+/// Skin of the near list (the pairs the forces are evaluated on), as a fraction of the contact
+/// distance: a pair list within `2d` holds about four times the pairs within `d`.
+const NEAR_SKIN: Real = 0.25;
+
 /// Buffers and topology of the hash grid.
 #[derive(Clone, Debug)]
 pub struct SelfContact {
     pair_i: Vec<u32>,
     pair_j: Vec<u32>,
     built_at: [Vec<Real>; 3],
+    near_i: Vec<u32>,
+    near_j: Vec<u32>,
+    near_at: [Vec<Real>; 3],
     built: bool,
     built_distance: Real,
     cell: Vec<[i32; 3]>,
     start: Vec<u32>,
     entries: Vec<u32>,
+    /// Positions and cell keys in bucket order (`entries`), so a bucket's candidates are read
+    /// from consecutive memory.
+    sorted_x: Vec<[Real; 3]>,
+    sorted_key: Vec<u64>,
     mask: usize,
-    piece_len: usize,
+    isa: Isa,
     /// Grid rows of a tube piece (the around direction wraps), 0 for a sheet.
     wrap: usize,
-    coords: Vec<[u16; 2]>,
+    /// Each particle's piece and grid coordinates (piece, around, down).
+    coords: Vec<[u16; 3]>,
 }
 
 /// The own cell and the 13 of the 26 neighbours that come after it in (x, y, z) order.
@@ -150,6 +165,13 @@ const HALF_NEIGHBOURHOOD: [[i32; 3]; 14] = [
 /// Grid steps within which two particles of one piece share a spring.
 const SPRING_REACH: usize = 2;
 
+/// A cell's coordinates packed into one word (21 bits each: distinct for cells closer than
+/// 2²¹ cells, far beyond any garment).
+fn cell_key(c: [i32; 3]) -> u64 {
+    let b = |v: i32| (v as u32 as u64) & 0x1f_ffff;
+    (b(c[0]) << 42) | (b(c[1]) << 21) | b(c[2])
+}
+
 fn hash(c: [i32; 3], mask: usize) -> usize {
     let h = (c[0].wrapping_mul(92_837_111))
         ^ (c[1].wrapping_mul(689_287_499))
@@ -167,18 +189,23 @@ impl SelfContact {
             pair_i: Vec::with_capacity(cap),
             pair_j: Vec::with_capacity(cap),
             built_at: std::array::from_fn(|_| vec![0.0; n]),
+            near_i: Vec::with_capacity(cap),
+            near_j: Vec::with_capacity(cap),
+            near_at: std::array::from_fn(|_| vec![0.0; n]),
             built: false,
             built_distance: 0.0,
             cell: vec![[0; 3]; n],
             start: vec![0; table + 1],
             entries: vec![0; n],
+            sorted_x: vec![[0.0; 3]; n],
+            sorted_key: vec![0; n],
             mask: table - 1,
-            piece_len: cloth.piece_len.max(1),
+            isa: Isa::detect(),
             wrap: if cloth.wrap { cloth.rows } else { 0 },
             coords: (0..n)
                 .map(|p| {
                     let (a, b) = cloth.grid_coords(p);
-                    [a as u16, b as u16]
+                    [(p / cloth.piece_len.max(1)) as u16, a as u16, b as u16]
                 })
                 .collect(),
         }
@@ -186,20 +213,21 @@ impl SelfContact {
 
     /// True when `i` and `j` share a spring stencil (same piece, within two grid steps).
     pub fn spring_neighbours(&self, i: usize, j: usize) -> bool {
-        if i / self.piece_len != j / self.piece_len {
+        let (a, b) = (self.coords[i], self.coords[j]);
+        if a[0] != b[0] {
             return false;
         }
-        let (a, b) = (self.coords[i], self.coords[j]);
-        let mut da = (a[0] as isize - b[0] as isize).unsigned_abs();
+        let mut da = (a[1] as isize - b[1] as isize).unsigned_abs();
         if self.wrap > 0 {
             da = da.min(self.wrap - da);
         }
-        let db = (a[1] as isize - b[1] as isize).unsigned_abs();
+        let db = (a[2] as isize - b[2] as isize).unsigned_abs();
         da <= SPRING_REACH && db <= SPRING_REACH
     }
 
-    /// Add every self-contact force to `f`: the pair list (rebuilt from the hash grid when a
-    /// particle has moved half the skin) gives the candidates.
+    /// Add every self-contact force to `f`: the near list (refreshed from the pair list when a
+    /// particle has moved half the near skin, the pair list rebuilt from the hash grid first when
+    /// it could miss a pair before the next refresh) gives the candidates, in (i, j) order.
     pub fn accumulate(
         &mut self,
         law: &SelfContactLaw,
@@ -209,57 +237,104 @@ impl SelfContact {
         f: [&mut [Real]; 3],
     ) -> SelfContactCount {
         let mut count = SelfContactCount::default();
-        let skin = SKIN * law.distance;
-        if !self.built || self.built_distance != law.distance || self.moved_more_than(x, 0.5 * skin)
-        {
-            count.overflow = self.rebuild(law, x, law.distance + skin);
-            count.rebuilds = 1;
+        let (skin, near) = (SKIN * law.distance, NEAR_SKIN * law.distance);
+        let stale = !self.built || self.built_distance != law.distance;
+        if stale || moved_more_than(self.isa, &self.near_at, x, 0.5 * near) {
+            // Until the next refresh pairs move at most `near` more relative to each other, so
+            // the pair list must have used at most `skin − near` of its skin by now.
+            if stale || moved_more_than(self.isa, &self.built_at, x, 0.5 * (skin - near)) {
+                count.overflow = self.rebuild(law, x, law.distance + skin);
+                count.rebuilds = 1;
+            }
+            self.refresh_near(x, law.distance + near);
+            count.refreshes = 1;
         }
         let [fx, fy, fz] = f;
-        for k in 0..self.pair_i.len() {
-            let (i, j) = (self.pair_i[k] as usize, self.pair_j[k] as usize);
-            count.pairs_tested += 1;
-            if pair_force(law, i, j, x, v, mass, [fx, fy, fz]) {
+        count.pairs_tested = self.near_i.len() as u64;
+        for (&i, &j) in self.near_i.iter().zip(&self.near_j) {
+            if pair_force(law, i as usize, j as usize, x, v, mass, [fx, fy, fz]) {
                 count.contacts += 1;
             }
         }
         count
     }
 
-    /// True when the particles may have moved more than `2·limit` relative to each other since
-    /// the list was built. A pair's relative displacement is `(Δx_i − t) − (Δx_j − t)` for any
-    /// common `t`, so it is at most `2·max |Δx − t|`; `t` is the centre of the displacements'
-    /// box, so the whole garment moving with the dancer (a jump, a step) keeps the list.
-    fn moved_more_than(&self, x: [&[Real]; 3], limit: Real) -> bool {
-        let n = self.built_at[0].len();
-        let mut centre = [0.0; 3];
-        for k in 0..3 {
-            let (mut lo, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
-            for (a, b) in x[k][..n].iter().zip(&self.built_at[k]) {
-                let d = a - b;
-                lo = lo.min(d);
-                hi = hi.max(d);
+    /// The near list: the listed pairs closer than `reach` (in list order), and where the
+    /// particles were.
+    #[inline(never)]
+    fn refresh_near(&mut self, x: [&[Real]; 3], reach: Real) {
+        self.near_i.clear();
+        self.near_j.clear();
+        let r2 = reach * reach;
+        for (&i, &j) in self.pair_i.iter().zip(&self.pair_j) {
+            let (i, j) = (i as usize, j as usize);
+            let d = [x[0][j] - x[0][i], x[1][j] - x[1][i], x[2][j] - x[2][i]];
+            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < r2 {
+                self.near_i.push(i as u32);
+                self.near_j.push(j as u32);
             }
-            centre[k] = 0.5 * (lo + hi);
         }
-        let [bx, by, bz] = &self.built_at;
-        let mut worst: Real = 0.0;
-        for i in 0..n {
-            let dx = x[0][i] - bx[i] - centre[0];
-            let dy = x[1][i] - by[i] - centre[1];
-            let dz = x[2][i] - bz[i] - centre[2];
-            worst = worst.max(dx * dx + dy * dy + dz * dz);
+        for (b, xk) in self.near_at.iter_mut().zip(x) {
+            b.copy_from_slice(xk);
         }
-        // NaN positions count as moved (the rebuild then finds no pair; rollback follows).
-        worst.is_nan() || centre.iter().any(|c| c.is_nan()) || worst > limit * limit
     }
 
     /// The pairs closer than `reach` that share no spring, from the hash grid of cell `reach`;
     /// returns how many did not fit.
+    #[inline(never)]
     fn rebuild(&mut self, law: &SelfContactLaw, x: [&[Real]; 3], reach: Real) -> u64 {
+        self.sort_into_buckets(x, 1.0 / reach.max(1e-6));
+        self.pair_i.clear();
+        self.pair_j.clear();
+        let cap = self.pair_i.capacity();
+        let mut overflow = 0;
+        let r2 = reach * reach;
+        for ei in 0..self.entries.len() {
+            let i = self.entries[ei] as usize;
+            let (ci, p) = (self.cell[i], self.sorted_x[ei]);
+            // The own cell (partners later in the bucket) and the 13 cells lexicographically
+            // after it: every pair of neighbouring cells is searched from one side only.
+            for (o, off) in HALF_NEIGHBOURHOOD.iter().enumerate() {
+                let c = [ci[0] + off[0], ci[1] + off[1], ci[2] + off[2]];
+                let (h, key) = (hash(c, self.mask), cell_key(c));
+                let lo = if o == 0 {
+                    ei + 1
+                } else {
+                    self.start[h] as usize
+                };
+                for e in lo..self.start[h + 1] as usize {
+                    let q = self.sorted_x[e];
+                    let d2 = (q[0] - p[0]) * (q[0] - p[0])
+                        + (q[1] - p[1]) * (q[1] - p[1])
+                        + (q[2] - p[2]) * (q[2] - p[2]);
+                    if d2 >= r2 || self.sorted_key[e] != key {
+                        continue;
+                    }
+                    let j = self.entries[e] as usize;
+                    if self.spring_neighbours(i, j) {
+                        continue;
+                    }
+                    if self.pair_i.len() < cap {
+                        self.pair_i.push(i as u32);
+                        self.pair_j.push(j as u32);
+                    } else {
+                        overflow += 1;
+                    }
+                }
+            }
+        }
+        for (b, xk) in self.built_at.iter_mut().zip(x) {
+            b.copy_from_slice(xk);
+        }
+        self.built = true;
+        self.built_distance = law.distance;
+        overflow
+    }
+
+    /// Counting sort of the particles by the bucket of their cell (`inv` = 1 / cell size):
+    /// `entries` lists them bucket by bucket, `start[h]..start[h + 1]` is bucket `h`'s range.
+    fn sort_into_buckets(&mut self, x: [&[Real]; 3], inv: Real) {
         let n = self.entries.len();
-        let inv = 1.0 / reach.max(1e-6);
-        // Counting sort of the particles by bucket.
         self.start.iter_mut().for_each(|s| *s = 0);
         for (i, cell) in self.cell.iter_mut().enumerate().take(n) {
             let c = [
@@ -280,48 +355,11 @@ impl SelfContact {
             self.start[h] -= 1;
             self.entries[self.start[h] as usize] = i as u32;
         }
-        self.pair_i.clear();
-        self.pair_j.clear();
-        let cap = self.pair_i.capacity();
-        let mut overflow = 0;
-        let r2 = reach * reach;
-        for i in 0..n {
-            let ci = self.cell[i];
-            // The own cell (partners of higher index) and the 13 cells lexicographically after
-            // it: every pair of neighbouring cells is searched from one side only.
-            for (o, off) in HALF_NEIGHBOURHOOD.iter().enumerate() {
-                {
-                    {
-                        let c = [ci[0] + off[0], ci[1] + off[1], ci[2] + off[2]];
-                        let h = hash(c, self.mask);
-                        for e in self.start[h]..self.start[h + 1] {
-                            let j = self.entries[e as usize] as usize;
-                            if (o == 0 && j <= i) || self.cell[j] != c {
-                                continue;
-                            }
-                            let d2 = (x[0][j] - x[0][i]).powi(2)
-                                + (x[1][j] - x[1][i]).powi(2)
-                                + (x[2][j] - x[2][i]).powi(2);
-                            if d2 >= r2 || self.spring_neighbours(i, j) {
-                                continue;
-                            }
-                            if self.pair_i.len() < cap {
-                                self.pair_i.push(i as u32);
-                                self.pair_j.push(j as u32);
-                            } else {
-                                overflow += 1;
-                            }
-                        }
-                    }
-                }
-            }
+        for (e, &i) in self.entries.iter().enumerate() {
+            let i = i as usize;
+            self.sorted_x[e] = [x[0][i], x[1][i], x[2][i]];
+            self.sorted_key[e] = cell_key(self.cell[i]);
         }
-        for (b, xk) in self.built_at.iter_mut().zip(x) {
-            b.copy_from_slice(xk);
-        }
-        self.built = true;
-        self.built_distance = law.distance;
-        overflow
     }
 
     /// The listed pairs (every pair closer than the contact distance is among them).
@@ -354,9 +392,59 @@ impl SelfContact {
     }
 }
 
+crate::sim::simd::simd_dispatch! {
+    /// True when the particles may have moved more than `2·limit` relative to each other since
+    /// they were at `at`. A pair's relative displacement is `(Δx_i − t) − (Δx_j − t)` for any
+    /// common `t`, so it is at most `2·max |Δx − t|`; `t` is the centre of the displacements'
+    /// box, so the whole garment moving with the dancer (a jump, a step) keeps the lists.
+    fn moved_more_than(at: &[Vec<Real>; 3], x: [&[Real]; 3], limit: Real) -> bool
+        => moved_more_than_with
+}
+
+/// [`moved_more_than`] on vectors `V` (the last particles one by one). Only exact operations
+/// (differences, squares, comparisons) in the same order on every instruction set.
+#[inline(always)]
+fn moved_more_than_with<V: Vector>(at: &[Vec<Real>; 3], x: [&[Real]; 3], limit: Real) -> bool {
+    let n = at[0].len();
+    // Bounds of the unchecked loads below.
+    assert!((0..3).all(|k| x[k].len() == n && at[k].len() == n));
+    let body = n - n % V::LANES;
+    let load = |a: &[Real], i: usize| unsafe { V::load(a.as_ptr().add(i)) };
+    // Selects, not `f32::min`: a NaN is skipped either way.
+    let lower = |d: Real, lo: Real| if d < lo { d } else { lo };
+    let upper = |d: Real, hi: Real| if d > hi { d } else { hi };
+    let mut centre = [0.0; 3];
+    for k in 0..3 {
+        let (mut lo, mut hi) = (V::splat(Real::INFINITY), V::splat(Real::NEG_INFINITY));
+        for i in (0..body).step_by(V::LANES) {
+            let d = load(x[k], i) - load(&at[k], i);
+            (lo, hi) = (d.min(lo), d.max(hi));
+        }
+        let (mut lo, mut hi) = (lo.reduce_min(), hi.reduce_max());
+        for i in body..n {
+            let d = x[k][i] - at[k][i];
+            (lo, hi) = (lower(d, lo), upper(d, hi));
+        }
+        centre[k] = 0.5 * (lo + hi);
+    }
+    let c = centre.map(V::splat);
+    let mut worst = V::splat(0.0);
+    for i in (0..body).step_by(V::LANES) {
+        let d: [V; 3] = std::array::from_fn(|k| load(x[k], i) - load(&at[k], i) - c[k]);
+        worst = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).max(worst);
+    }
+    let mut worst = worst.reduce_max();
+    for i in body..n {
+        let d: [Real; 3] = std::array::from_fn(|k| x[k][i] - at[k][i] - centre[k]);
+        worst = upper(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], worst);
+    }
+    // NaN positions count as moved (the rebuild then finds no pair; rollback follows).
+    worst.is_nan() || centre.iter().any(|c| c.is_nan()) || worst > limit * limit
+}
+
 /// The penalty force of pair (i, j) (not spring neighbours), added to both; true when they
 /// touch.
-#[inline]
+#[inline(always)]
 fn pair_force(
     law: &SelfContactLaw,
     i: usize,

@@ -81,6 +81,8 @@ pub struct FrameReport {
     pub self_contacts: u64,
     /// Rebuilds of the self-collision pair list.
     pub self_list_rebuilds: u64,
+    /// Refreshes of the self-collision near list (from the pair list).
+    pub self_list_refreshes: u64,
     /// Close pairs that did not fit in the self-collision pair list (should stay 0).
     pub self_pairs_overflow: u64,
     /// Particles the layer pass moved back to their side of a neighbouring layer.
@@ -972,6 +974,7 @@ impl Simulation {
         self.report.self_pairs_tested += count.pairs_tested;
         self.report.self_contacts += count.contacts;
         self.report.self_list_rebuilds += count.rebuilds;
+        self.report.self_list_refreshes += count.refreshes;
         self.report.self_pairs_overflow += count.overflow;
     }
 
