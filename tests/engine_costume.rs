@@ -131,6 +131,13 @@ fn the_pair_list_is_kept_until_a_particle_moves_half_its_skin() {
         }
     };
     assert_eq!(step(&x, false, &mut grid).rebuilds, 1);
+    // Moves under half the near skin (d/8 = 3.75 mm) keep both lists.
+    let shift = |x: &mut [Vec<Real>; 3], s: Real| x[0].iter_mut().step_by(2).for_each(|v| *v += s);
+    shift(&mut x, 0.003);
+    let kept = step(&x, false, &mut grid);
+    assert_eq!((kept.rebuilds, kept.refreshes), (0, 0));
+    assert_eq!(kept.contacts, step(&x, true, &mut grid).contacts);
+    shift(&mut x, -0.003);
     // Jiggles of up to 10.4 mm (6 mm an axis) keep the hash grid's list (the near list is
     // refreshed from it while no particle has moved (skin − near skin)/2 = 11.25 mm), and it
     // still finds every contact the all-pairs pass finds.
@@ -142,7 +149,7 @@ fn the_pair_list_is_kept_until_a_particle_moves_half_its_skin() {
             }
         }
         let listed = step(&x, false, &mut grid);
-        assert_eq!(listed.rebuilds, 0);
+        assert_eq!((listed.rebuilds, listed.refreshes), (0, 1));
         let all = step(&x, true, &mut grid);
         assert_eq!(listed.contacts, all.contacts);
         x = before;
@@ -419,6 +426,66 @@ fn with_self_collision_no_particle_goes_through_the_other_layer_on_the_dance() {
     // Without self-collision the layers do go through each other.
     let (passages, _) = passages_over_the_dance(SelfCollision::Off, 60);
     assert!(passages > 100, "{passages}");
+}
+
+#[test]
+fn a_dance_with_self_collision_gives_the_same_bits_every_run() {
+    // The self-collision lists are rebuilt when particles have moved, not on a clock: every
+    // run rebuilds them at the same substeps and sums the same forces in the same order.
+    let run = || {
+        let dancer = HulaDancer::default();
+        let mut sim = on_dancer(
+            &GarmentSpec::Pau(PauSpec {
+                layers: 3,
+                ..Default::default()
+            }),
+            SimParams::default(),
+        );
+        for f in 1..=20 {
+            sim.step_frame(&dancer.pose_at(f as f64 / 60.0), 1.0 / 60.0)
+                .unwrap();
+        }
+        assert!(sim.last_report().self_contacts > 0);
+        let s = sim.state();
+        [&s.x, &s.y, &s.z, &s.vx, &s.vy, &s.vz]
+            .iter()
+            .flat_map(|a| a.iter().map(|v| v.to_bits()))
+            .collect::<Vec<u32>>()
+    };
+    assert!(run() == run(), "two runs differ");
+}
+
+#[test]
+fn the_near_list_takes_new_masses_at_once() {
+    // The near list keeps each pair's dashpot (from the masses): new masses (a parameter
+    // change) must replace them at once, not when the particles next move.
+    let cloth = small_pau(2);
+    let n = cloth.len();
+    let law = SelfContactLaw {
+        distance: 0.03,
+        stiffness: 500.0,
+        damping: 0.7,
+    };
+    let mut seed = 11;
+    let x: [Vec<Real>; 3] =
+        std::array::from_fn(|k| cloth.rest.iter().map(|p| 0.6 * p[k]).collect());
+    let v: [Vec<Real>; 3] = std::array::from_fn(|_| (0..n).map(|_| noise(&mut seed)).collect());
+    let forces = |grid: &mut SelfContact, mass: &[Real]| {
+        let mut f: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; n]);
+        let [fx, fy, fz] = &mut f;
+        let (xs, vs) = (
+            [&x[0][..], &x[1][..], &x[2][..]],
+            [&v[0][..], &v[1][..], &v[2][..]],
+        );
+        let c = grid.accumulate(&law, xs, vs, mass, [fx, fy, fz]);
+        assert!(c.contacts > 0);
+        f
+    };
+    let (light, heavy) = (vec![1e-3; n], vec![4e-3; n]);
+    let mut kept = SelfContact::new(&cloth);
+    forces(&mut kept, &light);
+    let mut fresh = SelfContact::new(&cloth);
+    assert!(forces(&mut kept, &heavy) == forces(&mut fresh, &heavy));
 }
 
 /// Hem radius of each layer of `sim` (mean horizontal distance of the hem row from the pelvis),

@@ -111,6 +111,9 @@ pub struct SelfContactCount {
 /// within `d + skin`).
 pub const PAIRS_PER_PARTICLE: usize = 24;
 
+/// Position of the padding after the bucket-sorted particles: too far to pair with any.
+const FAR: Real = 1e30;
+
 /// Skin of the pair list, as a fraction of the contact distance.
 const SKIN: Real = 1.0;
 
@@ -126,15 +129,18 @@ pub struct SelfContact {
     built_at: [Vec<Real>; 3],
     near_i: Vec<u32>,
     near_j: Vec<u32>,
+    /// Each near pair's dashpot coefficient ([`pair_damping`]).
+    near_c: Vec<Real>,
     near_at: [Vec<Real>; 3],
+    near_mass: Vec<Real>,
     built: bool,
-    built_distance: Real,
+    built_law: SelfContactLaw,
     cell: Vec<[i32; 3]>,
     start: Vec<u32>,
     entries: Vec<u32>,
     /// Positions and cell keys in bucket order (`entries`), so a bucket's candidates are read
     /// from consecutive memory.
-    sorted_x: Vec<[Real; 3]>,
+    sorted_x: [Vec<Real>; 3],
     sorted_key: Vec<u64>,
     mask: usize,
     isa: Isa,
@@ -191,13 +197,20 @@ impl SelfContact {
             built_at: std::array::from_fn(|_| vec![0.0; n]),
             near_i: Vec::with_capacity(cap),
             near_j: Vec::with_capacity(cap),
+            near_c: Vec::with_capacity(cap),
             near_at: std::array::from_fn(|_| vec![0.0; n]),
+            near_mass: vec![0.0; n],
             built: false,
-            built_distance: 0.0,
+            built_law: SelfContactLaw {
+                distance: 0.0,
+                stiffness: 0.0,
+                damping: 0.0,
+            },
             cell: vec![[0; 3]; n],
             start: vec![0; table + 1],
             entries: vec![0; n],
-            sorted_x: vec![[0.0; 3]; n],
+            // Padded for full vector loads past the last bucket: too far to pair.
+            sorted_x: std::array::from_fn(|_| vec![FAR; n + crate::sim::simd::MAX_LANES]),
             sorted_key: vec![0; n],
             mask: table - 1,
             isa: Isa::detect(),
@@ -238,45 +251,59 @@ impl SelfContact {
     ) -> SelfContactCount {
         let mut count = SelfContactCount::default();
         let (skin, near) = (SKIN * law.distance, NEAR_SKIN * law.distance);
-        let stale = !self.built || self.built_distance != law.distance;
-        if stale || moved_more_than(self.isa, &self.near_at, x, 0.5 * near) {
+        let stale = !self.built || self.built_law != *law;
+        // The near list keeps each pair's dashpot: new masses refresh it.
+        let new_mass = mass != &self.near_mass[..];
+        if stale || new_mass || moved_more_than(self.isa, &self.near_at, x, 0.5 * near) {
             // Until the next refresh pairs move at most `near` more relative to each other, so
             // the pair list must have used at most `skin − near` of its skin by now.
             if stale || moved_more_than(self.isa, &self.built_at, x, 0.5 * (skin - near)) {
                 count.overflow = self.rebuild(law, x, law.distance + skin);
                 count.rebuilds = 1;
             }
-            self.refresh_near(x, law.distance + near);
+            self.refresh_near(law, x, mass, law.distance + near);
             count.refreshes = 1;
         }
         let [fx, fy, fz] = f;
         count.pairs_tested = self.near_i.len() as u64;
-        for (&i, &j) in self.near_i.iter().zip(&self.near_j) {
-            if pair_force(law, i as usize, j as usize, x, v, mass, [fx, fy, fz]) {
+        let d2 = law.distance * law.distance;
+        let near = self.near_i.iter().zip(&self.near_j).zip(&self.near_c);
+        for ((&i, &j), &c) in near {
+            let (i, j) = (i as usize, j as usize);
+            let d = [x[0][j] - x[0][i], x[1][j] - x[1][i], x[2][j] - x[2][i]];
+            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            if r2 < d2 {
+                push_apart(law, [i, j], d, r2, c, v, [fx, fy, fz]);
                 count.contacts += 1;
             }
         }
         count
     }
 
-    /// The near list: the listed pairs closer than `reach` (in list order), and where the
-    /// particles were.
+    /// The near list: the listed pairs closer than `reach` (in list order) with their dashpot,
+    /// but for pairs of two pinned particles, and where the particles were.
     #[inline(never)]
-    fn refresh_near(&mut self, x: [&[Real]; 3], reach: Real) {
+    fn refresh_near(&mut self, law: &SelfContactLaw, x: [&[Real]; 3], mass: &[Real], reach: Real) {
         self.near_i.clear();
         self.near_j.clear();
+        self.near_c.clear();
         let r2 = reach * reach;
         for (&i, &j) in self.pair_i.iter().zip(&self.pair_j) {
             let (i, j) = (i as usize, j as usize);
             let d = [x[0][j] - x[0][i], x[1][j] - x[1][i], x[2][j] - x[2][i]];
-            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < r2 {
+            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= r2 {
+                continue;
+            }
+            if let Some(c) = pair_damping(law, mass[i], mass[j]) {
                 self.near_i.push(i as u32);
                 self.near_j.push(j as u32);
+                self.near_c.push(c);
             }
         }
         for (b, xk) in self.near_at.iter_mut().zip(x) {
             b.copy_from_slice(xk);
         }
+        self.near_mass.copy_from_slice(mass);
     }
 
     /// The pairs closer than `reach` that share no spring, from the hash grid of cell `reach`;
@@ -284,50 +311,12 @@ impl SelfContact {
     #[inline(never)]
     fn rebuild(&mut self, law: &SelfContactLaw, x: [&[Real]; 3], reach: Real) -> u64 {
         self.sort_into_buckets(x, 1.0 / reach.max(1e-6));
-        self.pair_i.clear();
-        self.pair_j.clear();
-        let cap = self.pair_i.capacity();
-        let mut overflow = 0;
-        let r2 = reach * reach;
-        for ei in 0..self.entries.len() {
-            let i = self.entries[ei] as usize;
-            let (ci, p) = (self.cell[i], self.sorted_x[ei]);
-            // The own cell (partners later in the bucket) and the 13 cells lexicographically
-            // after it: every pair of neighbouring cells is searched from one side only.
-            for (o, off) in HALF_NEIGHBOURHOOD.iter().enumerate() {
-                let c = [ci[0] + off[0], ci[1] + off[1], ci[2] + off[2]];
-                let (h, key) = (hash(c, self.mask), cell_key(c));
-                let lo = if o == 0 {
-                    ei + 1
-                } else {
-                    self.start[h] as usize
-                };
-                for e in lo..self.start[h + 1] as usize {
-                    let q = self.sorted_x[e];
-                    let d2 = (q[0] - p[0]) * (q[0] - p[0])
-                        + (q[1] - p[1]) * (q[1] - p[1])
-                        + (q[2] - p[2]) * (q[2] - p[2]);
-                    if d2 >= r2 || self.sorted_key[e] != key {
-                        continue;
-                    }
-                    let j = self.entries[e] as usize;
-                    if self.spring_neighbours(i, j) {
-                        continue;
-                    }
-                    if self.pair_i.len() < cap {
-                        self.pair_i.push(i as u32);
-                        self.pair_j.push(j as u32);
-                    } else {
-                        overflow += 1;
-                    }
-                }
-            }
-        }
+        let overflow = find_pairs(self.isa, self, reach * reach);
         for (b, xk) in self.built_at.iter_mut().zip(x) {
             b.copy_from_slice(xk);
         }
         self.built = true;
-        self.built_distance = law.distance;
+        self.built_law = *law;
         overflow
     }
 
@@ -357,7 +346,9 @@ impl SelfContact {
         }
         for (e, &i) in self.entries.iter().enumerate() {
             let i = i as usize;
-            self.sorted_x[e] = [x[0][i], x[1][i], x[2][i]];
+            for (s, xk) in self.sorted_x.iter_mut().zip(x) {
+                s[e] = xk[i];
+            }
             self.sorted_key[e] = cell_key(self.cell[i]);
         }
     }
@@ -390,6 +381,66 @@ impl SelfContact {
         }
         count
     }
+}
+
+crate::sim::simd::simd_dispatch! {
+    /// The pairs of `g`'s sorted particles closer than `√r2` that share no spring, into
+    /// `g.pair_i` and `g.pair_j`; returns how many did not fit.
+    fn find_pairs(g: &mut SelfContact, r2: Real) -> u64 => find_pairs_with
+}
+
+/// [`find_pairs`] on vectors `V`: a bucket's candidates `LANES` at a time, the pairs in the
+/// same order on every instruction set.
+#[inline(always)]
+fn find_pairs_with<V: Vector>(g: &mut SelfContact, r2: Real) -> u64 {
+    use crate::sim::simd::Mask;
+    g.pair_i.clear();
+    g.pair_j.clear();
+    let (cap, mut overflow) = (g.pair_i.capacity(), 0);
+    let n = g.entries.len();
+    // Bounds of the unchecked loads below (a load may read the next buckets' particles or the
+    // padding; their lanes are masked off).
+    assert!(g.sorted_x.iter().all(|s| s.len() >= n + V::LANES) && g.start.len() == g.mask + 2);
+    for ei in 0..n {
+        let i = g.entries[ei] as usize;
+        let ci = g.cell[i];
+        let p: [V; 3] = std::array::from_fn(|k| V::splat(g.sorted_x[k][ei]));
+        // The own cell (partners later in the bucket) and the 13 cells lexicographically
+        // after it: every pair of neighbouring cells is searched from one side only.
+        for (o, off) in HALF_NEIGHBOURHOOD.iter().enumerate() {
+            let c = [ci[0] + off[0], ci[1] + off[1], ci[2] + off[2]];
+            let (h, key) = (hash(c, g.mask), cell_key(c));
+            let hi = g.start[h + 1] as usize;
+            let mut e = if o == 0 { ei + 1 } else { g.start[h] as usize };
+            while e < hi {
+                // SAFETY: e < hi <= n, and the arrays hold n + LANES values.
+                let q: [V; 3] =
+                    std::array::from_fn(|k| unsafe { V::load(g.sorted_x[k].as_ptr().add(e)) });
+                let d: [V; 3] = std::array::from_fn(|k| q[k] - p[k]);
+                let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                let mut bits = d2.lt(V::splat(r2)).bits();
+                if hi - e < V::LANES {
+                    bits &= (1u32 << (hi - e)) - 1;
+                }
+                while bits != 0 {
+                    let f = e + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    let j = g.entries[f] as usize;
+                    if g.sorted_key[f] != key || g.spring_neighbours(i, j) {
+                        continue;
+                    }
+                    if g.pair_i.len() < cap {
+                        g.pair_i.push(i as u32);
+                        g.pair_j.push(j as u32);
+                    } else {
+                        overflow += 1;
+                    }
+                }
+                e += V::LANES;
+            }
+        }
+    }
+    overflow
 }
 
 crate::sim::simd::simd_dispatch! {
@@ -459,11 +510,40 @@ fn pair_force(
     if r2 >= law.distance * law.distance {
         return false;
     }
-    let (mi, mj) = (mass[i], mass[j]);
-    if mi <= 0.0 && mj <= 0.0 {
-        // Two pinned particles: nothing can move.
+    let Some(c) = pair_damping(law, mass[i], mass[j]) else {
         return false;
+    };
+    push_apart(law, [i, j], d, r2, c, v, f);
+    true
+}
+
+/// The dashpot coefficient of a pair of masses `mi`, `mj` (0 = pinned): `2ζ√(k μ)`, μ the
+/// reduced mass; None for two pinned particles (nothing can move).
+#[inline(always)]
+fn pair_damping(law: &SelfContactLaw, mi: Real, mj: Real) -> Option<Real> {
+    if mi <= 0.0 && mj <= 0.0 {
+        return None;
     }
+    let mu = match (mi > 0.0, mj > 0.0) {
+        (true, true) => mi * mj / (mi + mj),
+        (true, false) => mi,
+        _ => mj,
+    };
+    Some(2.0 * law.damping * (law.stiffness * mu).sqrt())
+}
+
+/// The contact force of a touching pair `[i, j]`, `d = x_j − x_i`, `r2 = |d|²`, dashpot `c`,
+/// added to both.
+#[inline(always)]
+fn push_apart(
+    law: &SelfContactLaw,
+    [i, j]: [usize; 2],
+    d: [Real; 3],
+    r2: Real,
+    c: Real,
+    v: [&[Real]; 3],
+    f: [&mut [Real]; 3],
+) {
     let r = r2.sqrt();
     // Coincident particles get a fixed direction, so they separate instead of producing NaN.
     let nrm = if r > 1e-9 {
@@ -471,14 +551,8 @@ fn pair_force(
     } else {
         [0.0, 0.0, 1.0]
     };
-    let mu = match (mi > 0.0, mj > 0.0) {
-        (true, true) => mi * mj / (mi + mj),
-        (true, false) => mi,
-        _ => mj,
-    };
     let vn =
         (v[0][j] - v[0][i]) * nrm[0] + (v[1][j] - v[1][i]) * nrm[1] + (v[2][j] - v[2][i]) * nrm[2];
-    let c = 2.0 * law.damping * (law.stiffness * mu).sqrt();
     // Push apart by the overlap; damp approach only (a contact never pulls).
     let push = law.stiffness * (law.distance - r) - c * vn.min(0.0);
     let [fx, fy, fz] = f;
@@ -488,7 +562,6 @@ fn pair_force(
     fx[j] += push * nrm[0];
     fy[j] += push * nrm[1];
     fz[j] += push * nrm[2];
-    true
 }
 
 /// The widest hole in the fabric a particle of another layer could pass: half the longest edge
