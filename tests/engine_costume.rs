@@ -131,15 +131,15 @@ fn the_pair_list_is_kept_until_a_particle_moves_half_its_skin() {
         }
     };
     assert_eq!(step(&x, false, &mut grid).rebuilds, 1);
-    // Moves under half the near skin (d/8 = 3.75 mm) keep both lists.
+    // Moves under half the near skin (0.075·d = 2.25 mm) keep both lists.
     let shift = |x: &mut [Vec<Real>; 3], s: Real| x[0].iter_mut().step_by(2).for_each(|v| *v += s);
-    shift(&mut x, 0.003);
+    shift(&mut x, 0.002);
     let kept = step(&x, false, &mut grid);
     assert_eq!((kept.rebuilds, kept.refreshes), (0, 0));
     assert_eq!(kept.contacts, step(&x, true, &mut grid).contacts);
-    shift(&mut x, -0.003);
+    shift(&mut x, -0.002);
     // Jiggles of up to 10.4 mm (6 mm an axis) keep the hash grid's list (the near list is
-    // refreshed from it while no particle has moved (skin − near skin)/2 = 11.25 mm), and it
+    // refreshed from it while no particle has moved (skin − near skin)/2 = 12.75 mm), and it
     // still finds every contact the all-pairs pass finds.
     for _ in 0..5 {
         let before: [Vec<Real>; 3] = x.clone();
@@ -453,39 +453,6 @@ fn a_dance_with_self_collision_gives_the_same_bits_every_run() {
             .collect::<Vec<u32>>()
     };
     assert!(run() == run(), "two runs differ");
-}
-
-#[test]
-fn the_near_list_takes_new_masses_at_once() {
-    // The near list keeps each pair's dashpot (from the masses): new masses (a parameter
-    // change) must replace them at once, not when the particles next move.
-    let cloth = small_pau(2);
-    let n = cloth.len();
-    let law = SelfContactLaw {
-        distance: 0.03,
-        stiffness: 500.0,
-        damping: 0.7,
-    };
-    let mut seed = 11;
-    let x: [Vec<Real>; 3] =
-        std::array::from_fn(|k| cloth.rest.iter().map(|p| 0.6 * p[k]).collect());
-    let v: [Vec<Real>; 3] = std::array::from_fn(|_| (0..n).map(|_| noise(&mut seed)).collect());
-    let forces = |grid: &mut SelfContact, mass: &[Real]| {
-        let mut f: [Vec<Real>; 3] = std::array::from_fn(|_| vec![0.0; n]);
-        let [fx, fy, fz] = &mut f;
-        let (xs, vs) = (
-            [&x[0][..], &x[1][..], &x[2][..]],
-            [&v[0][..], &v[1][..], &v[2][..]],
-        );
-        let c = grid.accumulate(&law, xs, vs, mass, [fx, fy, fz]);
-        assert!(c.contacts > 0);
-        f
-    };
-    let (light, heavy) = (vec![1e-3; n], vec![4e-3; n]);
-    let mut kept = SelfContact::new(&cloth);
-    forces(&mut kept, &light);
-    let mut fresh = SelfContact::new(&cloth);
-    assert!(forces(&mut kept, &heavy) == forces(&mut fresh, &heavy));
 }
 
 /// Hem radius of each layer of `sim` (mean horizontal distance of the hem row from the pelvis),

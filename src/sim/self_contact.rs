@@ -11,14 +11,23 @@
 //! Detection of Deformable Objects"; the counting-sort layout of Müller's "Ten Minute Physics"
 //! notes): every particle goes into its cell's bucket, and a particle's partners can only be in
 //! the 27 cells around it. A bucket may hold particles of other cells that hash alike; a partner
-//! counts only when its own cell is the one searched, so no pair is found twice. The grid is not
-//! rebuilt every force evaluation: it lists the pairs closer than `d + skin` (a Verlet list,
-//! skin = `d`), and the list is rebuilt only when some particle has moved more than half the
-//! skin since, relative to the garment's common motion (the centre of all displacements), so
-//! no pair can have come within `d` unlisted and a dancer's jump does not rebuild it. Buffers are sized when the garment
-//! is built (the list holds up to [`PAIRS_PER_PARTICLE`] pairs a particle; pairs past that are
-//! counted as `overflow`, never allocated): a step allocates nothing. The pass is serial and in
-//! index order, so results are deterministic.
+//! counts only when its own cell is the one searched, so no pair is found twice. The positions
+//! are copied in bucket order, so a bucket's candidates are tested 16 at a time (AVX-512; 8 on
+//! AVX2) from consecutive memory.
+//!
+//! Two Verlet lists, so that neither the grid nor the wide list is searched every force
+//! evaluation: the grid lists the pairs closer than `d + skin` (skin = `d`), and a near list
+//! keeps those of them closer than `d + near` (near = `0.15·d`), the only pairs whose forces are
+//! evaluated (a fifth of the wide list). The near list is refreshed from the wide one when some
+//! particle has moved more than `near/2`; at a refresh, the wide list is rebuilt from the grid
+//! first if some particle has moved more than `(skin − near)/2` since it was built (so it stays
+//! complete until the next refresh, when the near list has used up at most `near` more).
+//! Displacements are measured relative to the garment's common motion (the centre of all
+//! displacements), so no pair can come within `d` unlisted and a dancer's jump does not rebuild
+//! them. Buffers are sized when the garment is built (the lists hold up to
+//! [`PAIRS_PER_PARTICLE`] pairs a particle; pairs past that are counted as `overflow`, never
+//! allocated): a step allocates nothing. The pass is serial, its pairs in the same order on
+//! every instruction set, so results are deterministic and the same on every CPU.
 //!
 //! Limits: particles are spheres, not triangles. A particle can slip through a cell of the
 //! other layer whose half-diagonal is larger than `d`; keep the particle spacing where the cloth
@@ -118,8 +127,9 @@ const FAR: Real = 1e30;
 const SKIN: Real = 1.0;
 
 /// Skin of the near list (the pairs the forces are evaluated on), as a fraction of the contact
-/// distance: a pair list within `2d` holds about four times the pairs within `d`.
-const NEAR_SKIN: Real = 0.25;
+/// distance. The list within `2d` holds about five times the pairs within `1.15 d`; 0.1–0.4 all
+/// ran within 5 % of each other on the 3-layer pāʻū (README "Costumes"), 0.15 the fastest.
+const NEAR_SKIN: Real = 0.15;
 
 /// Buffers and topology of the hash grid.
 #[derive(Clone, Debug)]
@@ -129,10 +139,7 @@ pub struct SelfContact {
     built_at: [Vec<Real>; 3],
     near_i: Vec<u32>,
     near_j: Vec<u32>,
-    /// Each near pair's dashpot coefficient ([`pair_damping`]).
-    near_c: Vec<Real>,
     near_at: [Vec<Real>; 3],
-    near_mass: Vec<Real>,
     built: bool,
     built_law: SelfContactLaw,
     cell: Vec<[i32; 3]>,
@@ -197,9 +204,7 @@ impl SelfContact {
             built_at: std::array::from_fn(|_| vec![0.0; n]),
             near_i: Vec::with_capacity(cap),
             near_j: Vec::with_capacity(cap),
-            near_c: Vec::with_capacity(cap),
             near_at: std::array::from_fn(|_| vec![0.0; n]),
-            near_mass: vec![0.0; n],
             built: false,
             built_law: SelfContactLaw {
                 distance: 0.0,
@@ -252,58 +257,44 @@ impl SelfContact {
         let mut count = SelfContactCount::default();
         let (skin, near) = (SKIN * law.distance, NEAR_SKIN * law.distance);
         let stale = !self.built || self.built_law != *law;
-        // The near list keeps each pair's dashpot: new masses refresh it.
-        let new_mass = mass != &self.near_mass[..];
-        if stale || new_mass || moved_more_than(self.isa, &self.near_at, x, 0.5 * near) {
+        if stale || moved_more_than(self.isa, &self.near_at, x, 0.5 * near) {
             // Until the next refresh pairs move at most `near` more relative to each other, so
             // the pair list must have used at most `skin − near` of its skin by now.
             if stale || moved_more_than(self.isa, &self.built_at, x, 0.5 * (skin - near)) {
                 count.overflow = self.rebuild(law, x, law.distance + skin);
                 count.rebuilds = 1;
             }
-            self.refresh_near(law, x, mass, law.distance + near);
+            self.refresh_near(x, law.distance + near);
             count.refreshes = 1;
         }
         let [fx, fy, fz] = f;
         count.pairs_tested = self.near_i.len() as u64;
-        let d2 = law.distance * law.distance;
-        let near = self.near_i.iter().zip(&self.near_j).zip(&self.near_c);
-        for ((&i, &j), &c) in near {
-            let (i, j) = (i as usize, j as usize);
-            let d = [x[0][j] - x[0][i], x[1][j] - x[1][i], x[2][j] - x[2][i]];
-            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            if r2 < d2 {
-                push_apart(law, [i, j], d, r2, c, v, [fx, fy, fz]);
+        for (&i, &j) in self.near_i.iter().zip(&self.near_j) {
+            if pair_force(law, i as usize, j as usize, x, v, mass, [fx, fy, fz]) {
                 count.contacts += 1;
             }
         }
         count
     }
 
-    /// The near list: the listed pairs closer than `reach` (in list order) with their dashpot,
-    /// but for pairs of two pinned particles, and where the particles were.
+    /// The near list: the listed pairs closer than `reach` (in list order), and where the
+    /// particles were.
     #[inline(never)]
-    fn refresh_near(&mut self, law: &SelfContactLaw, x: [&[Real]; 3], mass: &[Real], reach: Real) {
+    fn refresh_near(&mut self, x: [&[Real]; 3], reach: Real) {
         self.near_i.clear();
         self.near_j.clear();
-        self.near_c.clear();
         let r2 = reach * reach;
         for (&i, &j) in self.pair_i.iter().zip(&self.pair_j) {
             let (i, j) = (i as usize, j as usize);
             let d = [x[0][j] - x[0][i], x[1][j] - x[1][i], x[2][j] - x[2][i]];
-            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= r2 {
-                continue;
-            }
-            if let Some(c) = pair_damping(law, mass[i], mass[j]) {
+            if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < r2 {
                 self.near_i.push(i as u32);
                 self.near_j.push(j as u32);
-                self.near_c.push(c);
             }
         }
         for (b, xk) in self.near_at.iter_mut().zip(x) {
             b.copy_from_slice(xk);
         }
-        self.near_mass.copy_from_slice(mass);
     }
 
     /// The pairs closer than `reach` that share no spring, from the hash grid of cell `reach`;
@@ -510,40 +501,11 @@ fn pair_force(
     if r2 >= law.distance * law.distance {
         return false;
     }
-    let Some(c) = pair_damping(law, mass[i], mass[j]) else {
-        return false;
-    };
-    push_apart(law, [i, j], d, r2, c, v, f);
-    true
-}
-
-/// The dashpot coefficient of a pair of masses `mi`, `mj` (0 = pinned): `2ζ√(k μ)`, μ the
-/// reduced mass; None for two pinned particles (nothing can move).
-#[inline(always)]
-fn pair_damping(law: &SelfContactLaw, mi: Real, mj: Real) -> Option<Real> {
+    let (mi, mj) = (mass[i], mass[j]);
     if mi <= 0.0 && mj <= 0.0 {
-        return None;
+        // Two pinned particles: nothing can move.
+        return false;
     }
-    let mu = match (mi > 0.0, mj > 0.0) {
-        (true, true) => mi * mj / (mi + mj),
-        (true, false) => mi,
-        _ => mj,
-    };
-    Some(2.0 * law.damping * (law.stiffness * mu).sqrt())
-}
-
-/// The contact force of a touching pair `[i, j]`, `d = x_j − x_i`, `r2 = |d|²`, dashpot `c`,
-/// added to both.
-#[inline(always)]
-fn push_apart(
-    law: &SelfContactLaw,
-    [i, j]: [usize; 2],
-    d: [Real; 3],
-    r2: Real,
-    c: Real,
-    v: [&[Real]; 3],
-    f: [&mut [Real]; 3],
-) {
     let r = r2.sqrt();
     // Coincident particles get a fixed direction, so they separate instead of producing NaN.
     let nrm = if r > 1e-9 {
@@ -551,8 +513,14 @@ fn push_apart(
     } else {
         [0.0, 0.0, 1.0]
     };
+    let mu = match (mi > 0.0, mj > 0.0) {
+        (true, true) => mi * mj / (mi + mj),
+        (true, false) => mi,
+        _ => mj,
+    };
     let vn =
         (v[0][j] - v[0][i]) * nrm[0] + (v[1][j] - v[1][i]) * nrm[1] + (v[2][j] - v[2][i]) * nrm[2];
+    let c = 2.0 * law.damping * (law.stiffness * mu).sqrt();
     // Push apart by the overlap; damp approach only (a contact never pulls).
     let push = law.stiffness * (law.distance - r) - c * vn.min(0.0);
     let [fx, fy, fz] = f;
@@ -562,6 +530,7 @@ fn push_apart(
     fx[j] += push * nrm[0];
     fy[j] += push * nrm[1];
     fz[j] += push * nrm[2];
+    true
 }
 
 /// The widest hole in the fabric a particle of another layer could pass: half the longest edge
