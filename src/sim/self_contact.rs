@@ -245,7 +245,8 @@ impl SelfContact {
 
     /// Add every self-contact force to `f`: the near list (refreshed from the pair list when a
     /// particle has moved half the near skin, the pair list rebuilt from the hash grid first when
-    /// it could miss a pair before the next refresh) gives the candidates, in (i, j) order.
+    /// it could miss a pair before the next refresh) gives the candidates, in the pair list's
+    /// order.
     pub fn accumulate(
         &mut self,
         law: &SelfContactLaw,
