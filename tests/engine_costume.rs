@@ -131,8 +131,16 @@ fn the_pair_list_is_kept_until_a_particle_moves_half_its_skin() {
         }
     };
     assert_eq!(step(&x, false, &mut grid).rebuilds, 1);
-    // Jiggles below half the skin (d/2 = 15 mm) keep the list, and it still finds every
-    // contact the all-pairs pass finds.
+    // Moves under half the near skin (0.075·d = 2.25 mm) keep both lists.
+    let shift = |x: &mut [Vec<Real>; 3], s: Real| x[0].iter_mut().step_by(2).for_each(|v| *v += s);
+    shift(&mut x, 0.002);
+    let kept = step(&x, false, &mut grid);
+    assert_eq!((kept.rebuilds, kept.refreshes), (0, 0));
+    assert_eq!(kept.contacts, step(&x, true, &mut grid).contacts);
+    shift(&mut x, -0.002);
+    // Jiggles of up to 10.4 mm (6 mm an axis) keep the hash grid's list (the near list is
+    // refreshed from it while no particle has moved (skin − near skin)/2 = 12.75 mm), and it
+    // still finds every contact the all-pairs pass finds.
     for _ in 0..5 {
         let before: [Vec<Real>; 3] = x.clone();
         for k in 0..3 {
@@ -141,7 +149,7 @@ fn the_pair_list_is_kept_until_a_particle_moves_half_its_skin() {
             }
         }
         let listed = step(&x, false, &mut grid);
-        assert_eq!(listed.rebuilds, 0);
+        assert_eq!((listed.rebuilds, listed.refreshes), (0, 1));
         let all = step(&x, true, &mut grid);
         assert_eq!(listed.contacts, all.contacts);
         x = before;
@@ -418,6 +426,33 @@ fn with_self_collision_no_particle_goes_through_the_other_layer_on_the_dance() {
     // Without self-collision the layers do go through each other.
     let (passages, _) = passages_over_the_dance(SelfCollision::Off, 60);
     assert!(passages > 100, "{passages}");
+}
+
+#[test]
+fn a_dance_with_self_collision_gives_the_same_bits_every_run() {
+    // The self-collision lists are rebuilt when particles have moved, not on a clock: every
+    // run rebuilds them at the same substeps and sums the same forces in the same order.
+    let run = || {
+        let dancer = HulaDancer::default();
+        let mut sim = on_dancer(
+            &GarmentSpec::Pau(PauSpec {
+                layers: 3,
+                ..Default::default()
+            }),
+            SimParams::default(),
+        );
+        for f in 1..=20 {
+            sim.step_frame(&dancer.pose_at(f as f64 / 60.0), 1.0 / 60.0)
+                .unwrap();
+        }
+        assert!(sim.last_report().self_contacts > 0);
+        let s = sim.state();
+        [&s.x, &s.y, &s.z, &s.vx, &s.vy, &s.vz]
+            .iter()
+            .flat_map(|a| a.iter().map(|v| v.to_bits()))
+            .collect::<Vec<u32>>()
+    };
+    assert!(run() == run(), "two runs differ");
 }
 
 /// Hem radius of each layer of `sim` (mean horizontal distance of the hem row from the pelvis),
