@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# quiet_measure.sh: the README "Speed" quiet table (issues 11, 12) and the costume CPU shares (14),
+# quiet_measure.sh: the README "Speed" quiet tables (issues 11, 12), the costume CPU shares (14) and an idle node,
 # each command in turn. Run on a quiet machine from the repo root after launch_scripts/build.sh:
 #   bash benches/quiet_measure.sh > /tmp/quiet.log 2>&1
 cd "$(dirname "$0")/.."
@@ -12,6 +12,8 @@ for t in 1 2; do for i in 1 2; do $B throughput --grid 128 --capsules 16 --threa
 for t in 1 2; do for i in 1 2; do $B throughput --grid 32 --capsules 16 --threads $t --json --seconds 1; done; done
 for i in 1 2 3; do $B frame --frames 300 --json; done
 for i in 1 2; do $B frame --frames 300 --engine --json; done
+# As the node runs frames: one every 1/60 s, sleeping in between (a frame after a sleep costs more).
+for i in 1 2 3; do $B frame --frames 300 --json; $B frame --frames 300 --paced --json; done
 # A fresh output each time: replacing an old 42 MB file frees it inside rename (about 20 ms).
 for i in 1 2; do rm -f /tmp/qm_$i.mcap; /usr/bin/time -f "replay wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qm_$i.mcap >/dev/null 2>/tmp/qm_err_$i; tail -1 /tmp/qm_err_$i; done
 for i in 1 2; do rm -f /tmp/qmf_$i.mcap; /usr/bin/time -f "replay fast_implicit wall %e s cpu %U+%S s" $R tests/data/demo_100hz --out /tmp/qmf_$i.mcap --ros-args -p integrator:=fast_implicit >/dev/null 2>/tmp/qmf_err_$i; tail -1 /tmp/qmf_err_$i; done
@@ -29,6 +31,20 @@ target/release/cloth_node --ros-args --params-file config/cloth_sim.demo.yaml >/
 NP=$!
 sleep 3
 bash launch_scripts/cargo_patched.sh bench --locked --bench node_probe -- --seconds 30 --pid $NP 2>/tmp/qm_probe.err
+kill -INT $NP
+wait $NP
+uptime
+echo "== an idle node (tf input that never comes): CPU share and wake-ups over 10 s"
+target/release/cloth_node --ros-args -p skeleton.source:=tf >/tmp/qm_idle.log 2>&1 &
+NP=$!
+sleep 3
+sleeps() { grep -h '^voluntary_ctxt_switches' /proc/$NP/task/*/status | awk '{s+=$2} END {print s}'; }
+ticks() { awk '{print $14 + $15}' /proc/$NP/stat; }
+c0=$(sleeps); t0=$(ticks)
+sleep 10
+c1=$(sleeps); t1=$(ticks)
+share=$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.1f", (b - a) / 10 }')  # 1/100 s ticks over 10 s
+echo "idle node: $share % of a core, $(( (c1 - c0) / 10 )) wake-ups/s"
 kill -INT $NP
 wait $NP
 uptime
