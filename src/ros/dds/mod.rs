@@ -11,6 +11,9 @@
 //! - [`services`]: `~/reset` (`std_srvs/srv/Trigger`) and `~/pause` (`std_srvs/srv/SetBool`).
 //!
 //! Everything here is polled from the node's loop: no call blocks, so the loop keeps its rate.
+//! Between turns the loop sleeps on a `mio` poll with which the services are registered
+//! (`ParameterServer::register`, `ControlServices::register`) and its readers, so a request
+//! ends the sleep; a poll that stopped at its bound says so (`saturated`).
 //!
 //! ```no_run
 //! use cloth_sim::ros::dds::{context, names, parameters, qos, services};
@@ -28,7 +31,7 @@
 //! let overrides = vec![("sim.rate_hz".to_string(), ParameterValue::Double(30.0))];
 //! let unknown = store.apply_overrides(overrides)?; // warn about these
 //! let mut params = ParameterServer::new(&mut node, store)?;
-//! let control = services::ControlServices::new(&mut node)?;
+//! let mut control = services::ControlServices::new(&mut node)?;
 //!
 //! let topic_name = names::absolute(&names::resolve(ns, name, "cloth/points")?)?;
 //! let points_type = MessageTypeName::new("sensor_msgs", "PointCloud2");
