@@ -48,6 +48,11 @@ pub struct DdsTransport {
     /// something (a reader dropped leaves it with its socket).
     poll: mio1::Poll,
     events: mio1::Events,
+    /// Per reader (`/tf`, `/tf_static`, Skeleton, `/clock`): its last take gave a message, so
+    /// it may hold more whose wake-up that take consumed; the next wait must not sleep.
+    undrained: [bool; 4],
+    /// The poll failed once (said once; the waits sleep instead).
+    poll_failed: bool,
     _context: ros2_client::Context,
 }
 
@@ -95,6 +100,8 @@ pub fn connect(
         clock: None,
         poll,
         events: mio1::Events::with_capacity(64),
+        undrained: [false; 4],
+        poll_failed: false,
         _context: ctx.clone(),
     };
     transport.subscribe(needs)?;
@@ -151,8 +158,14 @@ fn advertise<M: RosMessage>(
         .map_err(|e| NodeError::setup(&format!("cannot advertise {resolved}"), e))
 }
 
-/// Takes one message, the decoding error as text.
-fn take<M: RosMessage + 'static>(sub: &Option<Subscription<M>>) -> Taken<M> {
+/// Takes one message, the decoding error as text; `undrained` says whether one was there.
+fn take<M: RosMessage + 'static>(sub: &Option<Subscription<M>>, undrained: &mut bool) -> Taken<M> {
+    let taken = take_one(sub);
+    *undrained = taken.is_some();
+    taken
+}
+
+fn take_one<M: RosMessage + 'static>(sub: &Option<Subscription<M>>) -> Taken<M> {
     match sub.as_ref()?.take() {
         Ok(Some((m, _))) => Some(Ok(m)),
         Ok(None) => None,
@@ -187,15 +200,18 @@ impl Transport for DdsTransport {
     }
 
     fn take_tf(&mut self, is_static: bool) -> Taken<TFMessage> {
-        take(if is_static { &self.tf_static } else { &self.tf })
+        match is_static {
+            true => take(&self.tf_static, &mut self.undrained[1]),
+            false => take(&self.tf, &mut self.undrained[0]),
+        }
     }
 
     fn take_skeleton(&mut self) -> Taken<Skeleton> {
-        take(&self.skeleton)
+        take(&self.skeleton, &mut self.undrained[2])
     }
 
     fn take_clock(&mut self) -> Taken<Clock> {
-        take(&self.clock)
+        take(&self.clock, &mut self.undrained[3])
     }
 
     fn poll_parameters(&mut self) -> Vec<String> {
@@ -215,11 +231,18 @@ impl Transport for DdsTransport {
     }
 
     fn wait(&mut self, until: Instant) {
-        if self.server.saturated() || self.control.saturated() {
+        // A take consumes its reader's wake-up: one stopped at the node's bound (or a service
+        // at its own) may hold more, and nothing would end the wait for them.
+        let more = self.undrained.iter().any(|&u| u);
+        if more || self.server.saturated() || self.control.saturated() {
             return;
         }
         let timeout = until.saturating_duration_since(Instant::now());
         if timeout.is_zero() {
+            return;
+        }
+        if self.poll_failed {
+            std::thread::sleep(timeout);
             return;
         }
         // The events need no reading: every turn takes from every reader and service, which
@@ -228,7 +251,8 @@ impl Transport for DdsTransport {
             Ok(()) => {}
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
             Err(e) => {
-                log::warn!("cannot wait for DDS input ({e}); sleeping instead");
+                log::warn!("cannot wait for DDS input ({e}); sleeping between turns instead");
+                self.poll_failed = true;
                 std::thread::sleep(timeout);
             }
         }

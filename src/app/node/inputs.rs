@@ -267,8 +267,6 @@ pub(super) struct Inputs {
     pub last_input: Instant,
     /// Its stamp.
     pub last_input_stamp: Option<f64>,
-    /// A reader gave [`MAX_TAKE`] messages this turn and may hold more.
-    pub saturated: bool,
 }
 
 impl Inputs {
@@ -290,7 +288,6 @@ impl Inputs {
             waiting_log: RateLimited::new(WAITING_LOG_S),
             last_input: Instant::now(),
             last_input_stamp: None,
-            saturated: false,
         })
     }
 
@@ -308,21 +305,16 @@ impl<T: Transport, O: Outlet> Node<T, O> {
     pub(super) fn read_clock(&mut self) -> Result<(), NodeError> {
         self.transport.subscribe(&needs(&self.config))?;
         let mut newest = None;
-        let mut drained = false;
         for _ in 0..MAX_TAKE {
             match self.transport.take_clock() {
                 Some(Ok(c)) => newest = Some(c.clock.as_secs_f64()),
-                None => {
-                    drained = true;
-                    break;
-                }
+                None => break,
                 Some(Err(e)) => {
                     self.inputs.decode_errors += 1;
                     debug!("bad /clock message: {e}");
                 }
             }
         }
-        self.inputs.saturated |= !drained;
         if newest.is_some() {
             self.inputs.clock = newest;
         }
@@ -340,15 +332,11 @@ impl<T: Transport, O: Outlet> Node<T, O> {
         let source = self.config.skeleton.source;
         let reads_tf = !matches!(source, SkeletonSource::Demo | SkeletonSource::Bvh);
         for is_static in [true, false] {
-            let mut drained = false;
             for _ in 0..MAX_TAKE {
                 match self.transport.take_tf(is_static) {
                     Some(Ok(msg)) if reads_tf => self.insert_tf(&msg, is_static),
                     Some(Ok(_)) => {}
-                    None => {
-                        drained = true;
-                        break;
-                    }
+                    None => break,
                     Some(Err(e)) => {
                         self.inputs.decode_errors += 1;
                         let e = &e;
@@ -358,7 +346,6 @@ impl<T: Transport, O: Outlet> Node<T, O> {
                     }
                 }
             }
-            self.inputs.saturated |= !drained;
         }
     }
 
@@ -420,7 +407,6 @@ impl<T: Transport, O: Outlet> Node<T, O> {
 
     /// Skeleton messages as samples; refused ones counted and reported.
     fn take_skeletons(&mut self, samples: &mut Vec<RawSample>) {
-        let mut drained = false;
         for _ in 0..MAX_TAKE {
             let fixed_frame = &self.config.skeleton.fixed_frame;
             let inputs = &mut self.inputs;
@@ -437,10 +423,7 @@ impl<T: Transport, O: Outlet> Node<T, O> {
                         }
                     }
                 }
-                None => {
-                    drained = true;
-                    break;
-                }
+                None => break,
                 Some(Err(e)) => {
                     inputs.decode_errors += 1;
                     inputs
@@ -449,7 +432,6 @@ impl<T: Transport, O: Outlet> Node<T, O> {
                 }
             }
         }
-        self.inputs.saturated |= !drained;
     }
 
     /// Nothing yet: says again, now and then, what the node waits for.

@@ -154,10 +154,7 @@ impl<T: Transport, O: Outlet> Node<T, O> {
     pub fn run(&mut self, shutdown: &AtomicBool) -> Result<(), NodeError> {
         while !shutdown.load(Ordering::SeqCst) {
             let wake = self.turn()?;
-            // A reader left at its bound still holds messages whose wake-up has been consumed.
-            if !self.inputs.saturated {
-                self.transport.wait(wake);
-            }
+            self.transport.wait(wake);
         }
         info!("shutting down");
         Ok(())
@@ -167,7 +164,6 @@ impl<T: Transport, O: Outlet> Node<T, O> {
     /// due, diagnostics. Returns when the next turn is due.
     pub fn turn(&mut self) -> Result<Instant, NodeError> {
         let turn = Instant::now();
-        self.inputs.saturated = false;
         self.apply_parameter_changes();
         self.serve_control();
         self.send_rosout();
