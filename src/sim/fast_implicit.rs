@@ -53,7 +53,9 @@ use faer::{Parallelism, Side};
 use crate::sim::contact::Capsule;
 use crate::sim::garment::Cloth;
 use crate::sim::params::SimParams;
+use crate::sim::simd::Isa;
 use crate::sim::Real;
+use updown::{update_column, ColumnStep};
 
 /// Substep when `sim.dt = 0`: one per 60 Hz frame.
 pub const AUTO_DT: Real = 1.0 / 60.0;
@@ -91,7 +93,7 @@ pub const UPDATE_LIMIT: usize = 512;
 /// kernels: 1.33e8 flops at 16k particles in ≈ 60-90 ms instead of ≈ 600 ms column by column).
 /// Below it the simplicial factorization is fast enough. Both are allocation-free; the supernodal
 /// one only with our gemm-common and faer patches (README "Patched dependencies").
-pub const SUPERNODAL_MIN: usize = 4096;
+pub const SUPERNODAL_MIN: usize = 2048;
 /// Time of one flop of a numeric refactorization, in units of one factor entry of a rank-one
 /// update (an f64 loop over scattered rows, ≈ 1.5 ns), measured by perf at 16k particles
 /// (README, "fast_implicit against FB Euler"): supernodal ≈ 0.7 ns, simplicial ≈ 4.5 ns.
@@ -186,6 +188,8 @@ struct Factor {
     work: Vec<V4>,
     /// Rank-one update workspace (zero outside an update).
     upd: Vec<f64>,
+    /// The instruction set of the updates' inner loop.
+    isa: Isa,
 }
 
 impl Factor {
@@ -223,17 +227,17 @@ impl Factor {
                     let d = lv[p] as f64;
                     lv[p] = (delta * d + if up { gamma * wj } else { 0.0 }) as Real;
                     beta = beta2;
-                    let (rows, col) = (&ri[p + 1..cp[j + 1] as usize], &mut lv[p + 1..]);
-                    for (&r, lq) in rows.iter().zip(col.iter_mut()) {
-                        // SAFETY: `analyse` checked every row index of the factor is below n.
-                        let t = unsafe { ws.get_unchecked_mut(r as usize) };
-                        let (w1, l) = (*t, *lq as f64);
-                        let w2 = w1 - alpha * l;
-                        *t = w2;
-                        // Update: the old workspace value; downdate: the new one.
-                        let wu = if up { w1 } else { w2 };
-                        *lq = (delta * l + gamma * wu) as Real;
-                    }
+                    let e = cp[j + 1] as usize;
+                    let (rows, col) = (&ri[p + 1..e], &mut lv[p + 1..e]);
+                    let step = ColumnStep {
+                        alpha,
+                        delta,
+                        gamma,
+                        up,
+                    };
+                    // SAFETY: `analyse` checked every row index of the factor is below n, and
+                    // a column's rows are distinct (a sparse pattern).
+                    unsafe { update_column(self.isa, rows, col, ws, step) };
                     j = self.parent[j] as usize;
                     continue;
                 }
@@ -255,31 +259,13 @@ impl Factor {
         };
         let (cp, ri, lv) = (sym.col_ptrs(), sym.row_indices(), &self.l_values[..]);
         let w = &mut self.work[..];
-        let n = w.len();
         for (wk, &f) in w.iter_mut().zip(&self.perm) {
             *wk = b[f as usize];
         }
-        // L y = b, column by column.
-        for j in 0..n {
-            let (s, e) = (cp[j] as usize, cp[j + 1] as usize);
-            let wj = w[j].scale(1.0 / lv[s]);
-            w[j] = wj;
-            for (&r, &l) in ri[s + 1..e].iter().zip(&lv[s + 1..e]) {
-                // SAFETY: `analyse` checked every row index of the factor is below n.
-                let t = unsafe { w.get_unchecked_mut(r as usize) };
-                t.sub_scaled(l, wj);
-            }
-        }
-        // Lᵀ x = y, columns in reverse.
-        for j in (0..n).rev() {
-            let (s, e) = (cp[j] as usize, cp[j + 1] as usize);
-            let mut acc = w[j];
-            for (&r, &l) in ri[s + 1..e].iter().zip(&lv[s + 1..e]) {
-                // SAFETY: as above.
-                acc.sub_scaled(l, *unsafe { w.get_unchecked(r as usize) });
-            }
-            w[j] = acc.scale(1.0 / lv[s]);
-        }
+        let l = substitute::Columns { cp, ri, lv };
+        // SAFETY: `analyse` checked the structure: every row index is below n, each column
+        // starts with its diagonal and has distinct rows.
+        unsafe { substitute::solve(self.isa, l, w) };
         for (wk, &f) in w.iter().zip(&self.perm) {
             b[f as usize] = *wk;
         }
@@ -299,6 +285,12 @@ impl V4 {
         a[1] += l * b[1];
         a[2] += l * b[2];
         a[3] += l * b[3];
+    }
+
+    #[inline(always)]
+    fn plus(self, v: V4) -> V4 {
+        let (a, b) = (self.0, v.0);
+        V4([a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]])
     }
 
     #[inline(always)]
@@ -614,6 +606,7 @@ impl FastImplicit {
             refactor_work,
             work: vec![V4::default(); nf],
             upd: vec![0.0; nf],
+            isa: Isa::detect(),
         })
     }
 
@@ -806,8 +799,11 @@ fn check_simplicial(
     nf: usize,
     flop_cost: f64,
 ) -> Result<(Vec<u32>, Vec<u64>, u64), SolverError> {
-    let bad =
-        || SolverError::Analysis("the factor is not simplicial with the diagonal first".into());
+    let bad = || {
+        SolverError::Analysis(
+            "the factor is not simplicial with sorted rows, diagonal first".into(),
+        )
+    };
     let SymbolicCholeskyRaw::Simplicial(sym) = symbolic.raw() else {
         return Err(bad());
     };
@@ -815,7 +811,13 @@ fn check_simplicial(
     let in_bounds = ri.iter().all(|&r| (r as usize) < nf)
         && cp.len() == nf + 1
         && cp[nf] as usize == symbolic.len_values();
-    if !in_bounds || !(0..nf).all(|j| cp[j] < cp[j + 1] && ri[cp[j] as usize] as usize == j) {
+    // Each column: its diagonal first, then rows strictly increasing (so distinct: the
+    // substitutions and updates write a column's rows in parallel).
+    let column_ok = |j: usize| match ri.get(cp[j] as usize..cp[j + 1] as usize) {
+        Some(rows) => rows.first() == Some(&(j as u32)) && rows.windows(2).all(|w| w[0] < w[1]),
+        None => false,
+    };
+    if !in_bounds || !(0..nf).all(column_ok) {
         return Err(bad());
     }
     let mut parent = vec![NONE; nf];
@@ -914,6 +916,8 @@ pub fn substeps_for(frame_dt: f64, prev: &[Capsule], next: &[Capsule], active: &
 }
 
 mod step;
+mod substitute;
+mod updown;
 
 #[cfg(test)]
 mod tests {
