@@ -55,6 +55,7 @@ use crate::sim::garment::Cloth;
 use crate::sim::params::SimParams;
 use crate::sim::simd::Isa;
 use crate::sim::Real;
+use local::LocalFamily;
 use updown::{update_column, ColumnStep};
 
 /// Substep when `sim.dt = 0`: one per 60 Hz frame.
@@ -294,18 +295,6 @@ impl V4 {
     }
 
     #[inline(always)]
-    fn minus(self, v: V4) -> V4 {
-        let (a, b) = (self.0, v.0);
-        V4([a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]])
-    }
-
-    #[inline(always)]
-    fn norm2(self) -> Real {
-        let a = self.0;
-        a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
-    }
-
-    #[inline(always)]
     fn scale(self, s: Real) -> V4 {
         let a = self.0;
         V4([a[0] * s, a[1] * s, a[2] * s, a[3] * s])
@@ -372,10 +361,19 @@ pub struct FastImplicit {
     rhs: Vec<V4>,
     /// Per particle: the iterate, interleaved for the local step.
     xp: Vec<V4>,
-    /// Per spring: the free slots of its ends (NONE if pinned) and `h² k L` of the factor.
-    fi: Vec<u32>,
-    fj: Vec<u32>,
+    /// Per spring: `h² k L` of the factor.
     kr: Vec<Real>,
+    /// The stencil families for the local step (solver springs `0..list_start`), their
+    /// `h² k L` over each family's whole range, and each family spring's place in it.
+    families: Vec<LocalFamily>,
+    fam_kr: Vec<Real>,
+    fam_pos: Vec<u32>,
+    list_start: usize,
+    /// Per particle: the local step's spring pulls (scratch), and one family's pulls.
+    acc: [Vec<Real>; 3],
+    pull: [Vec<Real>; 3],
+    /// The instruction set of the local step.
+    isa: Isa,
     /// Candidate contacts of this step.
     pairs: Vec<Pair>,
     /// Counters.
@@ -416,8 +414,6 @@ impl FastImplicit {
         self.rhs0 = v3(nf);
         self.rhs = vec![V4::default(); nf];
         self.xp = vec![V4::default(); n];
-        self.fi = self.si.iter().map(|&i| self.slot[i as usize]).collect();
-        self.fj = self.sj.iter().map(|&j| self.slot[j as usize]).collect();
         self.kr = vec![0.0; self.si.len()];
         self.base_diag = vec![0.0; nf];
         self.cw = vec![0.0; nf];
@@ -462,15 +458,31 @@ impl FastImplicit {
         sj.clear();
         rest.clear();
         let sp = &cloth.springs;
+        self.families.clear();
+        self.fam_pos.clear();
+        let mut start = 0;
         for f in &sp.families {
+            self.families.push(LocalFamily {
+                offset: f.offset,
+                start,
+                len: f.len(),
+            });
             for p in 0..f.len() {
                 if f.factor[p] > 0.0 {
                     si.push(p as u32);
                     sj.push((p + f.offset) as u32);
                     rest.push(f.rest[p]);
+                    self.fam_pos.push((start + p) as u32);
                 }
             }
+            start += f.len();
         }
+        self.fam_kr = vec![0.0; start];
+        self.list_start = si.len();
+        let longest = sp.families.iter().map(|f| f.len()).max().unwrap_or(0);
+        self.pull = v3(longest);
+        self.acc = v3(cloth.len());
+        self.isa = Isa::detect();
         for s in 0..sp.list.i.len() {
             if sp.list.factor[s] > 0.0 {
                 si.push(sp.list.i[s]);
@@ -610,14 +622,9 @@ impl FastImplicit {
         })
     }
 
-    /// Matrix values for substep `h` and factorization (no allocation).
-    fn refactor(
-        &mut self,
-        cloth: &Cloth,
-        mass: &[Real],
-        p: &SimParams,
-        h: Real,
-    ) -> Result<(), SolverError> {
+    /// The system matrix's values for substep `h` (with the contact weights on the diagonal),
+    /// and the local step's `h² k L`.
+    fn assemble(&mut self, cloth: &Cloth, mass: &[Real], p: &SimParams, h: Real) {
         self.load_stiffness(cloth);
         self.a_values.iter_mut().for_each(|v| *v = 0.0);
         for (f, &i) in self.free.iter().enumerate() {
@@ -627,6 +634,9 @@ impl FastImplicit {
         }
         for s in 0..self.si.len() {
             self.kr[s] = h * h * self.k[s] * self.rest[s];
+            if s < self.list_start {
+                self.fam_kr[self.fam_pos[s] as usize] = self.kr[s];
+            }
             let w = h * self.c[s] + h * h * self.k[s];
             for end in [self.si[s], self.sj[s]] {
                 let f = self.slot[end as usize];
@@ -644,6 +654,18 @@ impl FastImplicit {
             self.base_diag[f] = *d;
             *d += self.cw[f];
         }
+    }
+
+    /// Matrix values for substep `h` and factorization (no allocation).
+    fn refactor(
+        &mut self,
+        cloth: &Cloth,
+        mass: &[Real],
+        p: &SimParams,
+        h: Real,
+    ) -> Result<(), SolverError> {
+        self.assemble(cloth, mass, p, h);
+        let nf = self.free.len();
         let Some(fac) = self.factor.as_mut() else {
             return Ok(());
         };
@@ -915,6 +937,7 @@ pub fn substeps_for(frame_dt: f64, prev: &[Capsule], next: &[Capsule], active: &
     by_time.max(by_motion)
 }
 
+mod local;
 mod step;
 mod substitute;
 mod updown;

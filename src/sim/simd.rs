@@ -20,7 +20,7 @@ use crate::sim::Real;
 pub(crate) const MAX_LANES: usize = 16;
 
 /// The instruction set the kernels run on, detected once.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(crate) enum Isa {
     /// AVX-512F (16 f32 lanes).
     #[cfg_attr(not(all(target_arch = "x86_64", cloth_avx512)), allow(dead_code))]
@@ -29,6 +29,7 @@ pub(crate) enum Isa {
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     Avx2,
     /// Plain scalar code (1 lane).
+    #[default]
     Scalar,
 }
 

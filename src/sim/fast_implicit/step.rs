@@ -1,8 +1,8 @@
 //! One substep of the local/global solve (see the parent module).
 
 use super::{
-    FastImplicit, Pair, SolverError, CHEBYSHEV_DELAY, CHEBYSHEV_RHO, CONTACT_JOIN, CONTACT_KEEP,
-    CONTACT_WEIGHT, ITERATIONS, MAX_ITERATIONS, NONE, TOLERANCE, UNSETTLED, V4,
+    local, FastImplicit, Pair, SolverError, CHEBYSHEV_DELAY, CHEBYSHEV_RHO, CONTACT_JOIN,
+    CONTACT_KEEP, CONTACT_WEIGHT, ITERATIONS, MAX_ITERATIONS, NONE, TOLERANCE, UNSETTLED, V4,
 };
 use crate::sim::contact::point_capsule;
 use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
@@ -240,29 +240,22 @@ impl FastImplicit {
 
     /// Local step (spring directions at the current iterate) and global solve into `x`.
     fn global_step(&mut self) {
+        self.spring_pulls();
+        let [ax, ay, az] = &self.acc;
         for (f, r) in self.rhs.iter_mut().enumerate() {
-            *r = V4([self.rhs0[0][f], self.rhs0[1][f], self.rhs0[2][f], 0.0]);
+            let i = self.free[f] as usize;
+            *r = V4([
+                self.rhs0[0][f] + ax[i],
+                self.rhs0[1][f] + ay[i],
+                self.rhs0[2][f] + az[i],
+                0.0,
+            ]);
         }
         let [x, y, z] = &self.x;
         for (i, p) in self.xp.iter_mut().enumerate() {
             *p = V4([x[i], y[i], z[i], 0.0]);
         }
         let (xp, rhs) = (&self.xp, &mut self.rhs);
-        let springs = self.si.iter().zip(&self.sj).zip(&self.kr);
-        for (((&i, &j), &kr), (&fi, &fj)) in springs.zip(self.fi.iter().zip(&self.fj)) {
-            let d = xp[i as usize].minus(xp[j as usize]);
-            let len2 = d.norm2();
-            if len2 <= 1e-24 {
-                continue;
-            }
-            let w = kr / len2.sqrt();
-            if fi != NONE {
-                rhs[fi as usize].add_scaled(w, d);
-            }
-            if fj != NONE {
-                rhs[fj as usize].add_scaled(-w, d);
-            }
-        }
         // Contacts: w P(x_i), the iterate projected onto the contact's half-space.
         for pr in &self.pairs {
             if pr.w <= 0.0 {
@@ -289,6 +282,34 @@ impl FastImplicit {
             self.x[0][i] = v[0];
             self.x[1][i] = v[1];
             self.x[2][i] = v[2];
+        }
+    }
+
+    /// `J d` of the local step at the iterate, per particle into `acc`: the stencil families
+    /// in vectors, then the listed springs (seams and the like) one by one.
+    fn spring_pulls(&mut self) {
+        let x = [&self.x[0][..], &self.x[1][..], &self.x[2][..]];
+        self.acc.iter_mut().for_each(|a| a.fill(0.0));
+        for fam in &self.families {
+            let kr = &self.fam_kr[fam.start..fam.start + fam.len];
+            let [p0, p1, p2] = &mut self.pull;
+            local::family_pull(self.isa, x, kr, fam.offset, [p0, p1, p2]);
+            for (acc, pull) in self.acc.iter_mut().zip(&self.pull) {
+                local::spread(acc, pull, fam.offset, fam.len);
+            }
+        }
+        for s in self.list_start..self.si.len() {
+            let (i, j) = (self.si[s] as usize, self.sj[s] as usize);
+            let d = [0, 1, 2].map(|a| x[a][i] - x[a][j]);
+            let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            if len2 <= 1e-24 {
+                continue;
+            }
+            let w = self.kr[s] / len2.sqrt();
+            for a in 0..3 {
+                self.acc[a][i] += w * d[a];
+                self.acc[a][j] -= w * d[a];
+            }
         }
     }
 
