@@ -1,25 +1,30 @@
-//! The node's DDS transport over real DDS (`app::node::dds`): a reader the node stopped at its
-//! per-turn bound ends the next wait at once. Taking a message drains the reader's wake-up, so
-//! the messages left behind would otherwise wait for the next timeout.
+//! The node's DDS transport over real DDS (`app::node::dds`): a reader or a service the node
+//! stopped at its per-turn bound ends the next wait at once. Taking a message or a request
+//! drains its wake-up, so what is left behind would otherwise wait for the next timeout.
 //!
 //! A leased private domain (`support::domain`), loopback only, every wait under a timeout.
 
 mod support;
 
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use cloth_sim::app::node::dds::connect;
+use cloth_sim::app::node::dds::{connect, DdsTransport};
 use cloth_sim::app::node::inputs::MAX_TAKE;
 use cloth_sim::app::node::transport::{InputNeeds, Transport};
 use cloth_sim::ros::args::{NameResolver, RosArgs};
 use cloth_sim::ros::dds::context::{DdsSettings, DiscoveryRange};
 use cloth_sim::ros::dds::parameters::{ParameterSpec, ParameterStore};
 use cloth_sim::ros::dds::qos::{self, NonBlockingPublisher, PublishOutcome};
+use cloth_sim::ros::dds::services::MAX_REQUESTS_PER_POLL;
 use cloth_sim::ros::msgs::builtin_interfaces::Time;
 use cloth_sim::ros::msgs::geometry_msgs::{Quaternion, Transform, TransformStamped, Vector3};
 use cloth_sim::ros::msgs::std_msgs::Header;
 use cloth_sim::ros::msgs::tf2_msgs::TFMessage;
-use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
+use ros2_client::rcl_interfaces::{ListParametersRequest, ListParametersResponse};
+use ros2_client::{
+    Client, MessageTypeName, Name, Node, NodeName, NodeOptions, ServiceMapping, ServiceTypeName,
+};
 
 const DISCOVERY_TIMEOUT: Duration = Duration::from_secs(20);
 /// Messages sent in one burst: more than a turn takes.
@@ -50,33 +55,51 @@ fn transform(k: usize) -> TFMessage {
     }
 }
 
-#[test]
-fn a_reader_left_at_the_turns_bound_does_not_let_the_next_wait_sleep() {
-    let domain = support::domain();
-    // `connect` joins the domain the environment names, as the node does.
+/// The node's transport, subscribed to `/tf`, in namespace `ns` of `domain`.
+fn transport(domain: &support::Domain, ns: &str) -> DdsTransport {
+    // `connect` joins the domain the environment names, as the node does; the tests of this
+    // binary run on threads, so one at a time sets it and connects.
+    static ENV: Mutex<()> = Mutex::new(());
+    let _env = ENV.lock().unwrap_or_else(|e| e.into_inner());
     std::env::set_var("ROS_DOMAIN_ID", domain.id.to_string());
     std::env::set_var("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST");
-    let ns = format!("/dds_transport_p{}", std::process::id());
-    let resolver = NameResolver::new("cloth_sim", &ns, &RosArgs::default()).unwrap();
-    let store =
-        ParameterStore::new([ParameterSpec::new("sim.rate_hz", 60.0, "rate [Hz]")]).unwrap();
+    let resolver = NameResolver::new("cloth_sim", ns, &RosArgs::default()).unwrap();
+    let spec = ParameterSpec::new("sim.rate_hz", 60.0, "rate [Hz]");
+    let store = ParameterStore::new([spec]).unwrap();
     let needs = InputNeeds {
         tf: true,
         skeleton: None,
         clock: false,
     };
-    let (mut transport, _outlet, _) = connect(&resolver, store, &needs).expect("the transport");
+    connect(&resolver, store, &needs).expect("the transport").0
+}
 
-    let peer = DdsSettings {
+/// A peer node in its own participant.
+fn peer(domain: &support::Domain, ns: &str, name: &str) -> (ros2_client::Context, Node) {
+    let ctx = DdsSettings {
         domain_id: domain.id,
         discovery_range: DiscoveryRange::Localhost,
         ignored_static_peers: None,
     }
     .create_context()
     .expect("DDS context on loopback");
-    let mut node = peer
-        .new_node(NodeName::new(&ns, "tf_peer").unwrap(), NodeOptions::new())
+    let node = ctx
+        .new_node(NodeName::new(ns, name).unwrap(), NodeOptions::new())
         .unwrap();
+    (ctx, node)
+}
+
+/// This process's namespace for `test`.
+fn namespace(test: &str) -> String {
+    format!("/dds_transport_{test}_p{}", std::process::id())
+}
+
+#[test]
+fn a_reader_left_at_the_turns_bound_does_not_let_the_next_wait_sleep() {
+    let domain = support::domain();
+    let ns = namespace("tf");
+    let mut transport = transport(&domain, &ns);
+    let (_ctx, mut node) = peer(&domain, &ns, "tf_peer");
     let topic = node
         .create_topic(
             &Name::new("/", "tf").unwrap(),
@@ -135,4 +158,74 @@ fn a_reader_left_at_the_turns_bound_does_not_let_the_next_wait_sleep() {
         left > 0,
         "the burst left messages after the turn's {MAX_TAKE}"
     );
+}
+
+#[test]
+fn a_service_left_at_its_bound_does_not_let_the_next_wait_sleep() {
+    let domain = support::domain();
+    let ns = namespace("params");
+    let mut transport = transport(&domain, &ns);
+    let (_ctx, mut node) = peer(&domain, &ns, "param_peer");
+    let list: Client<ListParametersRequest, ListParametersResponse> = node
+        .create_client(
+            ServiceMapping::Enhanced,
+            &Name::new(&format!("{ns}/cloth_sim"), "list_parameters").unwrap(),
+            &ServiceTypeName::new("rcl_interfaces", "ListParameters"),
+            qos::services(),
+            qos::services(),
+        )
+        .unwrap();
+    let request = || ListParametersRequest {
+        prefixes: vec![],
+        depth: 0,
+    };
+    let answered = |list: &Client<_, _>| {
+        let mut n = 0;
+        while let Ok(Some(_)) = list.receive_response() {
+            n += 1;
+        }
+        n
+    };
+
+    // Discovery: ask until an answer comes back, then let the stragglers be answered.
+    let start = Instant::now();
+    loop {
+        assert!(
+            start.elapsed() < DISCOVERY_TIMEOUT,
+            "list_parameters never answered"
+        );
+        list.send_request(request()).expect("a request");
+        std::thread::sleep(Duration::from_millis(50));
+        transport.poll_parameters();
+        if answered(&list) > 0 {
+            break;
+        }
+    }
+    for _ in 0..10 {
+        std::thread::sleep(Duration::from_millis(50));
+        transport.poll_parameters();
+        answered(&list);
+    }
+
+    // More requests than a turn answers, all arrived before the turn.
+    let burst = MAX_REQUESTS_PER_POLL + 8;
+    for _ in 0..burst {
+        list.send_request(request()).expect("a request");
+    }
+    std::thread::sleep(Duration::from_secs(1));
+    transport.poll_parameters();
+    let t0 = Instant::now();
+    transport.wait(t0 + Duration::from_secs(30));
+    let waited = t0.elapsed();
+    assert!(
+        waited < Duration::from_secs(10),
+        "the wait slept {waited:?} with requests left unanswered"
+    );
+    transport.poll_parameters();
+    let (start, mut got) = (Instant::now(), 0);
+    while got < burst && start.elapsed() < Duration::from_secs(10) {
+        got += answered(&list);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(got, burst, "every request of the burst answered");
 }
