@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! cargo bench --bench costume_study -- (--demo [--layer-pass] | CLIP.bvh) [--seconds S]
-//!     [--every N] [--scale F] [--ros-args -p name:=value ...]
+//!     [--every N] [--scale F] [--passages FILE] [--ros-args -p name:=value ...]
 //! ```
 //!
 //! Runs the node's garment and parameters (`-p garment.type:=pau -p garment.layers:=3`, ...):
@@ -22,6 +22,9 @@
 //! at the previous sample (use `--every 1`): arriving from within 1 cm of the other layer
 //! (it went through), with its distance unchanged to within 2 mm (the sign flipped at a
 //! distance: the closest point jumped to another sheet of a folded layer), or other.
+//! `--passages FILE` writes every passage as JSON (frame, the layer gone through, the
+//! particle's layer and row, its distance to that layer and to its other neighbour at the last
+//! sample, its speed and body penetration), to see where and how layers pass.
 //! `--layer-pass` turns on the experimental point–triangle layer pass
 //! (`sim::self_contact::LayerContact`; the node keeps it off).
 
@@ -65,6 +68,31 @@ struct Layers {
     /// the particles whose number changed by more than ½ since: passages through a layer.
     last_winding: Vec<f64>,
     passages: u64,
+    /// Every passage (`--passages FILE`): what it went through and how it got there.
+    events: Vec<Passage>,
+}
+
+/// One passage through a layer, with the last sample's state of the particle.
+#[derive(serde::Serialize)]
+struct Passage {
+    /// Simulated frame.
+    frame: u64,
+    /// The layer the particle went through, and the particle's own layer (0 = inner).
+    through: usize,
+    layer: usize,
+    particle: usize,
+    /// Grid row (0 = waist).
+    row: usize,
+    /// Its signed distance to the layer it went through, at the last sample (m, positive on its
+    /// side), and to its other neighbouring layer (the middle layer squeezed from both sides).
+    was: Option<Real>,
+    other_was: Option<Real>,
+    /// Its speed now, m/s, and its deepest body penetration in the frame, m.
+    speed: Real,
+    penetration: Real,
+    /// The nearest particle of the layer gone through now: its distance (m), row and whether
+    /// it is pinned.
+    nearest: (Real, usize, bool),
 }
 
 /// Onsets: a crossing seen arriving from within this of the surface, m.
@@ -74,6 +102,50 @@ const ONSET_NEAR: Real = 0.01;
 const ONSET_FLIP: Real = 0.002;
 
 impl Layers {
+    /// Passages since the last sample (`winding` and `self.last` in `layer_crossing_distances`'
+    /// order: per pair, the outer layer's particles, then the inner layer's).
+    fn record_events(&mut self, sim: &Simulation, winding: &[f64]) {
+        let (c, s) = (sim.cloth(), sim.state());
+        let m = c.piece_len;
+        // Signed distance of particle `p` of layer `layer` to layer `to` at the last sample.
+        let was = |layer: usize, to: usize, p: usize| -> Option<Real> {
+            let (pair, half) = if to < layer { (to, 0) } else { (layer, 1) };
+            let idx = 2 * m * pair + half * m + (p - layer * m);
+            (to < c.pieces).then(|| self.last.get(idx).copied().flatten()).flatten()
+        };
+        let mut found = Vec::new();
+        for (q, (w, v)) in winding.iter().zip(&self.last_winding).enumerate() {
+            if (*w - *v).abs() <= 0.5 {
+                continue;
+            }
+            let (pair, i) = (q / (2 * m), q % (2 * m));
+            let (layer, through) = if i < m { (pair + 1, pair) } else { (pair, pair + 1) };
+            let p = layer * m + i % m;
+            let other = (2 * layer).checked_sub(through);
+            let speed = (s.vx[p].powi(2) + s.vy[p].powi(2) + s.vz[p].powi(2)).sqrt();
+            let dist = |j: usize| {
+                ((s.x[j] - s.x[p]).powi(2) + (s.y[j] - s.y[p]).powi(2) + (s.z[j] - s.z[p]).powi(2))
+                    .sqrt()
+            };
+            let near = (through * m..(through + 1) * m)
+                .min_by(|a, b| dist(*a).total_cmp(&dist(*b)))
+                .unwrap_or(p);
+            found.push(Passage {
+                frame: self.frames,
+                through,
+                layer,
+                particle: p,
+                row: (p % m) % c.columns,
+                was: was(layer, through, p),
+                other_was: other.and_then(|o| was(layer, o, p)),
+                speed,
+                penetration: sim.penetration()[p],
+                nearest: (dist(near), (near % m) % c.columns, c.pinned[near]),
+            });
+        }
+        self.events.extend(found);
+    }
+
     fn record(&mut self, sim: &Simulation, measure: bool) {
         self.frames += 1;
         let r = sim.last_report();
@@ -118,6 +190,7 @@ impl Layers {
         self.frames_crossed += crossed as u64;
         let jumped = winding.iter().zip(&self.last_winding);
         self.passages += jumped.filter(|(w, v)| (*w - *v).abs() > 0.5).count() as u64;
+        self.record_events(sim, &winding);
         self.last_winding = winding;
         for (now, was) in all.iter().zip(&self.last) {
             let (Some(now), Some(was)) = (*now, *was) else {
@@ -151,11 +224,13 @@ fn main() -> Result<()> {
     let mut seconds = f64::INFINITY;
     let mut every = 5usize;
     let mut layer_pass = false;
+    let mut passages_out: Option<PathBuf> = None;
     let mut it = own.iter().filter(|a| *a != "--bench");
     while let Some(a) = it.next() {
         match a.as_str() {
             "--demo" => demo = true,
             "--layer-pass" => layer_pass = true,
+            "--passages" => passages_out = Some(it.next().ok_or(anyhow!("--passages FILE"))?.into()),
             "--scale" => opts.scale = it.next().ok_or(anyhow!("--scale F"))?.parse()?,
             "--seconds" => seconds = it.next().ok_or(anyhow!("--seconds S"))?.parse()?,
             "--every" => {
@@ -250,6 +325,9 @@ fn main() -> Result<()> {
         "layer_crossings_undone_per_frame": layers.layer_crossings as f64 / layers.frames.max(1) as f64,
         "wall_s_with_measuring": wall,
     });
+    if let Some(path) = passages_out {
+        std::fs::write(&path, serde_json::to_string(&layers.events)?)?;
+    }
     println!("{}", serde_json::to_string_pretty(&out)?);
     Ok(())
 }

@@ -10,6 +10,7 @@ use cloth_sim::sim::{
     SkirtSpec, TiLeafSpec,
 };
 use cloth_sim::skeleton::demo::HulaDancer;
+use cloth_sim::skeleton::{Joint, Pose};
 
 /// A little xorshift, so the test needs no crate and is the same every run.
 fn noise(seed: &mut u64) -> Real {
@@ -426,6 +427,77 @@ fn with_self_collision_no_particle_goes_through_the_other_layer_on_the_dance() {
     // Without self-collision the layers do go through each other.
     let (passages, _) = passages_over_the_dance(SelfCollision::Off, 60);
     assert!(passages > 100, "{passages}");
+}
+
+/// The demo's first pose with the left forearm brought in from the side (`t = 0`: 30 cm out
+/// of the hip) to lie (`t = 1`) along the thigh, sunk into it (as mocap puts a hand resting
+/// on the body: flesh compresses, capsules do not), slid `slide` along it (m).
+fn hand_on_the_thigh(rest: &Pose, t: f32, slide: f32) -> Pose {
+    let mut pose = rest.clone();
+    let (pelvis, hip, knee) = (
+        rest.get(Joint::Pelvis),
+        rest.get(Joint::LeftHip),
+        rest.get(Joint::LeftKnee),
+    );
+    let side = [hip[0] - pelvis[0], hip[1] - pelvis[1]];
+    let n = (side[0] * side[0] + side[1] * side[1]).sqrt();
+    let side = [side[0] / n, side[1] / n];
+    let out = 0.30 * (1.0 - t) + 0.05 * t;
+    let along = |s: f32| {
+        [0, 1, 2].map(|k| {
+            let lateral = if k < 2 { out * side[k] } else { 0.0 };
+            hip[k] + s * (knee[k] - hip[k]) + lateral + if k == 2 { slide } else { 0.0 }
+        })
+    };
+    pose.positions[Joint::LeftElbow.index()] = along(-0.1);
+    pose.positions[Joint::LeftWrist.index()] = along(0.6);
+    pose
+}
+
+#[test]
+fn three_layers_pressed_onto_the_thigh_by_a_hand_stay_in_order() {
+    // Issue 14, three layers: a hand resting on the thigh is moved out of it by the room the
+    // cloth needs (`sim::world::arm_room`); with the room of one layer (twice the contact
+    // skin) the hand crushed the three layers between two position-level contacts and the
+    // layers went through each other (the 01_01 jumps' hands at the sides). Passages by the
+    // winding number of each neighbouring layer, every frame.
+    let mut params = SimParams::default();
+    params.collision.projection = true;
+    let garment = GarmentSpec::Pau(PauSpec {
+        layers: 3,
+        ..Default::default()
+    });
+    let rest = HulaDancer::default().pose_at(0.0);
+    let mut sim = Simulation::new(
+        &garment,
+        BodyModel::default_adult(),
+        params,
+        &hand_on_the_thigh(&rest, 0.0, 0.0),
+    )
+    .unwrap();
+    let winding = |sim: &Simulation| {
+        let s = sim.state();
+        let x = [&s.x[..], &s.y[..], &s.z[..]];
+        let mut w = layer_winding_numbers(sim.cloth(), x, 0, 1);
+        w.extend(layer_winding_numbers(sim.cloth(), x, 1, 2));
+        w
+    };
+    let mut w0 = winding(&sim);
+    let mut passages = 0;
+    for f in 1..=90 {
+        // In over half a second, then rubbing up and down the thigh at 1 Hz.
+        let t = (f as f32 / 30.0).min(1.0);
+        let slide = 0.06 * (std::f32::consts::TAU * (f as f32 - 30.0).max(0.0) / 60.0).sin();
+        sim.step_frame(&hand_on_the_thigh(&rest, t, slide), 1.0 / 60.0)
+            .unwrap();
+        let w = winding(&sim);
+        passages += w.iter().zip(&w0).filter(|(a, b)| (*a - *b).abs() > 0.5).count();
+        w0 = w;
+    }
+    let touching = sim.penetration().iter().filter(|p| **p > 0.0).count();
+    eprintln!("hand on the thigh: {passages} passages, {touching} particles touching");
+    assert!(touching > 0, "the hand never reached the cloth: the test tests nothing");
+    assert_eq!(passages, 0);
 }
 
 #[test]

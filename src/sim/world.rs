@@ -247,7 +247,7 @@ fn fill_capsules(
     body: &BodyModel,
     obstacles: &[Capsule],
     pose: &Pose,
-    params: &SimParams,
+    (params, cloth): (&SimParams, &Cloth),
     outer: &[bool],
     out: &mut [Capsule],
 ) {
@@ -255,13 +255,27 @@ fn fill_capsules(
     body.capsules_into(pose, params.collision.radius_scale, &mut out[..nb]);
     if params.collision.projection {
         // Arms resting on the body leave room for the cloth (see `separate_outer`).
-        crate::sim::body::separate_outer(
-            &mut out[..nb],
-            &outer[..nb],
-            2.0 * params.collision.thickness,
-        );
+        crate::sim::body::separate_outer(&mut out[..nb], &outer[..nb], arm_room(cloth, params));
     }
     out[nb..].copy_from_slice(obstacles);
+}
+
+/// The room an arm resting on the body leaves for the cloth under it ([`separate_outer`]), m:
+/// the contact skin on both sides of the cloth, and for a layered garment with self-collision
+/// the thickness of its stack, `layers − 1` times `cloth.self_distance` (the distance the
+/// self-contact keeps between neighbouring layers). With the room of one layer, a hand on the
+/// hip presses three layers into it between two position-level contacts that no penalty can
+/// resist, and the middle one is pushed through (README "Three layers").
+///
+/// [`separate_outer`]: crate::sim::body::separate_outer
+pub fn arm_room(cloth: &Cloth, params: &SimParams) -> Real {
+    let skin = 2.0 * params.collision.thickness;
+    let layered = cloth.layer_gap.is_some() && params.cloth.self_collision.enabled_for(cloth);
+    if layered {
+        skin + (cloth.pieces - 1) as Real * params.cloth.self_distance
+    } else {
+        skin
+    }
 }
 
 /// Layers closer than the self-contact distance would start pressed into each other, and cells
@@ -523,7 +537,7 @@ impl Simulation {
             &self.body,
             &self.obstacles,
             &self.pose,
-            &self.params,
+            (&self.params, &self.cloth),
             &self.cap_outer,
             &mut self.caps_next,
         );
@@ -564,7 +578,7 @@ impl Simulation {
             &self.body,
             &self.obstacles,
             &self.pose,
-            &self.params,
+            (&self.params, &self.cloth),
             &self.cap_outer,
             &mut self.caps_next,
         );
@@ -623,7 +637,7 @@ impl Simulation {
             &self.body,
             &self.obstacles,
             &self.pose,
-            &self.params,
+            (&self.params, &self.cloth),
             &self.cap_outer,
             &mut self.caps_next,
         );
@@ -695,7 +709,7 @@ impl Simulation {
             &self.body,
             &self.obstacles,
             target,
-            &self.params,
+            (&self.params, &self.cloth),
             &self.cap_outer,
             &mut self.caps_next,
         );
