@@ -111,7 +111,9 @@ impl Layers {
         let was = |layer: usize, to: usize, p: usize| -> Option<Real> {
             let (pair, half) = if to < layer { (to, 0) } else { (layer, 1) };
             let idx = 2 * m * pair + half * m + (p - layer * m);
-            (to < c.pieces).then(|| self.last.get(idx).copied().flatten()).flatten()
+            (to < c.pieces)
+                .then(|| self.last.get(idx).copied().flatten())
+                .flatten()
         };
         let mut found = Vec::new();
         for (q, (w, v)) in winding.iter().zip(&self.last_winding).enumerate() {
@@ -119,7 +121,11 @@ impl Layers {
                 continue;
             }
             let (pair, i) = (q / (2 * m), q % (2 * m));
-            let (layer, through) = if i < m { (pair + 1, pair) } else { (pair, pair + 1) };
+            let (layer, through) = if i < m {
+                (pair + 1, pair)
+            } else {
+                (pair, pair + 1)
+            };
             let p = layer * m + i % m;
             let other = (2 * layer).checked_sub(through);
             let speed = (s.vx[p].powi(2) + s.vy[p].powi(2) + s.vz[p].powi(2)).sqrt();
@@ -230,7 +236,9 @@ fn main() -> Result<()> {
         match a.as_str() {
             "--demo" => demo = true,
             "--layer-pass" => layer_pass = true,
-            "--passages" => passages_out = Some(it.next().ok_or(anyhow!("--passages FILE"))?.into()),
+            "--passages" => {
+                passages_out = Some(it.next().ok_or(anyhow!("--passages FILE"))?.into())
+            }
             "--scale" => opts.scale = it.next().ok_or(anyhow!("--scale F"))?.parse()?,
             "--seconds" => seconds = it.next().ok_or(anyhow!("--seconds S"))?.parse()?,
             "--every" => {

@@ -491,12 +491,19 @@ fn three_layers_pressed_onto_the_thigh_by_a_hand_stay_in_order() {
         sim.step_frame(&hand_on_the_thigh(&rest, t, slide), 1.0 / 60.0)
             .unwrap();
         let w = winding(&sim);
-        passages += w.iter().zip(&w0).filter(|(a, b)| (*a - *b).abs() > 0.5).count();
+        passages += w
+            .iter()
+            .zip(&w0)
+            .filter(|(a, b)| (*a - *b).abs() > 0.5)
+            .count();
         w0 = w;
     }
     let touching = sim.penetration().iter().filter(|p| **p > 0.0).count();
     eprintln!("hand on the thigh: {passages} passages, {touching} particles touching");
-    assert!(touching > 0, "the hand never reached the cloth: the test tests nothing");
+    assert!(
+        touching > 0,
+        "the hand never reached the cloth: the test tests nothing"
+    );
     assert_eq!(passages, 0);
 }
 
