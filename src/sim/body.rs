@@ -315,7 +315,8 @@ fn closest_params(p0: [Real; 3], p1: [Real; 3], q0: [Real; 3], q1: [Real; 3]) ->
 /// the hip) centimetres inside the trunk or thigh capsule: flesh compresses, capsules do not.
 /// Cloth between such overlapping capsules has no place outside both. Moving the arm out by
 /// the overlap plus the cloth's thickness leaves room for it (the arm lies on the cloth, as
-/// a real hand does). Allocates nothing.
+/// a real hand does; `gap` is that thickness, a layered garment's whole stack:
+/// `sim::world::arm_room`). Allocates nothing.
 pub fn separate_outer(caps: &mut [Capsule], outer: &[bool], gap: Real) {
     for _ in 0..3 {
         let mut moved = false;
