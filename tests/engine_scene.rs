@@ -219,3 +219,65 @@ fn two_threads_agree_with_one_and_are_deterministic() {
         "sim.threads = 0 changes the result"
     );
 }
+
+/// `carry_to` moves the cloth rigidly with the pelvis: a pose turned 90° about the vertical and
+/// moved 1 m leaves every particle where it was in the pelvis frame (so every spring its
+/// length), turns the velocities with it, and places the body at the new pose; a non-finite
+/// pose changes nothing.
+#[test]
+fn carrying_the_cloth_to_a_new_pose_keeps_its_shape_in_the_pelvis_frame() {
+    use cloth_sim::sim::Frame;
+    let mut sim = skirt_sim(SimParams::default());
+    dance(&mut sim, 0.5, 60.0);
+    let local = |sim: &Simulation| {
+        let f = Frame::pelvis(sim.pose());
+        let s = sim.state();
+        (0..sim.particle_count())
+            .map(|i| {
+                let d = [
+                    s.x[i] - f.origin[0],
+                    s.y[i] - f.origin[1],
+                    s.z[i] - f.origin[2],
+                ];
+                let v = [s.vx[i], s.vy[i], s.vz[i]];
+                let dot = |a: [f32; 3], b: [f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+                (f.axes.map(|a| dot(a, d)), f.axes.map(|a| dot(a, v)))
+            })
+            .collect::<Vec<_>>()
+    };
+    let before = local(&sim);
+    let mut moved = sim.pose().clone();
+    for p in moved.positions.iter_mut() {
+        *p = [1.0 - p[1], 0.5 + p[0], p[2]];
+    }
+    moved.time += 1.0;
+    let mut bad = moved.clone();
+    bad.positions[0][2] = f32::NAN;
+    let untouched = bits(&sim);
+    sim.carry_to(&bad);
+    assert_eq!(untouched, bits(&sim), "a non-finite pose changes nothing");
+    sim.carry_to(&moved);
+    assert_eq!(sim.pose().positions, moved.positions);
+    let after = local(&sim);
+    let speed = before
+        .iter()
+        .fold(0.0f32, |m, (_, v)| m.max(v.iter().map(|c| c.abs()).sum()));
+    assert!(speed > 0.01, "the dancing cloth moves ({speed} m/s)");
+    for (i, ((x0, v0), (x1, v1))) in before.iter().zip(&after).enumerate() {
+        for k in 0..3 {
+            assert!(
+                (x0[k] - x1[k]).abs() < 1e-5,
+                "particle {i} axis {k}: {x0:?} -> {x1:?}"
+            );
+            assert!(
+                (v0[k] - v1[k]).abs() < 1e-5,
+                "velocity {i} axis {k}: {v0:?} -> {v1:?}"
+            );
+        }
+    }
+    // It steps on from there.
+    let mut next = moved.clone();
+    next.time += 1.0 / 60.0;
+    let report = sim.step_frame(&next, 1.0 / 60.0).unwrap();
+    assert!(report.max_penetration < 0.01, "{}", report.max_penetration);
+}

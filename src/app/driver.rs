@@ -293,12 +293,18 @@ impl Driver {
     }
 
     /// Pause or resume stepping. Samples are still filtered while paused; on resume the frame
-    /// clock restarts at the newest sample (no catch-up burst).
+    /// clock restarts at the newest sample (no catch-up burst) and the cloth is carried there
+    /// with the pelvis ([`Simulation::carry_to`]).
     pub fn set_paused(&mut self, paused: bool) {
         if self.paused && !paused {
             if let Some(p) = &self.last {
                 self.next_frame = p.time;
                 self.before = None;
+                // The dancer moved on meanwhile: the cloth goes with it, rather than the body
+                // sweeping through it in the first frame.
+                if let Some(sim) = &mut self.sim {
+                    sim.carry_to(p);
+                }
             }
         }
         self.paused = paused;
@@ -583,6 +589,37 @@ mod tests {
         assert!(frames[1..]
             .iter()
             .all(|f| f.report.substeps > 0 && !f.reset));
+    }
+
+    /// While paused the dancer moves on; on resume the cloth is carried to the newest pose (the
+    /// engine's `carry_to`, tested in `tests/engine_scene.rs`), so the first frame starts where
+    /// the dancer is instead of dragging the waist ring across the whole gap.
+    #[test]
+    fn resuming_carries_the_cloth_to_where_the_dancer_is() {
+        let mut d = Driver::new(DriverConfig::default()).unwrap();
+        let dancer = HulaDancer::default();
+        feed(&mut d, &dancer, 60.0, 1.0);
+        d.set_paused(true);
+        let gap = |k: usize| RawSample::from_pose(&dancer.pose_at(1.0 + k as f64 / 60.0));
+        for k in 1..=45 {
+            d.push(&gap(k), &mut |_, _| {});
+        }
+        d.set_paused(false);
+        let newest = dancer.pose_at(1.75);
+        let pelvis = |p: &Pose| p.get(crate::skeleton::Joint::Pelvis);
+        let at = pelvis(d.sim().unwrap().pose());
+        let want = pelvis(&newest);
+        assert!(
+            (0..3).all(|k| (at[k] - want[k]).abs() < 1e-5),
+            "{at:?} vs {want:?}"
+        );
+        let mut frames = 0;
+        for k in 46..=50 {
+            d.push(&gap(k), &mut |_, _| frames += 1);
+        }
+        assert!(frames >= 4, "{frames} frames after resuming");
+        let report = d.sim().unwrap().last_report();
+        assert!(report.max_penetration < 0.01, "{}", report.max_penetration);
     }
 
     #[test]

@@ -434,6 +434,17 @@ impl Frame {
         ]
     }
 
+    /// Turn a local direction to world (no translation).
+    #[inline]
+    pub fn turn(&self, v: [Real; 3]) -> [Real; 3] {
+        let [x, y, z] = self.axes;
+        [
+            v[0] * x[0] + v[1] * y[0] + v[2] * z[0],
+            v[0] * x[1] + v[1] * y[1] + v[2] * z[1],
+            v[0] * x[2] + v[1] * y[2] + v[2] * z[2],
+        ]
+    }
+
     /// The pelvis frame of a pose (REP-103 body axes: x forward, y left, z up): origin at the
     /// pelvis joint, y from the right hip to the left hip, z towards the spine made orthogonal.
     /// Degenerate hips or spine fall back to the world axes for that direction.

@@ -620,6 +620,40 @@ impl Simulation {
         self.reset_on_own_pose();
     }
 
+    /// Carry the cloth rigidly with its anchor (the pelvis frame) from the current pose to
+    /// `pose`, which becomes the current one: positions and velocities move and turn with the
+    /// anchor, the body is placed at `pose`. After frames were skipped (a node that cannot keep
+    /// up, or paused) the next frame then starts from where the dancer is, instead of sweeping
+    /// the body through the whole gap in one frame. A non-finite pose changes nothing.
+    pub fn carry_to(&mut self, pose: &Pose) {
+        if !pose_is_finite(pose) {
+            return;
+        }
+        let (f0, f1) = (self.anchor_frame(&self.pose), self.anchor_frame(pose));
+        let local = |v: [Real; 3]| f0.axes.map(|a| a[0] * v[0] + a[1] * v[1] + a[2] * v[2]);
+        let s = &mut self.state;
+        for i in 0..self.cloth.len() {
+            let o = f0.origin;
+            let x = local([s.x[i] - o[0], s.y[i] - o[1], s.z[i] - o[2]]);
+            [s.x[i], s.y[i], s.z[i]] = f1.apply(x);
+            let v = f1.turn(local([s.vx[i], s.vy[i], s.vz[i]]));
+            [s.vx[i], s.vy[i], s.vz[i]] = v;
+        }
+        self.pose.clone_from(pose);
+        self.time = pose.time;
+        fill_capsules(
+            &self.body,
+            &self.obstacles,
+            &self.pose,
+            (&self.params, &self.cloth),
+            &self.cap_outer,
+            &mut self.caps_next,
+        );
+        self.caps_prev.copy_from_slice(&self.caps_next);
+        self.caps_placed = None;
+        self.snapshot.copy_from(&self.state);
+    }
+
     /// `reset_on_body` at `self.pose` (a rollback's reset uses it as it is: no copy).
     fn reset_on_own_pose(&mut self) {
         let frame = self.anchor_frame(&self.pose);
