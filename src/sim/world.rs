@@ -641,6 +641,12 @@ impl Simulation {
         }
         self.pose.clone_from(pose);
         self.time = pose.time;
+        self.place_body();
+        self.snapshot.copy_from(&self.state);
+    }
+
+    /// The capsules at `self.pose`, standing still (the start and end of the next frame alike).
+    fn place_body(&mut self) {
         fill_capsules(
             &self.body,
             &self.obstacles,
@@ -651,7 +657,6 @@ impl Simulation {
         );
         self.caps_prev.copy_from_slice(&self.caps_next);
         self.caps_placed = None;
-        self.snapshot.copy_from(&self.state);
     }
 
     /// `reset_on_body` at `self.pose` (a rollback's reset uses it as it is: no copy).
@@ -667,16 +672,7 @@ impl Simulation {
             v.iter_mut().for_each(|v| *v = 0.0);
         }
         self.time = self.pose.time;
-        fill_capsules(
-            &self.body,
-            &self.obstacles,
-            &self.pose,
-            (&self.params, &self.cloth),
-            &self.cap_outer,
-            &mut self.caps_next,
-        );
-        self.caps_prev.copy_from_slice(&self.caps_next);
-        self.caps_placed = None;
+        self.place_body();
         self.push_out_of_body();
         let s = &mut self.state;
         self.cloth
