@@ -334,7 +334,11 @@ fn main() -> Result<()> {
         "wall_s_with_measuring": wall,
     });
     if let Some(path) = passages_out {
-        std::fs::write(&path, serde_json::to_string(&layers.events)?)?;
+        // Through a temporary name: an interrupted study leaves no half-written file.
+        cloth_sim::app::live::write_atomic(
+            &path,
+            serde_json::to_string(&layers.events)?.as_bytes(),
+        )?;
     }
     println!("{}", serde_json::to_string_pretty(&out)?);
     Ok(())

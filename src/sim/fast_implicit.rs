@@ -92,7 +92,8 @@ pub const CONTACT_KEEP: Real = 1e-3;
 pub const UPDATE_LIMIT: usize = 512;
 /// Free particles from which the numeric refactorization is supernodal (faer's dense blocked
 /// kernels: 1.33e8 flops at 16k particles in ≈ 60-90 ms instead of ≈ 600 ms column by column).
-/// Below it the simplicial factorization is fast enough. Both are allocation-free; the supernodal
+/// Below it the simplicial factorization is faster (session 7: at 912 free particles; at 3744
+/// the supernodal one cut the refactorizations from 23 % of the frame to 6 %). Both are allocation-free; the supernodal
 /// one only with our gemm-common and faer patches (README "Patched dependencies").
 pub const SUPERNODAL_MIN: usize = 2048;
 /// Time of one flop of a numeric refactorization, in units of one factor entry of a rank-one
@@ -189,8 +190,6 @@ struct Factor {
     work: Vec<V4>,
     /// Rank-one update workspace (zero outside an update).
     upd: Vec<f64>,
-    /// The instruction set of the updates' inner loop.
-    isa: Isa,
 }
 
 impl Factor {
@@ -199,7 +198,7 @@ impl Factor {
     /// path from the slot's column. The pattern of `L` does not change (the diagonal is
     /// already in it), so no allocation. Returns false if a downdate lost positive
     /// definiteness; `L` is then unusable until refactored.
-    fn rank1(&mut self, slot: usize, w: Real) -> bool {
+    fn rank1(&mut self, isa: Isa, slot: usize, w: Real) -> bool {
         let SymbolicCholeskyRaw::Simplicial(sym) = self.symbolic.raw() else {
             return false;
         };
@@ -238,7 +237,7 @@ impl Factor {
                     };
                     // SAFETY: `analyse` checked every row index of the factor is below n, and
                     // a column's rows are distinct (a sparse pattern).
-                    unsafe { update_column(self.isa, rows, col, ws, step) };
+                    unsafe { update_column(isa, rows, col, ws, step) };
                     j = self.parent[j] as usize;
                     continue;
                 }
@@ -254,7 +253,7 @@ impl Factor {
     /// Solve `L Lᵀ x = b` for the three coordinates at once, in place in `b` (free-slot order).
     /// One pass over the factor serves all three: each index load feeds one 4-lane
     /// multiply-subtract.
-    fn solve3(&mut self, b: &mut [V4]) {
+    fn solve3(&mut self, isa: Isa, b: &mut [V4]) {
         let SymbolicCholeskyRaw::Simplicial(sym) = self.symbolic.raw() else {
             return;
         };
@@ -266,7 +265,7 @@ impl Factor {
         let l = substitute::Columns { cp, ri, lv };
         // SAFETY: `analyse` checked the structure: every row index is below n, each column
         // starts with its diagonal and has distinct rows.
-        unsafe { substitute::solve(self.isa, l, w) };
+        unsafe { substitute::solve(isa, l, w) };
         for (wk, &f) in w.iter().zip(&self.perm) {
             b[f as usize] = *wk;
         }
@@ -363,12 +362,12 @@ pub struct FastImplicit {
     xp: Vec<V4>,
     /// Per spring: `h² k L` of the factor.
     kr: Vec<Real>,
-    /// The stencil families for the local step (solver springs `0..list_start`), their
-    /// `h² k L` over each family's whole range, and each family spring's place in it.
+    /// The stencil families for the local step, their `h² k L` over each family's whole
+    /// range, and each family spring's place in it (the solver's first springs; the listed
+    /// ones follow from `fam_pos.len()`).
     families: Vec<LocalFamily>,
     fam_kr: Vec<Real>,
     fam_pos: Vec<u32>,
-    list_start: usize,
     /// Per particle: the local step's spring pulls (scratch), and one family's pulls.
     acc: [Vec<Real>; 3],
     pull: [Vec<Real>; 3],
@@ -478,7 +477,6 @@ impl FastImplicit {
             start += f.len();
         }
         self.fam_kr = vec![0.0; start];
-        self.list_start = si.len();
         let longest = sp.families.iter().map(|f| f.len()).max().unwrap_or(0);
         self.pull = v3(longest);
         self.acc = v3(cloth.len());
@@ -618,7 +616,6 @@ impl FastImplicit {
             refactor_work,
             work: vec![V4::default(); nf],
             upd: vec![0.0; nf],
-            isa: Isa::detect(),
         })
     }
 
@@ -634,8 +631,8 @@ impl FastImplicit {
         }
         for s in 0..self.si.len() {
             self.kr[s] = h * h * self.k[s] * self.rest[s];
-            if s < self.list_start {
-                self.fam_kr[self.fam_pos[s] as usize] = self.kr[s];
+            if let Some(&at) = self.fam_pos.get(s) {
+                self.fam_kr[at as usize] = self.kr[s];
             }
             let w = h * self.c[s] + h * h * self.k[s];
             for end in [self.si[s], self.sj[s]] {
@@ -747,7 +744,7 @@ impl FastImplicit {
                 self.cw[f] = self.want[f];
                 self.updates += 1;
                 self.stats.contact_updates += 1;
-                if !fac.rank1(f, dw) {
+                if !fac.rank1(self.isa, f, dw) {
                     ok = false;
                     break;
                 }
@@ -949,7 +946,7 @@ mod tests {
 
     fn solve(fi: &mut FastImplicit, b: &[[Real; 3]]) -> Vec<[Real; 3]> {
         let mut r: Vec<V4> = b.iter().map(|v| V4([v[0], v[1], v[2], 0.0])).collect();
-        fi.factor.as_mut().unwrap().solve3(&mut r);
+        fi.factor.as_mut().unwrap().solve3(fi.isa, &mut r);
         r.iter().map(|v| [v.0[0], v.0[1], v.0[2]]).collect()
     }
 
@@ -1106,7 +1103,7 @@ mod tests {
         for &f in &slots {
             let w = CONTACT_WEIGHT * fi.base_diag[f];
             fi.cw[f] += w;
-            assert!(fi.factor.as_mut().unwrap().rank1(f, w));
+            assert!(fi.factor.as_mut().unwrap().rank1(fi.isa, f, w));
         }
         let updated = solve(&mut fi, &b);
         fi.want.copy_from_slice(&fi.cw);
@@ -1125,7 +1122,7 @@ mod tests {
         for &f in &slots {
             let w = fi.cw[f];
             fi.cw[f] = 0.0;
-            assert!(fi.factor.as_mut().unwrap().rank1(f, -w));
+            assert!(fi.factor.as_mut().unwrap().rank1(fi.isa, f, -w));
         }
         let back = solve(&mut fi, &b);
         assert!(worst(&back, &plain) < 1e-4, "{}", worst(&back, &plain));

@@ -533,14 +533,7 @@ impl Simulation {
         self.cap_aabb = vec![([0.0; 3], [0.0; 3]); nc];
         self.caps_set = CapsuleSet::default();
         self.caps_set.reserve(nc);
-        fill_capsules(
-            &self.body,
-            &self.obstacles,
-            &self.pose,
-            (&self.params, &self.cloth),
-            &self.cap_outer,
-            &mut self.caps_next,
-        );
+        self.place_body();
         self.apply_params();
     }
 

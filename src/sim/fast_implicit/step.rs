@@ -275,7 +275,7 @@ impl FastImplicit {
         let Some(fac) = self.factor.as_mut() else {
             return;
         };
-        fac.solve3(rhs);
+        fac.solve3(self.isa, rhs);
         for (f, &i) in self.free.iter().enumerate() {
             let v = self.rhs[f].0;
             let i = i as usize;
@@ -298,7 +298,7 @@ impl FastImplicit {
                 local::spread(acc, pull, fam.offset, fam.len);
             }
         }
-        for s in self.list_start..self.si.len() {
+        for s in self.fam_pos.len()..self.si.len() {
             let (i, j) = (self.si[s] as usize, self.sj[s] as usize);
             let d = [0, 1, 2].map(|a| x[a][i] - x[a][j]);
             let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
