@@ -178,6 +178,12 @@ fn main() -> Result<()> {
                 "markers_dropped",
                 "frames_skipped",
                 "particles",
+                "solver_iterations",
+                "solver_factorizations",
+                "solver_fallbacks",
+                "frames_published",
+                "max_penetration_m",
+                "penetration_max_m",
             ]
             .contains(&kv.key.as_str())
         })

@@ -292,9 +292,10 @@ impl Driver {
         self.paused
     }
 
-    /// Pause or resume stepping. Samples are still filtered while paused; on resume the frame
-    /// clock restarts at the newest sample (no catch-up burst) and the cloth is carried there
-    /// with the pelvis ([`Simulation::carry_to`]).
+    /// Pause or resume stepping. Samples are still filtered while paused; on resume the cloth
+    /// is carried with the pelvis to the newest sample ([`Simulation::carry_to`]) and the frame
+    /// clock restarts one period after it (no catch-up burst, and no frame that would step the
+    /// carried cloth with the body standing still).
     pub fn set_paused(&mut self, paused: bool) {
         if self.paused && !paused {
             if let Some(p) = &self.last {
@@ -304,10 +305,16 @@ impl Driver {
                 // sweeping through it in the first frame.
                 if let Some(sim) = &mut self.sim {
                     sim.carry_to(p);
+                    self.next_frame += self.period();
                 }
             }
         }
         self.paused = paused;
+    }
+
+    /// Stamp time of the next frame to be stepped.
+    pub fn next_frame_time(&self) -> f64 {
+        self.next_frame
     }
 
     /// Put the cloth back on the newest pose. Returns false before any pose has arrived.
@@ -613,11 +620,17 @@ mod tests {
             (0..3).all(|k| (at[k] - want[k]).abs() < 1e-5),
             "{at:?} vs {want:?}"
         );
-        let mut frames = 0;
+        // Frames resume with the next sample: one per sample, none at the carried pose itself.
+        let mut stamps = Vec::new();
         for k in 46..=50 {
-            d.push(&gap(k), &mut |_, _| frames += 1);
+            d.push(&gap(k), &mut |e, _| stamps.push(e.time));
         }
-        assert!(frames >= 4, "{frames} frames after resuming");
+        let want: Vec<f64> = (46..=50).map(|k| 1.0 + k as f64 / 60.0).collect();
+        assert_eq!(stamps.len(), want.len(), "{stamps:?}");
+        assert!(
+            stamps.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-9),
+            "{stamps:?}"
+        );
         let report = d.sim().unwrap().last_report();
         assert!(report.max_penetration < 0.01, "{}", report.max_penetration);
     }

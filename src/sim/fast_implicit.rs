@@ -87,9 +87,13 @@ pub const CONTACT_JOIN: Real = 2e-3;
 /// within this of their planes, m (fewer factor updates; a contact that is not pressed exerts
 /// no force at the solution).
 pub const CONTACT_KEEP: Real = 1e-3;
-/// Rank-one factor updates before a full numeric refactorization (f32 round-off of updates
-/// and downdates accumulates).
-pub const UPDATE_LIMIT: usize = 512;
+/// Rank-one factor updates before a full numeric refactorization, since the f32 round-off of
+/// updates and downdates accumulates. Measured on random contact churn (test
+/// `the_update_limit_keeps_the_factor_as_accurate_as_a_fresh_one`): a solve drifts from a fresh
+/// factorization's by 2e-6 after 512 updates and 1e-5 after 4096, the size of the fresh f32
+/// factor's own error, so the limit is that high. At 512, the dance at 96×40 refactored
+/// every 6 frames (16 % of the frame time).
+pub const UPDATE_LIMIT: usize = 4096;
 /// Free particles from which the numeric refactorization is supernodal (faer's dense blocked
 /// kernels: 1.33e8 flops at 16k particles in ≈ 60-90 ms instead of ≈ 600 ms column by column).
 /// Below it the simplicial factorization is faster (session 7: at 912 free particles; at 3744
@@ -1126,5 +1130,54 @@ mod tests {
         }
         let back = solve(&mut fi, &b);
         assert!(worst(&back, &plain) < 1e-4, "{}", worst(&back, &plain));
+    }
+
+    /// [`UPDATE_LIMIT`] rank-one updates and downdates (particles entering and leaving contact
+    /// at random, as a dance makes them) leave the factor solving like a fresh factorization of
+    /// the same matrix: the f32 round-off of the updates does not accumulate past the factor's
+    /// own (measured: 2e-6 after 512, 1e-5 after 4096 at 96×40; 1.7e-5 at 128×128).
+    #[test]
+    fn the_update_limit_keeps_the_factor_as_accurate_as_a_fresh_one() {
+        let p = SimParams {
+            integrator: Integrator::FastImplicit,
+            ..Default::default()
+        };
+        let spec = GarmentSpec::Skirt(SkirtSpec {
+            columns: 96,
+            rows: 40,
+            ..Default::default()
+        });
+        let pose = crate::skeleton::demo::HulaDancer::default().pose_at(0.0);
+        let mut sim = Simulation::new(&spec, BodyModel::default_adult(), p, &pose).unwrap();
+        let mut fi = std::mem::take(&mut sim.fast);
+        fi.ensure_factor(sim.cloth(), &sim.mass, &p, AUTO_DT)
+            .unwrap();
+        let nf = fi.free.len();
+        let b: Vec<[Real; 3]> = (0..nf)
+            .map(|f| {
+                let t = f as Real;
+                [t.sin(), (0.3 * t).cos(), 1.0]
+            })
+            .collect();
+        let mut rng = 12345u64;
+        for _ in 0..UPDATE_LIMIT {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            let f = (rng % nf as u64) as usize;
+            let w = if fi.cw[f] > 0.0 {
+                -fi.cw[f]
+            } else {
+                CONTACT_WEIGHT * fi.base_diag[f]
+            };
+            fi.cw[f] = if w < 0.0 { 0.0 } else { w };
+            assert!(fi.factor.as_mut().unwrap().rank1(fi.isa, f, w));
+        }
+        let updated = solve(&mut fi, &b);
+        fi.want.copy_from_slice(&fi.cw);
+        fi.refactor(sim.cloth(), &sim.mass, &p, AUTO_DT).unwrap();
+        let fresh = solve(&mut fi, &b);
+        let drift = worst(&updated, &fresh);
+        assert!(drift < 5e-5, "{drift}");
     }
 }

@@ -36,7 +36,7 @@ impl<T: Transport, O: Outlet> Node<T, O> {
             if matches!(outcome, FilterOutcome::Reset(_)) {
                 driver.reset(&mut |e, s| out.emit(outlet, e, s));
             }
-            pacer.next_frame = Some(sample.time);
+            pacer.next_frame = Some(driver.next_frame_time());
             outcome
         } else {
             driver.push(sample, &mut |e, s| out.emit(outlet, e, s))

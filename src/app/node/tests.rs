@@ -410,11 +410,11 @@ fn a_late_sample_skips_its_frames_when_they_would_overrun_the_budget() {
     assert_eq!(feed(&mut node, skeleton(late)), 0, "skipped, not stepped");
     let skipped: u64 = diagnostics(&mut node)["frames_skipped"].parse().unwrap();
     assert!((59..=61).contains(&skipped), "{skipped} frames skipped");
-    // The frame clock restarts at the late sample: the next frames are its and the next one's.
+    // The cloth was carried to the late sample; the frame clock restarts one period after it,
+    // so the next sample makes exactly its own frame (none at the skipped stamp).
     let n = node.outlet().points.len();
-    assert_eq!(feed(&mut node, skeleton(late + PERIOD)), 2);
-    assert!((stamp_of(&node, n) - late).abs() < 1e-6);
-    assert!((stamp_of(&node, n + 1) - (late + PERIOD)).abs() < 1e-6);
+    assert_eq!(feed(&mut node, skeleton(late + PERIOD)), 1);
+    assert!((stamp_of(&node, n) - (late + PERIOD)).abs() < 1e-6);
     assert!(
         stamp_of(&node, n - 1) < T0 + 10.0 * PERIOD,
         "no frame in the gap"
