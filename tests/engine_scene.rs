@@ -281,3 +281,74 @@ fn carrying_the_cloth_to_a_new_pose_keeps_its_shape_in_the_pelvis_frame() {
     let report = sim.step_frame(&next, 1.0 / 60.0).unwrap();
     assert!(report.max_penetration < 0.01, "{}", report.max_penetration);
 }
+
+/// Deepest a free particle is inside the body's capsules (skin included), m.
+fn deepest_inside(sim: &Simulation) -> f32 {
+    let s = sim.state();
+    let skin = sim.params().collision.thickness;
+    let frames: Vec<_> = sim.capsules().iter().map(|c| c.frame()).collect();
+    (0..sim.particle_count())
+        .filter(|&i| !sim.cloth().pinned[i])
+        .map(|i| {
+            let p = [s.x[i], s.y[i], s.z[i]];
+            frames.iter().fold(0.0f32, |m, f| {
+                m.max(skin - cloth_sim::sim::contact::point_capsule(f, p).distance)
+            })
+        })
+        .fold(0.0, f32::max)
+}
+
+/// A thigh that moves relative to the pelvis during the gap brings the cloth on it along: the
+/// left leg lifted 15° forward about the hip between two frames leaves no cloth inside it. A
+/// carry with the pelvis alone left the skirt's front 6.4 cm inside the thigh (2.9 cm at 5°);
+/// one that carried only the cloth within 3 cm of a capsule with it, 6.4 cm too (0.7 cm at 5°).
+/// (At 30° every carry, this one included, leaves the skirt 4–5 cm inside the thigh 30 frames
+/// later, where the cloth stepped through the lift rests on it: so large a gap needs stepping.)
+#[test]
+fn carrying_over_a_lifted_thigh_takes_the_cloth_on_it_along() {
+    use cloth_sim::skeleton::Joint;
+    let mut sim = skirt_sim(SimParams::default());
+    dance(&mut sim, 0.5, 60.0);
+    assert!(deepest_inside(&sim) < 0.005, "{}", deepest_inside(&sim));
+    // The same run, to step the lift instead (runs are bit-identical).
+    let mut stepped = skirt_sim(SimParams::default());
+    dance(&mut stepped, 0.5, 60.0);
+    let ang: f32 = 15.0;
+    let mut lifted = sim.pose().clone();
+    let hip = lifted.get(Joint::LeftHip);
+    let (s, c) = (ang.to_radians().sin(), ang.to_radians().cos());
+    for j in [Joint::LeftKnee, Joint::LeftAnkle, Joint::LeftFoot] {
+        let p = &mut lifted.positions[j as usize];
+        // Forward is +x (REP-103); the leg turns about the hip's y axis, knee going forward.
+        let (dx, dz) = (p[0] - hip[0], p[2] - hip[2]);
+        *p = [hip[0] + c * dx - s * dz, p[1], hip[2] + s * dx + c * dz];
+    }
+    // The reference: the same lift stepped over 6 frames.
+    let start = sim.pose().clone();
+    for f in 1..=6 {
+        let mut p = start.lerp(&lifted, f as f32 / 6.0);
+        p.time = start.time + f as f64 / 60.0;
+        stepped.step_frame(&p, 1.0 / 60.0).unwrap();
+    }
+    lifted.time += 1.0 / 60.0;
+    sim.carry_to(&lifted);
+    let inside = deepest_inside(&sim);
+    assert!(
+        inside < 0.002,
+        "cloth {inside} m inside the body after the carry"
+    );
+    // The cloth the thigh pushed along is stretched at the edges of the push: the steps after
+    // take it up without a rollback.
+    for _ in 0..30 {
+        lifted.time += 1.0 / 60.0;
+        let report = sim.step_frame(&lifted, 1.0 / 60.0).unwrap();
+        assert!(!report.rolled_back);
+        let mut still = lifted.clone();
+        still.time = stepped.pose().time + 1.0 / 60.0;
+        stepped.step_frame(&still, 1.0 / 60.0).unwrap();
+    }
+    assert_eq!(sim.stats().non_finite_events, 0);
+    // Then it rests on the lifted thigh as the cloth that was stepped through the lift does.
+    let (carried, reference) = (deepest_inside(&sim), deepest_inside(&stepped));
+    assert!(carried < reference + 0.005, "{carried} against {reference}");
+}

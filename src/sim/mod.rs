@@ -21,6 +21,7 @@
 //! All state is `f32` ([`Real`]) in structure-of-arrays form; a step allocates nothing.
 
 pub mod body;
+pub mod carry;
 pub mod contact;
 pub mod fast_implicit;
 mod forces;

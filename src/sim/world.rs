@@ -22,7 +22,7 @@ use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
 pub(crate) use crate::sim::state::Forces;
 pub use crate::sim::state::{State, ABSURD_POSITION};
 use crate::sim::team::{Chunks, Team};
-use crate::sim::{fast_implicit, implicit, projection, stability, Real};
+use crate::sim::{carry, fast_implicit, implicit, projection, stability, Real};
 use crate::skeleton::Pose;
 
 /// Particles per broad-phase tile (consecutive indices: neighbouring particles of a row).
@@ -613,22 +613,60 @@ impl Simulation {
         self.reset_on_own_pose();
     }
 
-    /// Carry the cloth rigidly with its anchor (the pelvis frame) from the current pose to
-    /// `pose`, which becomes the current one: positions and velocities move and turn with the
-    /// anchor, the body is placed at `pose`. After frames were skipped (a node that cannot keep
-    /// up, or paused) the next frame then starts from where the dancer is, instead of sweeping
-    /// the body through the whole gap in one frame. A non-finite pose changes nothing.
+    /// Carry the cloth with the body from the current pose to `pose`, which becomes the current
+    /// one, and place the body there. Positions and velocities move and turn with the anchor
+    /// (the pelvis frame); a free particle within [`carry::CARRY_REACH`] of a trunk or leg
+    /// capsule also goes with the nearest one (blended by distance), and one the pelvis's motion
+    /// would leave inside a capsule goes with that capsule (a limb that moved during the gap
+    /// pushed it along). After frames were skipped (a node that cannot keep up, or paused) the
+    /// next frame then starts from where the dancer is, instead of sweeping the body through
+    /// the whole gap in one frame, and fast_implicit's contacts change little. A non-finite
+    /// pose changes nothing.
     pub fn carry_to(&mut self, pose: &Pose) {
         if !pose_is_finite(pose) {
             return;
         }
         let (f0, f1) = (self.anchor_frame(&self.pose), self.anchor_frame(pose));
         let local = |v: [Real; 3]| f0.axes.map(|a| a[0] * v[0] + a[1] * v[1] + a[2] * v[2]);
+        // The trunk and leg capsules at the old pose (`caps_next`) and the new one.
+        self.caps_prev.copy_from_slice(&self.caps_next);
+        fill_capsules(
+            &self.body,
+            &self.obstacles,
+            pose,
+            (&self.params, &self.cloth),
+            &self.cap_outer,
+            &mut self.caps_next,
+        );
+        let turn = carry::pelvis_turn(&f0, &f1);
+        let nb = self.body.capsule_count();
+        let caps: Vec<carry::CapsuleCarry> = (0..nb)
+            .filter(|&c| !self.cap_outer[c])
+            .filter_map(|c| carry::CapsuleCarry::new(&self.caps_prev[c], &self.caps_next[c], &turn))
+            .collect();
         let s = &mut self.state;
         for i in 0..self.cloth.len() {
+            let p = [s.x[i], s.y[i], s.z[i]];
             let o = f0.origin;
-            let x = local([s.x[i] - o[0], s.y[i] - o[1], s.z[i] - o[2]]);
-            [s.x[i], s.y[i], s.z[i]] = f1.apply(x);
+            let mut x = f1.apply(local([p[0] - o[0], p[1] - o[1], p[2] - o[2]]));
+            // Pins follow the anchor; other cloth on a capsule goes with the nearest one.
+            let near = caps
+                .iter()
+                .map(|c| (c.distance(p), c))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((d, c)) = near.filter(|_| !self.cloth.pinned[i]) {
+                let w = carry::capsule_weight(d);
+                if w > 0.0 {
+                    let q = c.apply(p);
+                    x = [0, 1, 2].map(|k| w * q[k] + (1.0 - w) * x[k]);
+                }
+                // Cloth a limb swept into during the gap was pushed along by it.
+                let skin = self.params.collision.thickness;
+                if let Some(c) = caps.iter().find(|c| c.distance_after(x) < skin) {
+                    x = c.apply(p);
+                }
+            }
+            [s.x[i], s.y[i], s.z[i]] = x;
             let v = f1.turn(local([s.vx[i], s.vy[i], s.vz[i]]));
             [s.vx[i], s.vy[i], s.vz[i]] = v;
         }
