@@ -1082,25 +1082,31 @@ mod tests {
         }
     }
 
-    #[test]
-    fn rank_one_updates_match_a_fresh_factorization() {
+    /// A skirt's solver, factored at [`AUTO_DT`], and a right-hand side for it.
+    fn factored(skirt: SkirtSpec) -> (Simulation, FastImplicit, SimParams, Vec<[Real; 3]>) {
         let p = SimParams {
             integrator: Integrator::FastImplicit,
             ..Default::default()
         };
-        let spec = GarmentSpec::Skirt(SkirtSpec::default());
+        let spec = GarmentSpec::Skirt(skirt);
         let pose = crate::skeleton::demo::HulaDancer::default().pose_at(0.0);
         let mut sim = Simulation::new(&spec, BodyModel::default_adult(), p, &pose).unwrap();
         let mut fi = std::mem::take(&mut sim.fast);
-        let h = AUTO_DT;
-        fi.ensure_factor(sim.cloth(), &sim.mass, &p, h).unwrap();
-        let nf = fi.free.len();
-        let b: Vec<[Real; 3]> = (0..nf)
+        fi.ensure_factor(sim.cloth(), &sim.mass, &p, AUTO_DT)
+            .unwrap();
+        let b = (0..fi.free.len())
             .map(|f| {
                 let t = f as Real;
                 [t.sin(), (0.3 * t).cos(), 1.0]
             })
             .collect();
+        (sim, fi, p, b)
+    }
+
+    #[test]
+    fn rank_one_updates_match_a_fresh_factorization() {
+        let (sim, mut fi, p, b) = factored(SkirtSpec::default());
+        let (h, nf) = (AUTO_DT, fi.free.len());
         let plain = solve(&mut fi, &b);
         // Contacts on a scattered tenth of the particles, weighted as the solver weighs them.
         let slots: Vec<usize> = (0..nf).step_by(10).collect();
@@ -1138,27 +1144,12 @@ mod tests {
     /// own (measured: 2e-6 after 512, 1e-5 after 4096 at 96×40; 1.7e-5 at 128×128).
     #[test]
     fn the_update_limit_keeps_the_factor_as_accurate_as_a_fresh_one() {
-        let p = SimParams {
-            integrator: Integrator::FastImplicit,
-            ..Default::default()
-        };
-        let spec = GarmentSpec::Skirt(SkirtSpec {
+        let (sim, mut fi, p, b) = factored(SkirtSpec {
             columns: 96,
             rows: 40,
             ..Default::default()
         });
-        let pose = crate::skeleton::demo::HulaDancer::default().pose_at(0.0);
-        let mut sim = Simulation::new(&spec, BodyModel::default_adult(), p, &pose).unwrap();
-        let mut fi = std::mem::take(&mut sim.fast);
-        fi.ensure_factor(sim.cloth(), &sim.mass, &p, AUTO_DT)
-            .unwrap();
         let nf = fi.free.len();
-        let b: Vec<[Real; 3]> = (0..nf)
-            .map(|f| {
-                let t = f as Real;
-                [t.sin(), (0.3 * t).cos(), 1.0]
-            })
-            .collect();
         let mut rng = 12345u64;
         for _ in 0..UPDATE_LIMIT {
             rng ^= rng << 13;
