@@ -21,28 +21,35 @@ use cloth_sim::ros::args::{NameResolver, RosArgs};
 use cloth_sim::ros::param_file::collect_overrides;
 
 fn main() -> Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let split = args.iter().position(|a| a == "--ros-args");
-    let (own, ros) = match split {
-        Some(k) => (&args[..k], &args[k..]),
-        None => (&args[..], &[][..]),
-    };
+    // cargo bench appends `--bench`, after the ROS arguments too.
+    let args = std::env::args().skip(1).filter(|a| a != "--bench");
+    let (ros, own) = RosArgs::parse(args).map_err(|e| anyhow!("{e}"))?;
     let mut seconds = 12.0f64;
-    let mut it = own.iter().filter(|a| *a != "--bench");
+    let mut it = own.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
-            "--seconds" => seconds = it.next().ok_or(anyhow!("--seconds S"))?.parse()?,
+            "--seconds" => {
+                let v = it.next().ok_or(anyhow!("--seconds S"))?;
+                seconds = v
+                    .parse()
+                    .ok()
+                    .filter(|s: &f64| s.is_finite() && *s > 0.0 && *s <= 3600.0)
+                    .ok_or(anyhow!("--seconds {v:?}: a number of seconds in (0, 3600]"))?;
+            }
             other => return Err(anyhow!("unknown option {other}")),
         }
     }
-    // cargo bench appends `--bench`, after the ROS arguments too.
-    let ros = ros.iter().filter(|a| *a != "--bench").cloned();
-    let (ros, _) = RosArgs::parse(ros).map_err(|e| anyhow!("{e}"))?;
-    let overrides = collect_overrides(&ros, "cloth_sim", "/cloth_sim").map_err(|e| anyhow!(e))?;
-    let mut store = params::store().map_err(|e| anyhow!(e))?;
-    params::apply_startup(&mut store, overrides.into_iter().collect()).map_err(|e| anyhow!(e))?;
-    let config = params::node_config(store.values()).map_err(|e| anyhow!(e))?;
+    // As cloth_node starts: defaults, then the files and `-p`; an undeclared name is named.
     let resolver = NameResolver::new("cloth_sim", "/", &ros).map_err(|e| anyhow!("{e}"))?;
+    let fqn = resolver.fully_qualified_node_name();
+    let overrides = collect_overrides(&ros, "cloth_sim", &fqn).map_err(|e| anyhow!(e))?;
+    let mut store = params::store().map_err(|e| anyhow!(e))?;
+    let unknown = params::apply_startup(&mut store, overrides.into_iter().collect())
+        .map_err(|e| anyhow!(e))?;
+    for name in unknown {
+        eprintln!("node_loop: parameter '{name}' is not declared by cloth_sim; ignored");
+    }
+    let config = params::node_config(store.values()).map_err(|e| anyhow!(e))?;
     let transport = FakeTransport::new(store);
     let mut node = Node::new(transport, FakeOutlet::default(), config, resolver)?;
     let start = Instant::now();

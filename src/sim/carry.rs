@@ -4,7 +4,7 @@
 //! along instead of leaving it inside (see `Simulation::carry_to`).
 
 use crate::sim::body::Frame;
-use crate::sim::contact::{point_capsule, Capsule};
+use crate::sim::contact::{point_capsule, Capsule, CapsuleFrame};
 use crate::sim::Real;
 
 /// Distance from a capsule's surface within which a particle goes with the capsule (blended
@@ -37,9 +37,8 @@ pub fn pelvis_turn(f0: &Frame, f1: &Frame) -> M3 {
 /// and the turn about the axis (which a capsule's ends do not give) is the pelvis's.
 #[derive(Clone, Copy, Debug)]
 pub struct CapsuleCarry {
-    old: Capsule,
-    new: Capsule,
-    a1: [Real; 3],
+    old: CapsuleFrame,
+    new: CapsuleFrame,
     e0: [Real; 3],
     e1: [Real; 3],
     scale: Real,
@@ -47,17 +46,15 @@ pub struct CapsuleCarry {
 }
 
 impl CapsuleCarry {
-    /// The motion from `old` to `new`; `None` when the axis reversed (no turn is meaningful).
+    /// The motion from `old` to `new`; `None` when the axis turned back on itself (over ≈ 154°
+    /// from where the pelvis took it: no least turn is meaningful).
     pub fn new(old: &Capsule, new: &Capsule, pelvis: &M3) -> Option<CapsuleCarry> {
-        let axis = |c: &Capsule| {
-            let d = [c.b[0] - c.a[0], c.b[1] - c.a[1], c.b[2] - c.a[2]];
-            let l = dot(d, d).sqrt();
-            (l > 1e-6).then(|| ([d[0] / l, d[1] / l, d[2] / l], l))
-        };
-        let (e0, e1, scale) = match (axis(old), axis(new)) {
-            (Some((e0, l0)), Some((e1, l1))) => (e0, e1, l1 / l0),
+        let (old, new) = (old.frame(), new.frame());
+        let (e0, e1, scale) = if old.len > 0.0 && new.len > 0.0 {
+            (old.e, new.e, new.len / old.len)
+        } else {
             // A sphere: the pelvis's turn about its centre.
-            _ => ([0.0, 0.0, 1.0], mul(pelvis, [0.0, 0.0, 1.0]), 1.0),
+            ([0.0, 0.0, 1.0], mul(pelvis, [0.0, 0.0, 1.0]), 1.0)
         };
         // The least rotation taking the pelvis-turned axis onto the new one, after the pelvis's.
         let u = mul(pelvis, e0);
@@ -85,9 +82,8 @@ impl CapsuleCarry {
             }
         }
         Some(CapsuleCarry {
-            old: *old,
-            new: *new,
-            a1: new.a,
+            old,
+            new,
             e0,
             e1,
             scale,
@@ -97,12 +93,12 @@ impl CapsuleCarry {
 
     /// Signed distance of `x` from the old capsule's surface.
     pub fn distance(&self, x: [Real; 3]) -> Real {
-        point_capsule(&self.old.frame(), x).distance
+        point_capsule(&self.old, x).distance
     }
 
     /// Signed distance of `x` from the new capsule's surface.
     pub fn distance_after(&self, x: [Real; 3]) -> Real {
-        point_capsule(&self.new.frame(), x).distance
+        point_capsule(&self.new, x).distance
     }
 
     /// Where `x` goes with the capsule: the same fraction along the axis (the bone's length may
@@ -121,10 +117,37 @@ impl CapsuleCarry {
         );
         let s = t * self.scale;
         [
-            self.a1[0] + s * self.e1[0] + r[0],
-            self.a1[1] + s * self.e1[1] + r[1],
-            self.a1[2] + s * self.e1[2] + r[2],
+            self.new.a[0] + s * self.e1[0] + r[0],
+            self.new.a[1] + s * self.e1[1] + r[1],
+            self.new.a[2] + s * self.e1[2] + r[2],
         ]
+    }
+}
+
+/// Where a free particle at `p` goes, given `pelvis`, where the pelvis's motion takes it: with
+/// the nearest capsule within [`CARRY_REACH`] (blended by distance), and with the capsule the
+/// result would be inside (closer than `skin`), as a limb that moved during the gap pushed it.
+pub fn with_capsules(
+    p: [Real; 3],
+    pelvis: [Real; 3],
+    caps: &[CapsuleCarry],
+    skin: Real,
+) -> [Real; 3] {
+    let near = caps
+        .iter()
+        .map(|c| (c.distance(p), c))
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let mut x = pelvis;
+    if let Some((d, c)) = near {
+        let w = capsule_weight(d);
+        if w > 0.0 {
+            let q = c.apply(p);
+            x = [0, 1, 2].map(|k| w * q[k] + (1.0 - w) * x[k]);
+        }
+    }
+    match caps.iter().find(|c| c.distance_after(x) < skin) {
+        Some(c) => c.apply(p),
+        None => x,
     }
 }
 

@@ -567,14 +567,7 @@ impl Simulation {
         );
         self.dt_stable = self.bound.dt_for(self.params.integrator) * self.params.safety;
         self.prepare_fast_implicit();
-        fill_capsules(
-            &self.body,
-            &self.obstacles,
-            &self.pose,
-            (&self.params, &self.cloth),
-            &self.cap_outer,
-            &mut self.caps_next,
-        );
+        self.fill_own_capsules();
         self.plan_blocks();
     }
 
@@ -628,56 +621,45 @@ impl Simulation {
         }
         let (f0, f1) = (self.anchor_frame(&self.pose), self.anchor_frame(pose));
         let local = |v: [Real; 3]| f0.axes.map(|a| a[0] * v[0] + a[1] * v[1] + a[2] * v[2]);
-        // The trunk and leg capsules at the old pose (`caps_next`) and the new one.
+        // The capsules at the old pose (`caps_next` until now) and at the new one.
         self.caps_prev.copy_from_slice(&self.caps_next);
-        fill_capsules(
-            &self.body,
-            &self.obstacles,
-            pose,
-            (&self.params, &self.cloth),
-            &self.cap_outer,
-            &mut self.caps_next,
-        );
+        self.pose.clone_from(pose);
+        self.time = pose.time;
+        self.fill_own_capsules();
         let turn = carry::pelvis_turn(&f0, &f1);
         let nb = self.body.capsule_count();
+        // Once per carry (never in a step): the trunk and leg capsules' motions.
         let caps: Vec<carry::CapsuleCarry> = (0..nb)
             .filter(|&c| !self.cap_outer[c])
             .filter_map(|c| carry::CapsuleCarry::new(&self.caps_prev[c], &self.caps_next[c], &turn))
             .collect();
+        let skin = self.params.collision.thickness;
         let s = &mut self.state;
         for i in 0..self.cloth.len() {
             let p = [s.x[i], s.y[i], s.z[i]];
             let o = f0.origin;
-            let mut x = f1.apply(local([p[0] - o[0], p[1] - o[1], p[2] - o[2]]));
-            // Pins follow the anchor; other cloth on a capsule goes with the nearest one.
-            let near = caps
-                .iter()
-                .map(|c| (c.distance(p), c))
-                .min_by(|a, b| a.0.total_cmp(&b.0));
-            if let Some((d, c)) = near.filter(|_| !self.cloth.pinned[i]) {
-                let w = carry::capsule_weight(d);
-                if w > 0.0 {
-                    let q = c.apply(p);
-                    x = [0, 1, 2].map(|k| w * q[k] + (1.0 - w) * x[k]);
-                }
-                // Cloth a limb swept into during the gap was pushed along by it.
-                let skin = self.params.collision.thickness;
-                if let Some(c) = caps.iter().find(|c| c.distance_after(x) < skin) {
-                    x = c.apply(p);
-                }
-            }
-            [s.x[i], s.y[i], s.z[i]] = x;
+            let x = f1.apply(local([p[0] - o[0], p[1] - o[1], p[2] - o[2]]));
+            // Pins follow the anchor only.
+            [s.x[i], s.y[i], s.z[i]] = if self.cloth.pinned[i] {
+                x
+            } else {
+                carry::with_capsules(p, x, &caps, skin)
+            };
             let v = f1.turn(local([s.vx[i], s.vy[i], s.vz[i]]));
             [s.vx[i], s.vy[i], s.vz[i]] = v;
         }
-        self.pose.clone_from(pose);
-        self.time = pose.time;
-        self.place_body();
+        self.stand_still();
         self.snapshot.copy_from(&self.state);
     }
 
     /// The capsules at `self.pose`, standing still (the start and end of the next frame alike).
     fn place_body(&mut self) {
+        self.fill_own_capsules();
+        self.stand_still();
+    }
+
+    /// `caps_next` at `self.pose`.
+    fn fill_own_capsules(&mut self) {
         fill_capsules(
             &self.body,
             &self.obstacles,
@@ -686,6 +668,10 @@ impl Simulation {
             &self.cap_outer,
             &mut self.caps_next,
         );
+    }
+
+    /// The next frame starts with the body where `caps_next` has it, not moving.
+    fn stand_still(&mut self) {
         self.caps_prev.copy_from_slice(&self.caps_next);
         self.caps_placed = None;
     }
