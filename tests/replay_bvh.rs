@@ -108,3 +108,47 @@ fn a_damaged_bvh_is_one_line_with_its_line_number_and_leaves_nothing() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--bvh-units"));
 }
+
+/// `garment.texture` colours a BVH replay's mesh as it does a bag's (the BVH path once left
+/// the print out), one colour a vertex, the same on every frame.
+#[test]
+fn a_bvh_replay_shows_the_garments_print() {
+    use cloth_sim::bag::BagReader;
+    use cloth_sim::ros::msgs::from_cdr_bytes;
+    use cloth_sim::ros::msgs::visualization_msgs::MarkerArray;
+    let out = tmp("print.mcap");
+    let clip = fixture("cmu_01_01_jumps_0-2s.bvh");
+    let o = replay(&[
+        clip.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--bvh-units",
+        "cmu",
+        "--ros-args",
+        "-p",
+        "garment.texture:=hula",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bag = BagReader::open(&out).unwrap();
+    let mut first: Option<Vec<[u32; 4]>> = None;
+    let mut frames = 0;
+    for m in bag.messages().filter(|m| m.topic == "/cloth/markers") {
+        let a: MarkerArray = from_cdr_bytes(&m.data).unwrap();
+        let mesh = a.markers.iter().find(|k| k.ns == "cloth").expect("mesh");
+        assert_eq!(mesh.colors.len(), mesh.points.len(), "a colour a vertex");
+        let colors: Vec<[u32; 4]> = mesh
+            .colors
+            .iter()
+            .map(|c| [c.r, c.g, c.b, c.a].map(f32::to_bits))
+            .collect();
+        let distinct: std::collections::BTreeSet<_> = colors.iter().collect();
+        assert!(
+            distinct.len() > 4,
+            "a print, not one colour: {}",
+            distinct.len()
+        );
+        assert_eq!(first.get_or_insert_with(|| colors.clone()), &colors);
+        frames += 1;
+    }
+    assert_eq!(frames, 120);
+}

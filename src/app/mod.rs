@@ -14,4 +14,4 @@ pub mod replay;
 pub mod texture;
 
 pub use driver::{Driver, DriverConfig, DriverError, FrameEvent};
-pub use output::OutputBuilder;
+pub use output::{FrameView, OutputBuilder};

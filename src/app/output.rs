@@ -52,6 +52,44 @@ pub struct OutputBuilder {
     particle_colors: Vec<ColorRGBA>,
 }
 
+/// What a frame's cloud and markers show: the garment's fixed data and the frame's state, as
+/// slices of a [`Simulation`] ([`FrameView::of`]) or of a copy taken at the frame (the replay
+/// encodes on a thread of its own).
+#[derive(Clone, Copy)]
+pub struct FrameView<'a> {
+    /// Texture coordinates per particle.
+    pub uv: &'a [[f32; 2]],
+    /// The mesh's triangles (particle indices).
+    pub triangles: &'a [[u32; 3]],
+    /// Positions x, y, z per particle.
+    pub pos: [&'a [f32]; 3],
+    /// Velocities x, y, z per particle.
+    pub vel: [&'a [f32]; 3],
+    /// Penetration depth per particle, m.
+    pub penetration: &'a [f32],
+    /// The body's capsules.
+    pub capsules: &'a [Capsule],
+    /// Per capsule: it can reach the garment this frame (missing: yes).
+    pub active: &'a [bool],
+}
+
+impl<'a> FrameView<'a> {
+    /// The frame `sim` is at.
+    pub fn of(sim: &'a Simulation) -> Self {
+        let s = sim.state();
+        let cloth = sim.cloth();
+        FrameView {
+            uv: &cloth.uv,
+            triangles: &cloth.triangles,
+            pos: [&s.x, &s.y, &s.z],
+            vel: [&s.vx, &s.vy, &s.vz],
+            penetration: sim.penetration(),
+            capsules: sim.capsules(),
+            active: sim.active_capsules(),
+        }
+    }
+}
+
 /// A stamp from simulated seconds.
 pub fn stamp(time: f64) -> Time {
     Time::from_secs_f64(time.max(0.0))
@@ -78,9 +116,9 @@ impl OutputBuilder {
         self.particle_colors.clear();
     }
 
-    /// The print's colour at each particle of `sim` (empty without a print).
-    pub fn particle_colors(&mut self, sim: &Simulation) -> &[ColorRGBA] {
-        let uv = &sim.cloth().uv;
+    /// The print's colour at each particle of `frame` (empty without a print).
+    pub fn particle_colors(&mut self, frame: FrameView<'_>) -> &[ColorRGBA] {
+        let uv = frame.uv;
         if let Some(t) = &self.texture {
             if self.particle_colors.len() != uv.len() {
                 self.particle_colors.clear();
@@ -106,29 +144,30 @@ impl OutputBuilder {
     }
 
     /// `cloth/points`: one point per particle, float32 `x y z penetration speed u v`.
-    pub fn cloud(&mut self, sim: &Simulation, time: f64) -> &PointCloud2 {
-        let uv = &sim.cloth().uv;
+    pub fn cloud(&mut self, frame: FrameView<'_>, time: f64) -> &PointCloud2 {
+        let uv = frame.uv;
         self.u.clear();
         self.u.extend(uv.iter().map(|t| t[0]));
         self.v.clear();
         self.v.extend(uv.iter().map(|t| t[1]));
-        let s = sim.state();
+        let [vx, vy, vz] = frame.vel;
         self.speed.clear();
         self.speed.extend(
-            s.vx.iter()
-                .zip(&s.vy)
-                .zip(&s.vz)
+            vx.iter()
+                .zip(vy)
+                .zip(vz)
                 .map(|((x, y), z)| (x * x + y * y + z * z).sqrt()),
         );
+        let [x, y, z] = frame.pos;
         let header = self.header(time);
         self.cloud
             .fill_f32_columns(
                 header,
                 &[
-                    ("x", &s.x),
-                    ("y", &s.y),
-                    ("z", &s.z),
-                    ("penetration", sim.penetration()),
+                    ("x", x),
+                    ("y", y),
+                    ("z", z),
+                    ("penetration", frame.penetration),
                     ("speed", &self.speed),
                     ("u", &self.u),
                     ("v", &self.v),
@@ -140,12 +179,12 @@ impl OutputBuilder {
 
     /// `cloth/markers`: a DELETEALL first when the topology changed, then the `cloth`
     /// TRIANGLE_LIST mesh and the `body` capsules (a cylinder and two end spheres each).
-    pub fn markers(&mut self, sim: &Simulation, event: &FrameEvent) -> &MarkerArray {
+    pub fn markers(&mut self, frame: FrameView<'_>, event: &FrameEvent) -> &MarkerArray {
         if event.topology_changed {
             // A new garment: its particles and texture coordinates are new.
             self.particle_colors.clear();
         }
-        self.particle_colors(sim);
+        self.particle_colors(frame);
         let header = self.header(event.time);
         let mut k = 0;
         let mut next = |markers: &mut Vec<Marker>| -> usize {
@@ -166,11 +205,10 @@ impl OutputBuilder {
         }
         // The mesh.
         let i = next(m);
-        fill_mesh(&mut m[i], &header, sim, &self.particle_colors);
+        fill_mesh(&mut m[i], &header, frame, &self.particle_colors);
         // The body.
-        let active = sim.active_capsules();
-        for (c, cap) in sim.capsules().iter().enumerate() {
-            let color = if active.get(c).copied().unwrap_or(true) {
+        for (c, cap) in frame.capsules.iter().enumerate() {
+            let color = if frame.active.get(c).copied().unwrap_or(true) {
                 BODY_COLOR
             } else {
                 CULLED_COLOR
@@ -324,9 +362,9 @@ fn sim_values(
     warning
 }
 
-/// Fills `mk` with the `cloth` TRIANGLE_LIST mesh of `sim`, per-vertex `colors` where there are
-/// any (buffers reused).
-fn fill_mesh(mk: &mut Marker, header: &Header, sim: &Simulation, colors: &[ColorRGBA]) {
+/// Fills `mk` with the `cloth` TRIANGLE_LIST mesh of `frame`, per-vertex `colors` where there
+/// are any (buffers reused).
+fn fill_mesh(mk: &mut Marker, header: &Header, frame: FrameView<'_>, colors: &[ColorRGBA]) {
     mk.header = header.clone();
     mk.ns = "cloth".into();
     mk.id = 0;
@@ -344,15 +382,15 @@ fn fill_mesh(mk: &mut Marker, header: &Header, sim: &Simulation, colors: &[Color
     mk.color = CLOTH_COLOR;
     mk.frame_locked = false;
     mk.colors.clear();
-    let s = sim.state();
+    let [x, y, z] = frame.pos;
     mk.points.clear();
-    for t in &sim.cloth().triangles {
+    for t in frame.triangles {
         for &v in t {
             let v = v as usize;
             mk.points.push(Point {
-                x: s.x[v] as f64,
-                y: s.y[v] as f64,
-                z: s.z[v] as f64,
+                x: x[v] as f64,
+                y: y[v] as f64,
+                z: z[v] as f64,
             });
             if let Some(c) = colors.get(v) {
                 mk.colors.push(*c);
@@ -460,7 +498,7 @@ mod tests {
         }
         let sim = d.sim().unwrap();
         let mut out = OutputBuilder::new("world");
-        let cloud = out.cloud(sim, events[1].time).clone();
+        let cloud = out.cloud(FrameView::of(sim), events[1].time).clone();
         assert_eq!(cloud.width as usize, sim.particle_count());
         assert_eq!(
             cloud
@@ -471,7 +509,7 @@ mod tests {
             ["x", "y", "z"]
         );
         assert_eq!(cloud.header.frame_id, "world");
-        let first = out.markers(sim, &events[0]).clone();
+        let first = out.markers(FrameView::of(sim), &events[0]).clone();
         assert_eq!(first.markers[0].action, Marker::DELETEALL);
         let mesh = &first.markers[1];
         assert_eq!(
@@ -480,7 +518,7 @@ mod tests {
         );
         assert_eq!(mesh.points.len(), 3 * sim.cloth().triangles.len());
         assert!(mesh.color.a > 0.0 && mesh.pose.orientation.w == 1.0 && mesh.scale.x == 1.0);
-        let later = out.markers(sim, &events[2]);
+        let later = out.markers(FrameView::of(sim), &events[2]);
         assert!(later.markers.iter().all(|m| m.action == Marker::ADD));
         assert_eq!(
             later.markers.iter().filter(|m| m.ns == "body").count(),
@@ -526,7 +564,7 @@ mod tests {
         let tex = Texture::from_texels(2, 1, vec![[1.0, 0.0, 0.0, 1.0], [0.0, 0.0, 1.0, 1.0]]);
         let mut out = OutputBuilder::new("world");
         out.set_texture(tex);
-        let mk = out.markers(sim, &events[0]).markers[1].clone();
+        let mk = out.markers(FrameView::of(sim), &events[0]).markers[1].clone();
         let tris = &sim.cloth().triangles;
         assert_eq!(mk.colors.len(), mk.points.len());
         for (k, c) in mk.colors.iter().enumerate() {
@@ -541,7 +579,7 @@ mod tests {
         // Column 4 of 16 is u = 0.25: pure red.
         let p = 4 * 5 + 2;
         assert_eq!(
-            out.particle_colors(sim)[p],
+            out.particle_colors(FrameView::of(sim))[p],
             ColorRGBA {
                 r: 1.0,
                 g: 0.0,
@@ -549,7 +587,7 @@ mod tests {
                 a: 1.0
             }
         );
-        let cloud = out.cloud(sim, events[1].time).clone();
+        let cloud = out.cloud(FrameView::of(sim), events[1].time).clone();
         let names: Vec<_> = cloud.fields.iter().map(|f| f.name.as_str()).collect();
         assert_eq!(names, ["x", "y", "z", "penetration", "speed", "u", "v"]);
         assert_eq!(cloud.point_step, 28);
@@ -561,7 +599,9 @@ mod tests {
         assert_eq!((field("u", p), field("v", p)), (0.25, 0.5));
         // Without a print: one colour, no per-vertex colours.
         out.set_texture(None);
-        assert!(out.markers(sim, &events[1]).markers[0].colors.is_empty());
+        assert!(out.markers(FrameView::of(sim), &events[1]).markers[0]
+            .colors
+            .is_empty());
     }
 
     #[test]

@@ -7,7 +7,7 @@
 
 use std::time::Instant;
 
-use crate::app::{Driver, DriverError, OutputBuilder};
+use crate::app::{Driver, DriverError, FrameView, OutputBuilder};
 use crate::sim::{BodyModel, GarmentSpec, Integrator, SimError, SimParams, Simulation, SkirtSpec};
 use crate::skeleton::demo::HulaDancer;
 use crate::skeleton::filter::RawSample;
@@ -148,8 +148,8 @@ impl Subject {
                 let mut output_ms = 0.0;
                 driver.push(&RawSample::from_pose(&pose), &mut |e, sim| {
                     let t = Instant::now();
-                    std::hint::black_box(out.cloud(sim, e.time));
-                    std::hint::black_box(out.markers(sim, e));
+                    std::hint::black_box(out.cloud(FrameView::of(sim), e.time));
+                    std::hint::black_box(out.markers(FrameView::of(sim), e));
                     output_ms += t.elapsed().as_secs_f64() * 1e3;
                 });
                 let step_ms = t.elapsed().as_secs_f64() * 1e3 - output_ms;

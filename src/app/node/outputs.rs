@@ -8,7 +8,7 @@ use super::pacing::{wall_now, Latency};
 use super::transport::{Outlet, Transport};
 use super::Node;
 use crate::app::params::SkeletonSource;
-use crate::app::{FrameEvent, OutputBuilder};
+use crate::app::{FrameEvent, FrameView, OutputBuilder};
 use crate::ros::dds::qos::PublishOutcome;
 use crate::sim::{FrameReport, Simulation};
 
@@ -50,11 +50,11 @@ impl Outputs {
 
     /// Publishes the frame's cloud and markers.
     pub fn emit(&mut self, outlet: &mut impl Outlet, event: &FrameEvent, sim: &Simulation) {
-        let cloud = self.builder.cloud(sim, event.time).clone();
+        let cloud = self.builder.cloud(FrameView::of(sim), event.time).clone();
         let outcome = outlet.publish_points(cloud);
         self.latency
             .add(self.sample_received.elapsed().as_secs_f64());
-        let markers = self.builder.markers(sim, event).clone();
+        let markers = self.builder.markers(FrameView::of(sim), event).clone();
         let outcome2 = outlet.publish_markers(markers);
         for o in [outcome, outcome2] {
             if let PublishOutcome::Failed(reason) = o {

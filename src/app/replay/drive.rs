@@ -1,21 +1,22 @@
-//! Stage "drive": samples through the node's [`Driver`], each completed frame written at
-//! once (stage "write"); then, with `--settle`, the last pose held.
+//! Stage "drive": samples through the node's [`Driver`], each completed frame handed on at
+//! once (stages "write" and "encode"); then, with `--settle`, the last pose held.
 
 use std::path::Path;
 
+use super::encode::Encoder;
 use super::write::{open_output, Sink};
 use super::{ReplayConfig, ReplayError};
 use crate::app::driver::Driver;
-use crate::bag::{BackgroundWriter, TopicId};
+use crate::app::output::OutputBuilder;
+use crate::bag::BackgroundWriter;
 use crate::skeleton::filter::RawSample;
 
 /// The simulation and the output it is written to.
 pub(super) struct Run {
     pub driver: Driver,
     pub sink: Sink,
-    /// The output, written on its own thread while the simulation goes on.
-    pub writer: BackgroundWriter,
-    ids: [TopicId; 3],
+    /// The output, encoded and written on threads of their own while the simulation goes on.
+    pub encoder: Encoder,
     diag_name: String,
     first_sample: Option<f64>,
     last_sample: f64,
@@ -26,12 +27,13 @@ impl Run {
     /// here on removes it).
     pub fn start(output: &Path, config: &ReplayConfig) -> Result<Run, ReplayError> {
         let driver = Driver::new(config.driver.clone())?;
+        let mut out = OutputBuilder::new(config.skeleton.fixed_frame.clone());
+        out.set_texture(config.texture.load()?);
         let (writer, ids) = open_output(output, config)?;
         Ok(Run {
             driver,
             sink: Sink::new(config),
-            writer: BackgroundWriter::spawn(writer)?,
-            ids,
+            encoder: Encoder::spawn(out, BackgroundWriter::spawn(writer)?, ids)?,
             diag_name: format!("{}: cloth", config.node_fqn),
             first_sample: None,
             last_sample: 0.0,
@@ -50,8 +52,8 @@ impl Run {
     }
 
     fn flush(&mut self) -> Result<(), ReplayError> {
-        let (driver, writer) = (&self.driver, &mut self.writer);
-        self.sink.flush(driver, writer, &self.ids, &self.diag_name)
+        let (driver, encoder) = (&self.driver, &mut self.encoder);
+        self.sink.flush(driver, encoder, &self.diag_name)
     }
 
     /// Seconds between the first and the last finite sample stamp.

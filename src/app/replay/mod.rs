@@ -2,7 +2,8 @@
 //! ([`super::input`], [`super::Driver`], [`super::OutputBuilder`]) into an MCAP bag of the
 //! node's outputs.
 //!
-//! Deterministic by construction: one thread, simulated time from the messages' stamps
+//! Deterministic by construction: one simulation thread (the messages are encoded and written
+//! in order on two more, from copies of each frame), simulated time from the messages' stamps
 //! (never the wall clock), the bag's messages in log-time order, no wall-time values in the
 //! output (`step_seconds: None` in the diagnostics), and a writer that records nothing
 //! machine-dependent. The same bag and parameters give byte-identical output.
@@ -16,6 +17,7 @@
 
 mod bvh;
 mod drive;
+mod encode;
 mod open;
 mod sample;
 mod summary;
@@ -281,7 +283,6 @@ pub fn replay(
     let cancelled = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
     let opened = open::open_bag(input, config)?;
     let mut run = drive::Run::start(output, config)?;
-    run.sink.out.set_texture(config.texture.load()?);
     let mut sampler = sample::BagSampler::new(config, opened.source);
     let mut reporter = ProgressReporter::new(&opened.bag, start);
     for m in opened.bag.messages() {

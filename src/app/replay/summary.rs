@@ -136,7 +136,7 @@ pub(super) fn finish(
     let Run {
         driver,
         sink,
-        writer,
+        encoder,
         ..
     } = run;
     let sim = driver.sim().expect("checked by the caller");
@@ -150,7 +150,7 @@ pub(super) fn finish(
     let non_finite_events = sim.stats().non_finite_events;
     let final_energy_j = sim.energy().total();
     let output_messages = sink.written;
-    writer.finish()?;
+    encoder.finish()?;
     let wall_s = start.elapsed().as_secs_f64();
     let first = sink.first.unwrap_or(0.0);
     let sim_duration_s = sink.last - first;

@@ -1,34 +1,36 @@
-//! Stage "write": each frame's cloud, markers and diagnostics encoded and written to the
-//! output bag, stamped (and logged) at the frame's simulated time.
+//! Stage "write": each frame copied as the driver emits it, its diagnostics encoded, and the
+//! frame handed to stage "encode", which writes it to the output bag stamped (and logged) at
+//! the frame's simulated time.
 
 use crate::app::driver::{Driver, FrameEvent};
 use crate::app::output::{stamp, OutputBuilder};
-use crate::bag::{BackgroundWriter, BagWriter, QosProfile, TopicId, TopicSpec};
+use crate::bag::{BagWriter, QosProfile, TopicId, TopicSpec};
 use crate::ros::msgs::diagnostic_msgs::DiagnosticArray;
 use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::visualization_msgs::MarkerArray;
-use crate::ros::msgs::{write_cdr_bytes, CdrError, RosMessage};
+use crate::ros::msgs::{write_cdr_bytes, RosMessage};
 use crate::sim::penetration::PenetrationStats;
 use crate::sim::Simulation;
 use crate::skeleton::Joint;
 use std::path::Path;
 
+use super::encode::{EncodeJob, Encoder, Spare};
 use super::{ReplayConfig, ReplayError};
 
-/// One frame's encoded cloud and markers, waiting for its diagnostics.
-#[derive(Default)]
-struct FrameOut {
-    event: Option<FrameEvent>,
-    cloud: Vec<u8>,
-    markers: Vec<u8>,
+/// One frame's copy and diagnostics buffer, waiting for its diagnostics.
+struct Pending {
+    event: FrameEvent,
+    spare: Spare,
 }
 
-/// Encodes frames as the driver emits them, and writes them with their diagnostics after.
+/// Copies frames as the driver emits them, and queues them with their diagnostics after to
+/// the encoder (stage "encode").
 pub(super) struct Sink {
-    pub(super) out: OutputBuilder,
-    frames: Vec<FrameOut>,
-    used: usize,
-    error: Option<CdrError>,
+    /// Builds the diagnostics (the cloud and markers are built by the encoder's own).
+    out: OutputBuilder,
+    frames: Vec<Pending>,
+    /// Copies and buffers taken from the encoder for frames still to come.
+    spares: Vec<Spare>,
     pub(super) max_penetration: f64,
     pub(super) max_distance: f64,
     pub(super) capped: u64,
@@ -45,8 +47,7 @@ impl Sink {
         Sink {
             out: OutputBuilder::new(config.skeleton.fixed_frame.clone()),
             frames: Vec::new(),
-            used: 0,
-            error: None,
+            spares: Vec::new(),
             max_penetration: 0.0,
             max_distance: 0.0,
             capped: 0,
@@ -60,17 +61,9 @@ impl Sink {
     }
 
     pub fn emit(&mut self, e: &FrameEvent, sim: &Simulation) {
-        if self.used == self.frames.len() {
-            self.frames.push(FrameOut::default());
-        }
-        let f = &mut self.frames[self.used];
-        self.used += 1;
-        f.event = Some(*e);
-        let r = write_cdr_bytes(self.out.cloud(sim, e.time), &mut f.cloud)
-            .and_then(|_| write_cdr_bytes(self.out.markers(sim, e), &mut f.markers));
-        if let Err(err) = r {
-            self.error.get_or_insert(err);
-        }
+        let mut spare = self.spares.pop().unwrap_or_default();
+        spare.0.fill(sim);
+        self.frames.push(Pending { event: *e, spare });
         self.max_penetration = self.max_penetration.max(e.report.max_penetration as f64);
         if e.report.substeps_capped {
             self.capped += 1;
@@ -92,31 +85,31 @@ impl Sink {
         self.last = e.time;
     }
 
+    /// The emitted frames' diagnostics, and the frames to the encoder; as many spares taken
+    /// from it for the next sample's frames.
     pub fn flush(
         &mut self,
         driver: &Driver,
-        writer: &mut BackgroundWriter,
-        ids: &[TopicId; 3],
+        encoder: &mut Encoder,
         name: &str,
     ) -> Result<(), ReplayError> {
-        if let Some(e) = self.error.take() {
-            return Err(e.into());
-        }
-        for f in &mut self.frames[..self.used] {
-            let event = f.event.take().expect("emitted");
+        let queued = self.frames.len();
+        for Pending { event, spare } in self.frames.drain(..) {
+            let (copy, mut diagnostics) = spare;
             let diag: DiagnosticArray = self.out.diagnostics(name, driver, &event, None, &[]);
-            let mut diag_bytes = writer.buffer(ids[2]);
-            write_cdr_bytes(&diag, &mut diag_bytes)?;
-            let ns = stamp(event.time).to_nanos().max(0) as u64;
-            // The encoded buffers go to the writer's thread; recycled ones take their place.
-            let cloud = std::mem::replace(&mut f.cloud, writer.buffer(ids[0]));
-            let markers = std::mem::replace(&mut f.markers, writer.buffer(ids[1]));
-            writer.write(ids[0], ns, ns, cloud)?;
-            writer.write(ids[1], ns, ns, markers)?;
-            writer.write(ids[2], ns, ns, diag_bytes)?;
+            write_cdr_bytes(&diag, &mut diagnostics)?;
+            let stamp_ns = stamp(event.time).to_nanos().max(0) as u64;
+            encoder.send(EncodeJob {
+                copy,
+                event,
+                diagnostics,
+                stamp_ns,
+            })?;
             self.written += 3;
         }
-        self.used = 0;
+        while self.spares.len() < queued {
+            self.spares.push(encoder.spare());
+        }
         Ok(())
     }
 }
