@@ -192,6 +192,10 @@ struct Factor {
     parent: Vec<u32>,
     /// Right-hand side in factor order, x y z interleaved (padded to 4 for SIMD).
     work: Vec<V4>,
+    /// The simplicial factor's supernodes ([`substitute::supernodes`]).
+    supernodes: Vec<u32>,
+    /// The substitutions' supernode rows.
+    buf: Vec<V4>,
     /// Rank-one update workspace (zero outside an update).
     upd: Vec<f64>,
 }
@@ -266,10 +270,11 @@ impl Factor {
         for (wk, &f) in w.iter_mut().zip(&self.perm) {
             *wk = b[f as usize];
         }
-        let l = substitute::Columns { cp, ri, lv };
+        let sn = &self.supernodes;
+        let l = substitute::Columns { cp, ri, lv, sn };
         // SAFETY: `analyse` checked the structure: every row index is below n, each column
-        // starts with its diagonal and has distinct rows.
-        unsafe { substitute::solve(isa, l, w) };
+        // starts with its diagonal and has distinct rows; `supernodes` are its runs.
+        unsafe { substitute::solve(isa, l, w, &mut self.buf) };
         for (wk, &f) in w.iter().zip(&self.perm) {
             b[f as usize] = *wk;
         }
@@ -608,7 +613,13 @@ impl FastImplicit {
             None => SIMPLICIAL_FLOP_COST,
         };
         let (parent, path_work, refactor_work) = check_simplicial(&symbolic, nf, flop_cost)?;
+        let SymbolicCholeskyRaw::Simplicial(sym) = symbolic.raw() else {
+            return Err(SolverError::Analysis("the factor is not simplicial".into()));
+        };
+        let supernodes = substitute::supernodes(sym.col_ptrs(), sym.row_indices());
         Ok(Factor {
+            supernodes,
+            buf: vec![V4::default(); nf],
             l_values: vec![0.0; symbolic.len_values()],
             symbolic,
             supernodal,
@@ -1101,6 +1112,48 @@ mod tests {
             })
             .collect();
         (sim, fi, p, b)
+    }
+
+    /// On a real factor (96×40: most entries in runs of 8 columns or more) the supernode
+    /// substitutions give the plain column loops' bits.
+    #[test]
+    fn the_substitutions_by_supernode_give_the_column_loops_bits() {
+        let skirt = SkirtSpec {
+            columns: 96,
+            rows: 40,
+            ..Default::default()
+        };
+        let (_, mut fi, _, b) = factored(skirt);
+        let fac = fi.factor.as_ref().unwrap();
+        let nf = fac.perm.len();
+        assert!(
+            fac.supernodes.len() < nf / 2,
+            "{} runs",
+            fac.supernodes.len()
+        );
+        let SymbolicCholeskyRaw::Simplicial(sym) = fac.symbolic.raw() else {
+            panic!("simplicial");
+        };
+        let (cp, ri) = (sym.col_ptrs(), sym.row_indices());
+        let mut w: Vec<V4> = fac
+            .perm
+            .iter()
+            .map(|&f| {
+                let v = b[f as usize];
+                V4([v[0], v[1], v[2], 0.0])
+            })
+            .collect();
+        substitute::column_reference(cp, ri, &fac.l_values, &mut w);
+        let inv: Vec<usize> = fac.inv_perm.iter().map(|&k| k as usize).collect();
+        let x = solve(&mut fi, &b);
+        for f in 0..nf {
+            let want = w[inv[f]].0;
+            assert_eq!(
+                x[f].map(f32::to_bits),
+                [0, 1, 2].map(|a| want[a].to_bits()),
+                "slot {f}"
+            );
+        }
     }
 
     #[test]

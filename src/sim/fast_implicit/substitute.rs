@@ -1,83 +1,323 @@
 //! The forward and back substitutions with the simplicial factor `L` (compressed columns,
-//! diagonal first), three right-hand sides at once as `V4` rows.
+//! diagonal first), three right-hand sides at once as `V4` rows, a supernode at a time.
 //!
-//! The forward pass is column by column (`w_r −= L_rj·w_j`, rows distinct within a column); the
-//! back pass is a dot product per column, summed in four partial sums (entry `q` of the column
-//! into sum `q mod 4`, the remainder into the first) so that the subtractions do not wait on one
-//! another. On x86-64 with AVX2 the same loops are compiled with VEX encoding, which broadcasts a
-//! factor value from memory instead of by a shuffle (an AVX-512 version, four rows a vector,
-//! was no faster: its inserts and permutes compete for one port). No FMA, so every CPU gives
-//! the same bits.
+//! A fundamental supernode is a run of columns `s..e` whose patterns nest: column `c` has the
+//! rows `c, c + 1, …, e − 1` and then the rows `R` below the run, the same for every column
+//! (85 % of the entries at 96×40 are in runs of 4 columns or more). Its rows are copied into a
+//! contiguous buffer (`s..e`, then `R`), so that each column's entries meet contiguous values:
+//! the forward pass is an axpy per column (`w_r −= L_rc·w_c`), the back pass a dot product per
+//! column, summed in four partial sums (entry `q` of the column into sum `q mod 4`, the
+//! remainder into the first) so that the subtractions do not wait on one another. A row index
+//! is read once per supernode instead of once per entry, and the values `w_r` come from the
+//! buffer instead of scattered rows. Every row receives the same operations in the same order as
+//! column by column, so the bits are those of the plain column loop (tested). On x86-64 with
+//! AVX2 the same loops are compiled with VEX encoding, which broadcasts a factor value from
+//! memory instead of by a shuffle. No FMA, so every CPU gives the same bits.
 
 use super::V4;
 use crate::sim::simd::Isa;
 use crate::sim::Real;
 
-/// The factor's columns: `cp` column starts, `ri` row indices, `lv` values.
+/// The factor's columns: `cp` column starts, `ri` row indices, `lv` values, and `sn` the
+/// supernodes' first columns (with `n` last).
 #[derive(Clone, Copy)]
 pub(super) struct Columns<'a> {
     pub cp: &'a [u32],
     pub ri: &'a [u32],
     pub lv: &'a [Real],
+    pub sn: &'a [u32],
 }
 
-/// `L Lᵀ x = w` in place.
+/// The fundamental supernodes of a factor whose columns start with their diagonal and have
+/// distinct rows: the first column of each run (and `n` last). Columns `j` and `j + 1` are in
+/// one run when column `j`'s rows are `j` followed by column `j + 1`'s.
+pub(super) fn supernodes(cp: &[u32], ri: &[u32]) -> Vec<u32> {
+    let n = cp.len().saturating_sub(1);
+    let rows = |j: usize| &ri[cp[j] as usize..cp[j + 1] as usize];
+    let mut sn = vec![0u32];
+    for j in 1..n {
+        if rows(j - 1).get(1..) != Some(rows(j)) {
+            sn.push(j as u32);
+        }
+    }
+    if n > 0 {
+        sn.push(n as u32);
+    }
+    sn
+}
+
+/// `L Lᵀ x = w` in place; `buf` is scratch of at least `w.len()` rows.
 ///
 /// # Safety
 /// `cp` has `w.len() + 1` non-decreasing entries within `ri` and `lv`, every column starts with
-/// its diagonal, and every row index is below `w.len()` and distinct within its column.
-pub(super) unsafe fn solve(isa: Isa, l: Columns<'_>, w: &mut [V4]) {
+/// its diagonal, every row index is below `w.len()` and distinct within its column, and `sn` is
+/// [`supernodes`] of `cp` and `ri`.
+pub(super) unsafe fn solve(isa: Isa, l: Columns<'_>, w: &mut [V4], buf: &mut [V4]) {
+    assert!(buf.len() >= w.len());
     #[cfg(target_arch = "x86_64")]
     if isa != Isa::Scalar {
         // SAFETY: AVX2 was detected (AVX-512 CPUs have it); the caller vouches for the structure.
-        return unsafe { avx2(l, w) };
+        return unsafe { avx2(l, w, buf) };
     }
     let _ = isa;
     // SAFETY: the caller vouches for the structure.
-    unsafe { scalar(l, w) }
+    unsafe { scalar(l, w, buf) }
+}
+
+/// The plain loops.
+unsafe fn scalar(l: Columns<'_>, w: &mut [V4], buf: &mut [V4]) {
+    // SAFETY: the caller vouches for the structure.
+    unsafe { by_runs::<Plain>(l, w, buf) }
 }
 
 /// The loops compiled for AVX2: the same operations (no FMA), but a factor value is broadcast
 /// straight from memory instead of by a shuffle.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn avx2(l: Columns<'_>, w: &mut [V4]) {
+unsafe fn avx2(l: Columns<'_>, w: &mut [V4], buf: &mut [V4]) {
     // SAFETY: the caller vouches for the structure.
-    unsafe { scalar(l, w) }
+    unsafe { by_runs::<Sse>(l, w, buf) }
 }
 
-/// The reference loops.
+/// The row operations of the passes. With contiguous rows the compiler would vectorize the
+/// plain loops across rows (two rows a 256-bit vector, with a shuffle per lane), which ran
+/// 30 % slower than a row a 128-bit vector; the x86-64 version says so explicitly.
+trait Rows {
+    /// `xs[k] −= vals[k]·wc`.
+    fn axpy(xs: &mut [V4], vals: &[Real], wc: V4);
+    /// `xs[k] −= vals[a][k]·wc[a]` for `a = 0, 1, 2, 3` in turn.
+    fn axpy4(xs: &mut [V4], vals: [&[Real]; 4], wc: [V4; 4]);
+    /// `w − Σ_q vals[q]·xs[q]` in four partial sums (entry `q` into sum `q mod 4`, the
+    /// remainder into the first).
+    fn dot_back(w: V4, xs: &[V4], vals: &[Real]) -> V4;
+}
+
+/// Plain Rust.
+struct Plain;
+
+impl Rows for Plain {
+    #[inline(always)]
+    fn axpy(xs: &mut [V4], vals: &[Real], wc: V4) {
+        for (x, &v) in xs.iter_mut().zip(vals) {
+            x.sub_scaled(v, wc);
+        }
+    }
+
+    #[inline(always)]
+    fn axpy4(xs: &mut [V4], vals: [&[Real]; 4], wc: [V4; 4]) {
+        for (k, x) in xs.iter_mut().enumerate() {
+            for a in 0..4 {
+                x.sub_scaled(vals[a][k], wc[a]);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn dot_back(w: V4, xs: &[V4], vals: &[Real]) -> V4 {
+        dot_back(w, xs, vals)
+    }
+}
+
+/// A row a 128-bit vector (the same multiply and subtract per lane as [`Plain`]).
+#[cfg(target_arch = "x86_64")]
+struct Sse;
+
+#[cfg(target_arch = "x86_64")]
+impl Rows for Sse {
+    #[inline(always)]
+    fn axpy(xs: &mut [V4], vals: &[Real], wc: V4) {
+        use std::arch::x86_64::*;
+        let n = xs.len().min(vals.len());
+        // SAFETY: SSE is part of x86-64; every index is below n, within both slices.
+        unsafe {
+            let c = _mm_loadu_ps(wc.0.as_ptr());
+            let (xp, vp) = (xs.as_mut_ptr().cast::<f32>(), vals.as_ptr());
+            for k in 0..n {
+                let x = _mm_loadu_ps(xp.add(4 * k));
+                let v = _mm_set1_ps(*vp.add(k));
+                _mm_storeu_ps(xp.add(4 * k), _mm_sub_ps(x, _mm_mul_ps(v, c)));
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn axpy4(xs: &mut [V4], vals: [&[Real]; 4], wc: [V4; 4]) {
+        use std::arch::x86_64::*;
+        let n = vals.iter().fold(xs.len(), |n, v| n.min(v.len()));
+        // SAFETY: SSE is part of x86-64; every index is below n, within every slice.
+        unsafe {
+            let c = wc.map(|w| _mm_loadu_ps(w.0.as_ptr()));
+            let v = vals.map(|v| v.as_ptr());
+            let xp = xs.as_mut_ptr().cast::<f32>();
+            for k in 0..n {
+                let mut x = _mm_loadu_ps(xp.add(4 * k));
+                for a in 0..4 {
+                    x = _mm_sub_ps(x, _mm_mul_ps(_mm_set1_ps(*v[a].add(k)), c[a]));
+                }
+                _mm_storeu_ps(xp.add(4 * k), x);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn dot_back(w: V4, xs: &[V4], vals: &[Real]) -> V4 {
+        use std::arch::x86_64::*;
+        let n = xs.len().min(vals.len());
+        let full = n / 4 * 4;
+        // SAFETY: SSE is part of x86-64; every index is below n, within both slices.
+        unsafe {
+            let (xp, vp) = (xs.as_ptr().cast::<f32>(), vals.as_ptr());
+            let term = |k: usize| _mm_mul_ps(_mm_set1_ps(*vp.add(k)), _mm_loadu_ps(xp.add(4 * k)));
+            let mut acc = [
+                _mm_loadu_ps(w.0.as_ptr()),
+                _mm_setzero_ps(),
+                _mm_setzero_ps(),
+                _mm_setzero_ps(),
+            ];
+            let mut k = 0;
+            while k < full {
+                for (u, a) in acc.iter_mut().enumerate() {
+                    *a = _mm_sub_ps(*a, term(k + u));
+                }
+                k += 4;
+            }
+            while k < n {
+                acc[0] = _mm_sub_ps(acc[0], term(k));
+                k += 1;
+            }
+            let sum = _mm_add_ps(_mm_add_ps(acc[0], acc[1]), _mm_add_ps(acc[2], acc[3]));
+            let mut out = V4::default();
+            _mm_storeu_ps(out.0.as_mut_ptr(), sum);
+            out
+        }
+    }
+}
+
+/// One supernode: its columns `s..e` and the rows `R` below them.
+struct Run<'a> {
+    s: usize,
+    e: usize,
+    tail: &'a [u32],
+}
+
+impl<'a> Run<'a> {
+    #[inline(always)]
+    fn of(l: &Columns<'a>, t: usize) -> Self {
+        let (s, e) = (l.sn[t] as usize, l.sn[t + 1] as usize);
+        let last = e - 1;
+        Run {
+            s,
+            e,
+            tail: &l.ri[l.cp[last] as usize + 1..l.cp[last + 1] as usize],
+        }
+    }
+
+    /// The run's rows into `buf`: its own, then `R`.
+    #[inline(always)]
+    unsafe fn gather(&self, w: &[V4], buf: &mut [V4]) {
+        let wd = self.e - self.s;
+        buf[..wd].copy_from_slice(&w[self.s..self.e]);
+        for (b, &r) in buf[wd..wd + self.tail.len()].iter_mut().zip(self.tail) {
+            // SAFETY: the caller vouches for the rows.
+            *b = *unsafe { w.get_unchecked(r as usize) };
+        }
+    }
+}
+
+/// Both passes, a supernode at a time.
 #[inline(always)]
-unsafe fn scalar(l: Columns<'_>, w: &mut [V4]) {
-    let Columns { cp, ri, lv } = l;
+unsafe fn by_runs<K: Rows>(l: Columns<'_>, w: &mut [V4], buf: &mut [V4]) {
+    let Columns { cp, lv, sn, .. } = l;
+    let runs = sn.len().saturating_sub(1);
+    for t in 0..runs {
+        let run = Run::of(&l, t);
+        let wd = run.e - run.s;
+        // SAFETY: the caller vouches for the rows.
+        unsafe { run.gather(w, buf) };
+        let end = wd + run.tail.len();
+        let mut i0 = 0;
+        while i0 < wd {
+            // Four columns at a time: their own rows first, then the rows below them each
+            // loaded once for the four (every row still gets the columns in order).
+            let g = (wd - i0).min(4);
+            let mut wcs = [V4::default(); 4];
+            let mut col = [0usize; 4];
+            for a in 0..g {
+                let i = i0 + a;
+                let p = cp[run.s + i] as usize;
+                let wc = buf[i].scale(1.0 / lv[p]);
+                buf[i] = wc;
+                wcs[a] = wc;
+                // Column i's entry for buffer row m is at p + (m − i).
+                for m in i + 1..i0 + g {
+                    buf[m].sub_scaled(lv[p + m - i], wc);
+                }
+                col[a] = p + (i0 + g - i);
+            }
+            let rows = &mut buf[i0 + g..end];
+            if g == 4 {
+                let v = col.map(|c| &lv[c..c + rows.len()]);
+                K::axpy4(rows, v, wcs);
+            } else {
+                for a in 0..g {
+                    K::axpy(rows, &lv[col[a]..col[a] + rows.len()], wcs[a]);
+                }
+            }
+            i0 += g;
+        }
+        w[run.s..run.e].copy_from_slice(&buf[..wd]);
+        for (b, &r) in buf[wd..wd + run.tail.len()].iter().zip(run.tail) {
+            // SAFETY: as above.
+            *unsafe { w.get_unchecked_mut(r as usize) } = *b;
+        }
+    }
+    for t in (0..runs).rev() {
+        let run = Run::of(&l, t);
+        let wd = run.e - run.s;
+        // SAFETY: as above.
+        unsafe { run.gather(w, buf) };
+        for i in (0..wd).rev() {
+            let (p, q) = (cp[run.s + i] as usize, cp[run.s + i + 1] as usize);
+            buf[i] = K::dot_back(buf[i], &buf[i + 1..i + q - p], &lv[p + 1..q]).scale(1.0 / lv[p]);
+        }
+        w[run.s..run.e].copy_from_slice(&buf[..wd]);
+    }
+}
+
+/// `w − Σ_q v_q·x_q` in four partial sums (entry `q` into sum `q mod 4`, the remainder into
+/// the first).
+#[inline(always)]
+fn dot_back(w: V4, xs: &[V4], vals: &[Real]) -> V4 {
+    let mut acc = [w, V4::default(), V4::default(), V4::default()];
+    let (xq, vq) = (xs.chunks_exact(4), vals.chunks_exact(4));
+    let tail = xq.remainder().iter().zip(vq.remainder());
+    for (x4, v4) in xq.zip(vq) {
+        for u in 0..4 {
+            acc[u].sub_scaled(v4[u], x4[u]);
+        }
+    }
+    for (x, &v) in tail {
+        acc[0].sub_scaled(v, *x);
+    }
+    acc[0].plus(acc[1]).plus(acc[2].plus(acc[3]))
+}
+
+/// The plain column loops (the substitutions before supernodes), to test against.
+#[cfg(test)]
+pub(super) fn column_reference(cp: &[u32], ri: &[u32], lv: &[Real], w: &mut [V4]) {
     let n = w.len();
     for j in 0..n {
         let (s, e) = (cp[j] as usize, cp[j + 1] as usize);
         let wj = w[j].scale(1.0 / lv[s]);
         w[j] = wj;
         for (&r, &l) in ri[s + 1..e].iter().zip(&lv[s + 1..e]) {
-            // SAFETY: the caller vouches for the rows.
-            unsafe { w.get_unchecked_mut(r as usize) }.sub_scaled(l, wj);
+            w[r as usize].sub_scaled(l, wj);
         }
     }
     for j in (0..n).rev() {
         let (s, e) = (cp[j] as usize, cp[j + 1] as usize);
-        let (rows, vals) = (&ri[s + 1..e], &lv[s + 1..e]);
-        let mut acc = [w[j], V4::default(), V4::default(), V4::default()];
-        let (rq, vq) = (rows.chunks_exact(4), vals.chunks_exact(4));
-        let tail = rq.remainder().iter().zip(vq.remainder());
-        for (r4, l4) in rq.zip(vq) {
-            for u in 0..4 {
-                // SAFETY: the caller vouches for the rows.
-                acc[u].sub_scaled(l4[u], *unsafe { w.get_unchecked(r4[u] as usize) });
-            }
-        }
-        for (&r, &l) in tail {
-            // SAFETY: as above.
-            acc[0].sub_scaled(l, *unsafe { w.get_unchecked(r as usize) });
-        }
-        let sum = acc[0].plus(acc[1]).plus(acc[2].plus(acc[3]));
-        w[j] = sum.scale(1.0 / lv[s]);
+        let xs: Vec<V4> = ri[s + 1..e].iter().map(|&r| w[r as usize]).collect();
+        w[j] = dot_back(w[j], &xs, &lv[s + 1..e]).scale(1.0 / lv[s]);
     }
 }
 
@@ -85,13 +325,21 @@ unsafe fn scalar(l: Columns<'_>, w: &mut [V4]) {
 mod tests {
     use super::*;
 
-    /// A small lower-triangular factor with columns of every length mod 4.
+    /// A lower-triangular factor with columns of every length mod 4: random patterns (runs of
+    /// one column) from `0..n / 2`, then a dense block (one run) below.
     fn factor(n: usize) -> (Vec<u32>, Vec<u32>, Vec<Real>) {
         let (mut cp, mut ri, mut lv) = (vec![0u32], vec![], vec![]);
         for j in 0..n {
             ri.push(j as u32);
             lv.push(2.0 + (j as Real * 0.37).sin());
-            for r in (j + 1..n).filter(|r| (r * 5 + j * 3) % 7 < 3) {
+            let below = |r: usize| {
+                if j < n / 2 {
+                    (r * 5 + j * 3) % 7 < 3
+                } else {
+                    true
+                }
+            };
+            for r in (j + 1..n).filter(|&r| below(r)) {
                 ri.push(r as u32);
                 lv.push(0.3 * ((r * j) as Real * 0.11).cos());
             }
@@ -100,31 +348,54 @@ mod tests {
         (cp, ri, lv)
     }
 
-    /// The detected path gives the plain build's bits, and the loops solve `L Lᵀ x = b`.
+    fn bits(x: &[V4]) -> Vec<u32> {
+        x.iter()
+            .flat_map(|v| v.0.map(f32::to_bits))
+            .collect::<Vec<_>>()
+    }
+
     #[test]
-    fn the_vector_path_gives_the_scalar_bits_and_solves() {
+    fn supernodes_are_the_runs_of_nested_columns() {
+        let (cp, ri, _) = factor(41);
+        let sn = supernodes(&cp, &ri);
+        assert_eq!(sn.last(), Some(&41));
+        assert!(sn.windows(2).all(|w| w[0] < w[1]));
+        // The dense lower half is one run; its first column may join the run before it.
+        assert!(sn[..sn.len() - 1].iter().all(|&s| s <= 21), "{sn:?}");
+        // Every run nests: each column is its diagonal followed by the next column's rows.
+        for w in sn.windows(2) {
+            for j in w[0] as usize + 1..w[1] as usize {
+                let rows = |j: usize| &ri[cp[j] as usize..cp[j + 1] as usize];
+                assert_eq!(&rows(j - 1)[1..], rows(j));
+            }
+        }
+    }
+
+    /// The detected path and the scalar one give the column loops' bits, and solve `L Lᵀ x = b`.
+    #[test]
+    fn supernodes_give_the_column_loops_bits_and_solve() {
         let n = 41;
         let (cp, ri, lv) = factor(n);
+        let sn = supernodes(&cp, &ri);
         let l = Columns {
             cp: &cp,
             ri: &ri,
             lv: &lv,
+            sn: &sn,
         };
         let b: Vec<V4> = (0..n)
             .map(|i| V4([(i as Real).sin(), 1.0, (0.3 * i as Real).cos(), 0.0]))
             .collect();
-        let (mut x1, mut x2) = (b.clone(), b.clone());
-        // SAFETY: `factor` builds a valid structure.
+        let (mut x0, mut x1, mut x2) = (b.clone(), b.clone(), b.clone());
+        let mut buf = vec![V4::default(); n];
+        column_reference(&cp, &ri, &lv, &mut x0);
+        // SAFETY: `factor` builds a valid structure and `sn` is its supernodes.
         unsafe {
-            scalar(l, &mut x1);
-            solve(Isa::detect(), l, &mut x2);
+            scalar(l, &mut x1, &mut buf);
+            solve(Isa::detect(), l, &mut x2, &mut buf);
         }
-        let bits = |x: &[V4]| {
-            x.iter()
-                .flat_map(|v| v.0.map(f32::to_bits))
-                .collect::<Vec<_>>()
-        };
-        assert_eq!(bits(&x1), bits(&x2));
+        assert_eq!(bits(&x0), bits(&x1));
+        assert_eq!(bits(&x0), bits(&x2));
         // Residual of L (Lᵀ x) against b, in f64.
         let mut y = vec![[0.0f64; 3]; n];
         for j in 0..n {
