@@ -18,7 +18,6 @@ use anyhow::{anyhow, Result};
 use cloth_sim::app::driver::Driver;
 use cloth_sim::app::params;
 use cloth_sim::ros::args::{NameResolver, RosArgs};
-use cloth_sim::ros::param_file::collect_overrides;
 use cloth_sim::skeleton::demo::HulaDancer;
 use cloth_sim::skeleton::filter::RawSample;
 use serde_json::json;
@@ -88,14 +87,11 @@ fn main() -> Result<()> {
     }
     let resolver = NameResolver::new("cloth_sim", "/", &ros).map_err(|e| anyhow!("{e}"))?;
     let fqn = resolver.fully_qualified_node_name();
-    let overrides = collect_overrides(&ros, "cloth_sim", &fqn).map_err(|e| anyhow!(e))?;
-    let mut store = params::store().map_err(|e| anyhow!(e))?;
-    let unknown = params::apply_startup(&mut store, overrides.into_iter().collect())
-        .map_err(|e| anyhow!(e))?;
-    if let Some(name) = unknown.first() {
+    let start = params::startup(&ros, "cloth_sim", &fqn)?;
+    if let Some(name) = start.undeclared.first() {
         return Err(anyhow!("parameter '{name}' is not declared by cloth_sim"));
     }
-    let config = params::node_config(store.values()).map_err(|e| anyhow!(e))?;
+    let config = start.config;
     let dancer = HulaDancer::new(config.demo.dancer.clone()).map_err(|e| anyhow!("{e}"))?;
     let mut driver = Driver::new(config.driver).map_err(|e| anyhow!("{e}"))?;
     let (after, others) = run(&mut driver, &dancer, &o);

@@ -20,7 +20,6 @@ use cloth_sim::app::clip::ClipSource;
 use cloth_sim::app::params;
 use cloth_sim::app::Driver;
 use cloth_sim::ros::args::RosArgs;
-use cloth_sim::ros::param_file::collect_overrides;
 use cloth_sim::sim::contact::point_capsule;
 use cloth_sim::sim::penetration::{PenetrationStats, DEEP_M};
 use cloth_sim::sim::Simulation;
@@ -122,10 +121,11 @@ fn main() -> Result<()> {
     }
     let clip_path = clip_path.ok_or(anyhow!("usage: clip_study CLIP.bvh [options]"))?;
     let (ros, _) = RosArgs::parse(ros.iter().cloned()).map_err(|e| anyhow!("{e}"))?;
-    let overrides = collect_overrides(&ros, "cloth_sim", "/cloth_sim").map_err(|e| anyhow!(e))?;
-    let mut store = params::store().map_err(|e| anyhow!(e))?;
-    params::apply_startup(&mut store, overrides.into_iter().collect()).map_err(|e| anyhow!(e))?;
-    let node = params::node_config(store.values()).map_err(|e| anyhow!(e))?;
+    let start = params::startup(&ros, "cloth_sim", "/cloth_sim")?;
+    for name in &start.undeclared {
+        eprintln!("clip_study: parameter '{name}' is not declared by cloth_sim; ignored");
+    }
+    let node = start.config;
     // The skirt's index layout is around-major: p = around·rows + down (sim::garment).
     let rows = match &node.driver.garment {
         cloth_sim::sim::GarmentSpec::Skirt(s) => s.rows,

@@ -36,7 +36,6 @@ use cloth_sim::app::clip::ClipSource;
 use cloth_sim::app::params;
 use cloth_sim::app::Driver;
 use cloth_sim::ros::args::RosArgs;
-use cloth_sim::ros::param_file::collect_overrides;
 use cloth_sim::sim::self_contact::{layer_crossing_distances, layer_winding_numbers};
 use cloth_sim::sim::{Real, Simulation};
 use cloth_sim::skeleton::bvh::BvhOptions;
@@ -255,10 +254,11 @@ fn main() -> Result<()> {
     // cargo bench appends `--bench`, after the ROS arguments too.
     let ros = ros.iter().filter(|a| *a != "--bench").cloned();
     let (ros, _) = RosArgs::parse(ros).map_err(|e| anyhow!("{e}"))?;
-    let overrides = collect_overrides(&ros, "cloth_sim", "/cloth_sim").map_err(|e| anyhow!(e))?;
-    let mut store = params::store().map_err(|e| anyhow!(e))?;
-    params::apply_startup(&mut store, overrides.into_iter().collect()).map_err(|e| anyhow!(e))?;
-    let node = params::node_config(store.values()).map_err(|e| anyhow!(e))?;
+    let start = params::startup(&ros, "cloth_sim", "/cloth_sim")?;
+    for name in &start.undeclared {
+        eprintln!("costume_study: parameter '{name}' is not declared by cloth_sim; ignored");
+    }
+    let node = start.config;
     let mut layers = Layers::default();
     let mut particles = 0;
     let cpu = Instant::now();

@@ -18,7 +18,6 @@ use cloth_sim::app::node::fake::{FakeOutlet, FakeTransport};
 use cloth_sim::app::node::Node;
 use cloth_sim::app::params;
 use cloth_sim::ros::args::{NameResolver, RosArgs};
-use cloth_sim::ros::param_file::collect_overrides;
 
 fn main() -> Result<()> {
     // cargo bench appends `--bench`, after the ROS arguments too.
@@ -42,14 +41,14 @@ fn main() -> Result<()> {
     // As cloth_node starts: defaults, then the files and `-p`; an undeclared name is named.
     let resolver = NameResolver::new("cloth_sim", "/", &ros).map_err(|e| anyhow!("{e}"))?;
     let fqn = resolver.fully_qualified_node_name();
-    let overrides = collect_overrides(&ros, "cloth_sim", &fqn).map_err(|e| anyhow!(e))?;
-    let mut store = params::store().map_err(|e| anyhow!(e))?;
-    let unknown = params::apply_startup(&mut store, overrides.into_iter().collect())
-        .map_err(|e| anyhow!(e))?;
-    for name in unknown {
+    let params::Startup {
+        store,
+        config,
+        undeclared,
+    } = params::startup(&ros, "cloth_sim", &fqn)?;
+    for name in undeclared {
         eprintln!("node_loop: parameter '{name}' is not declared by cloth_sim; ignored");
     }
-    let config = params::node_config(store.values()).map_err(|e| anyhow!(e))?;
     let transport = FakeTransport::new(store);
     let mut node = Node::new(transport, FakeOutlet::default(), config, resolver)?;
     let start = Instant::now();

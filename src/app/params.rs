@@ -886,6 +886,49 @@ pub fn material_values(
     .collect())
 }
 
+/// The parameters a process of the node starts with (`cloth_node`, `cloth_replay`, the
+/// benches).
+pub struct Startup {
+    /// The declared parameters, with the files' and `-p` values applied.
+    pub store: ParameterStore,
+    /// What they configure.
+    pub config: NodeConfig,
+    /// Names the files or `-p` gave that the node does not declare (ignored; to warn about).
+    pub undeclared: Vec<String>,
+}
+
+/// Why the start-up parameters were refused.
+#[derive(Debug, thiserror::Error)]
+pub enum StartupError {
+    /// A parameter file could not be read or parsed.
+    #[error(transparent)]
+    File(#[from] crate::ros::param_file::ParamFileError),
+    /// A value was refused.
+    #[error(transparent)]
+    Parameter(#[from] ParameterError),
+    /// The values do not make a configuration.
+    #[error("{0}")]
+    Config(String),
+}
+
+/// The parameters as the node starts: the declared defaults, then the parameter files and
+/// `-p` of `ros` that apply to the node `node` in code, `fqn` fully qualified.
+pub fn startup(
+    ros: &crate::ros::args::RosArgs,
+    node: &str,
+    fqn: &str,
+) -> Result<Startup, StartupError> {
+    let overrides = crate::ros::param_file::collect_overrides(ros, node, fqn)?;
+    let mut store = store()?;
+    let undeclared = apply_startup(&mut store, overrides.into_iter().collect())?;
+    let config = node_config(store.values()).map_err(StartupError::Config)?;
+    Ok(Startup {
+        store,
+        config,
+        undeclared,
+    })
+}
+
 /// Applies start-up values (`-p`, parameter files) to `store`, then the material preset if
 /// one was chosen, without overriding a `cloth.*` value given explicitly. Returns the
 /// undeclared names (to warn about). On error nothing is changed.
@@ -952,6 +995,32 @@ pub fn markdown_table() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `startup` applies `-p` as the node does, names the undeclared and refuses a bad value
+    /// with its name.
+    #[test]
+    fn startup_applies_the_values_names_the_undeclared_and_refuses_bad_ones() {
+        use crate::ros::args::RosArgs;
+        let args = |a: &[&str]| RosArgs::parse(a.iter().copied()).unwrap().0;
+        let ok = args(&["--ros-args", "-p", "garment.rows:=30", "-p", "no.such:=1"]);
+        let s = startup(&ok, "cloth_sim", "/cloth_sim").unwrap();
+        assert_eq!(s.undeclared, ["no.such"]);
+        assert_eq!(s.store.values().i64("garment.rows"), Some(30));
+        match &s.config.driver.garment {
+            GarmentSpec::Skirt(k) => assert_eq!(k.rows, 30),
+            g => panic!("{g:?}"),
+        }
+        let bad = args(&["--ros-args", "-p", "garment.rows:=-3"]);
+        let e = startup(&bad, "cloth_sim", "/cloth_sim")
+            .err()
+            .expect("refused");
+        assert!(e.to_string().contains("garment.rows"), "{e}");
+        let missing = args(&["--ros-args", "--params-file", "/nonexistent/p.yaml"]);
+        let e = startup(&missing, "cloth_sim", "/cloth_sim")
+            .err()
+            .expect("refused");
+        assert!(matches!(e, StartupError::File(_)), "{e}");
+    }
 
     fn values_with(set: &[(&str, ParameterValue)]) -> Result<ParameterStore, String> {
         let mut s = store().map_err(|e| e.to_string())?;

@@ -4,13 +4,12 @@
 //!
 //! This binary parses the command line and runs [`cloth_sim::app::node::Node`] on RustDDS.
 
-use anyhow::{anyhow, bail, Result};
+use anyhow::{bail, Result};
 use log::{info, warn, LevelFilter};
 
 use cloth_sim::app::node::{self, dds, inputs, Node, NODE_NAME};
 use cloth_sim::app::params;
 use cloth_sim::ros::args::{NameResolver, RosArgs};
-use cloth_sim::ros::param_file::collect_overrides;
 
 const HELP: &str = "\
 cloth_node: mass-spring cloth skirt on a moving human body, as a ROS 2 node.
@@ -90,13 +89,14 @@ fn run(args: Vec<String>) -> Result<()> {
     logger.set_node_name(&fqn);
 
     // Parameters: defaults, then files and -p; refused values stop the node with the reason.
-    let overrides = collect_overrides(&ros_args, NODE_NAME, &fqn)?;
-    let mut store = params::store()?;
-    let unknown = params::apply_startup(&mut store, overrides.into_iter().collect())?;
-    for name in unknown {
+    let params::Startup {
+        store,
+        config,
+        undeclared,
+    } = params::startup(&ros_args, NODE_NAME, &fqn)?;
+    for name in undeclared {
         warn!("parameter '{name}' is not declared by this node; ignored");
     }
-    let config = params::node_config(store.values()).map_err(|e| anyhow!(e))?;
 
     let (transport, outlet, settings) = dds::connect(&resolver, store, &inputs::needs(&config))?;
     // No ros2-client spinner: all it would do here is keep match bookkeeping nothing reads,

@@ -248,20 +248,13 @@ pub fn is_bvh(path: &Path) -> bool {
 /// The node's parameters as `cloth_node` would start with them: its defaults, then the
 /// parameter files and `-p` of `ros` (undeclared names warned about and ignored).
 pub fn node_config(ros: &RosArgs, resolver: &NameResolver) -> Result<NodeConfig, ReplayError> {
-    let boxed = |e: Box<dyn std::error::Error + Send + Sync>| ReplayError::Parameters(e);
-    let overrides = crate::ros::param_file::collect_overrides(
-        ros,
-        NODE_NAME,
-        &resolver.fully_qualified_node_name(),
-    )
-    .map_err(|e| boxed(e.into()))?;
-    let mut store = super::params::store().map_err(|e| boxed(e.into()))?;
-    let unknown = super::params::apply_startup(&mut store, overrides.into_iter().collect())
-        .map_err(|e| boxed(e.into()))?;
-    for name in unknown {
+    let fqn = resolver.fully_qualified_node_name();
+    let start = super::params::startup(ros, NODE_NAME, &fqn)
+        .map_err(|e| ReplayError::Parameters(e.into()))?;
+    for name in start.undeclared {
         log::warn!("parameter '{name}' is not declared by {NODE_NAME}; ignored");
     }
-    super::params::node_config(store.values()).map_err(|e| boxed(e.into()))
+    Ok(start.config)
 }
 
 /// Replays `input` into `output` (see the module docs): the stages open, sample, drive
