@@ -154,6 +154,9 @@ pub struct Simulation {
     block_counts: Vec<forces::Counts>,
     /// Threads for the blocks (one per block; `sim::team`).
     team: Team,
+    /// The trunk and leg capsules' motions of a carry (`carry_to`; kept, so a carry allocates
+    /// once).
+    carry_caps: Vec<carry::CapsuleCarry>,
     /// Fewest particles per block ([`MIN_PARTICLES_PER_THREAD`]; smaller in tests).
     min_block: usize,
     pub(crate) isa: Isa,
@@ -356,6 +359,7 @@ impl Simulation {
             block_scratch: Vec::new(),
             block_counts: Vec::new(),
             team: Team::default(),
+            carry_caps: Vec::new(),
             min_block: MIN_PARTICLES_PER_THREAD,
             isa: Isa::detect(),
             implicit: implicit::Workspace::new(n),
@@ -628,11 +632,12 @@ impl Simulation {
         self.fill_own_capsules();
         let turn = carry::pelvis_turn(&f0, &f1);
         let nb = self.body.capsule_count();
-        // Once per carry (never in a step): the trunk and leg capsules' motions.
-        let caps: Vec<carry::CapsuleCarry> = (0..nb)
-            .filter(|&c| !self.cap_outer[c])
-            .filter_map(|c| carry::CapsuleCarry::new(&self.caps_prev[c], &self.caps_next[c], &turn))
-            .collect();
+        // The trunk and leg capsules' motions.
+        let caps = &mut self.carry_caps;
+        caps.clear();
+        caps.extend((0..nb).filter(|&c| !self.cap_outer[c]).filter_map(|c| {
+            carry::CapsuleCarry::new(&self.caps_prev[c], &self.caps_next[c], &turn)
+        }));
         let skin = self.params.collision.thickness;
         let s = &mut self.state;
         for i in 0..self.cloth.len() {
@@ -643,7 +648,7 @@ impl Simulation {
             [s.x[i], s.y[i], s.z[i]] = if self.cloth.pinned[i] {
                 x
             } else {
-                carry::with_capsules(p, x, &caps, skin)
+                carry::with_capsules(p, x, caps, skin)
             };
             let v = f1.turn(local([s.vx[i], s.vy[i], s.vz[i]]));
             [s.vx[i], s.vy[i], s.vz[i]] = v;
