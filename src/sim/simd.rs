@@ -639,6 +639,58 @@ impl<'a> IntoIterator for &'a mut Lanes {
     }
 }
 
+/// Subnormal floats flushed to zero (inputs and results) on this thread while it lives; the
+/// previous mode comes back on drop.
+///
+/// `fast_implicit`'s factor entries decay with the distance between particles, and at 16k
+/// particles the numeric refactorization came to make tens of thousands of subnormal values,
+/// each a microcode assist: the same factorization took 20 ms at first and up to 100 ms later
+/// in a dance. Flushing them is deterministic (every x86-64 CPU flushes alike, whatever
+/// instruction set the kernels use) and changes only values below 1.2·10⁻³⁸.
+pub(crate) struct FlushSubnormals {
+    #[cfg(target_arch = "x86_64")]
+    saved: u32,
+}
+
+/// MXCSR's flush-to-zero (bit 15) and denormals-are-zero (bit 6).
+#[cfg(target_arch = "x86_64")]
+const FTZ_DAZ: u32 = (1 << 15) | (1 << 6);
+
+#[cfg(target_arch = "x86_64")]
+fn mxcsr() -> u32 {
+    let mut c: u32 = 0;
+    // SAFETY: stores the SSE control register (part of x86-64) into `c`.
+    unsafe { std::arch::asm!("stmxcsr [{}]", in(reg) &mut c, options(nostack)) };
+    c
+}
+
+#[cfg(target_arch = "x86_64")]
+fn set_mxcsr(c: u32) {
+    // SAFETY: loads the SSE control register from `c`; callers only change its FTZ and DAZ
+    // bits (no exception unmasked, rounding unchanged).
+    unsafe { std::arch::asm!("ldmxcsr [{}]", in(reg) &c, options(nostack, readonly)) };
+}
+
+impl FlushSubnormals {
+    pub(crate) fn new() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let saved = mxcsr();
+            set_mxcsr(saved | FTZ_DAZ);
+            FlushSubnormals { saved }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        FlushSubnormals {}
+    }
+}
+
+impl Drop for FlushSubnormals {
+    fn drop(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        set_mxcsr(self.saved);
+    }
+}
+
 /// Every instruction set this CPU and build can run, scalar first (for tests that compare them).
 #[cfg(test)]
 pub(crate) fn isas() -> Vec<Isa> {
@@ -657,6 +709,29 @@ pub(crate) fn isas() -> Vec<Isa> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Inside the guard a subnormal product is zero and a subnormal input counts as zero;
+    /// outside it, and after it, they are kept.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn flushing_subnormals_is_scoped_to_the_guard() {
+        use std::hint::black_box as opaque;
+        // Operands made opaque at each use, so that no product is computed once and reused
+        // across a change of mode (the compiler assumes the mode never changes).
+        let product = || opaque(opaque(Real::MIN_POSITIVE) * opaque(0.5));
+        let sum = || opaque(opaque(Real::MIN_POSITIVE / 4.0) + opaque(Real::MIN_POSITIVE / 4.0));
+        assert!(product().is_subnormal() && sum().is_subnormal());
+        {
+            let _g = FlushSubnormals::new();
+            assert_eq!((product(), sum()), (0.0, 0.0));
+            {
+                let _inner = FlushSubnormals::new();
+            }
+            // A nested guard restores the outer one's mode.
+            assert_eq!(product(), 0.0);
+        }
+        assert!(product().is_subnormal() && sum().is_subnormal());
+    }
 
     #[test]
     fn lanes_start_a_cache_line_and_act_as_a_slice() {

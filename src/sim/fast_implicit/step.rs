@@ -5,6 +5,7 @@ use super::{
     CONTACT_KEEP, CONTACT_WEIGHT, ITERATIONS, MAX_ITERATIONS, NONE, TOLERANCE, UNSETTLED, V4,
 };
 use crate::sim::contact::point_capsule;
+use crate::sim::simd::FlushSubnormals;
 use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
 use crate::sim::Real;
 
@@ -18,6 +19,8 @@ impl SubstepSolver for FastImplicit {
             // Nothing to advance, or everything is pinned: nothing to solve.
             return true;
         }
+        // The factorization and the solves make subnormals at 16k particles (`FlushSubnormals`).
+        let _flush = FlushSubnormals::new();
         let mut sim = host.view();
         let solved = self
             .ensure_factor(sim.cloth(), sim.mass, sim.params(), h)
