@@ -101,9 +101,12 @@ pub const UPDATE_LIMIT: usize = 4096;
 /// one only with our gemm-common and faer patches (README "Patched dependencies").
 pub const SUPERNODAL_MIN: usize = 2048;
 /// Time of one flop of a numeric refactorization, in units of one factor entry of a rank-one
-/// update (an f64 loop over scattered rows, ≈ 1.5 ns), measured by perf at 16k particles
-/// (README, "fast_implicit against FB Euler"): supernodal ≈ 0.7 ns, simplicial ≈ 4.5 ns.
-const SUPERNODAL_FLOP_COST: f64 = 0.5;
+/// update (an f64 loop over scattered rows), measured by perf at 16k particles (README,
+/// "fast_implicit against FB Euler"): simplicial ≈ 3. Supernodal: 0.5 while subnormals slowed
+/// the factorization; with them flushed, timed in the solver at 3744–16256 free particles,
+/// 0.08–0.13 (README, session 10); 0.15 was as fast as 0.1 on the dance, with fewer
+/// refactorizations inside a step.
+const SUPERNODAL_FLOP_COST: f64 = 0.15;
 const SIMPLICIAL_FLOP_COST: f64 = 3.0;
 /// Chebyshev spectral-radius estimate ρ (0 = no acceleration).
 pub const CHEBYSHEV_RHO: Real = 0.8;
