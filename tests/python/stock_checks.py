@@ -23,8 +23,9 @@ DELIVERED_BOUND = 0.8
 MIN_PUBLISHED_FRAMES = 30
 
 
-def wait_ready(node: subprocess.Popen, where: str, timeout_s: float = 30.0):
-    """Reads the node's stderr until "cloth_node ready"; fails with its last lines otherwise."""
+def wait_ready(node: subprocess.Popen, where: str, timeout_s: float = 30.0) -> list[str]:
+    """Reads the node's stderr until "cloth_node ready"; fails with its last lines otherwise.
+    Returns the node's log lines, which go on filling while it runs (for failure messages)."""
     ready = threading.Event()
     log: list[str] = []
 
@@ -36,6 +37,7 @@ def wait_ready(node: subprocess.Popen, where: str, timeout_s: float = 30.0):
     threading.Thread(target=read, daemon=True).start()
     if not ready.wait(timeout_s):
         pytest.fail(f"cloth_node not ready {where} after {timeout_s:.0f} s:\n" + "\n".join(log[-20:]))
+    return log
 
 
 def peer_result(stdout: str, stderr: str, returncode: int | None) -> dict:

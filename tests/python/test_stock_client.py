@@ -64,11 +64,16 @@ def results():
     node = subprocess.Popen([str(NODE), "--ros-args", "-r", f"__ns:={NS}"], env=stock_env(),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        wait_ready(node, "")
+        log = wait_ready(node, "")
         peer = subprocess.run([sys.executable, str(PEER), "--ns", NS, "--seconds", "5",
                                "--first-call-trials", str(FIRST_CALL_TRIALS)], env=stock_env(),
                               capture_output=True, text=True, timeout=240)
-        yield peer_result(peer.stdout, peer.stderr, peer.returncode)
+        result = peer_result(peer.stdout, peer.stderr, peer.returncode)
+        if result["errors"]:
+            # Whether the node lived and what it said, in every assertion's message.
+            result["node_running"] = node.poll() is None
+            result["node_log_tail"] = log[-15:]
+        yield result
     finally:
         node.send_signal(signal.SIGINT)
         try:
