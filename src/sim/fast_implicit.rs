@@ -104,7 +104,7 @@ pub const SUPERNODAL_MIN: usize = 2048;
 /// update (an f64 loop over scattered rows), measured by perf at 16k particles (README,
 /// "fast_implicit against FB Euler"): simplicial ≈ 3. Supernodal: 0.5 while subnormals slowed
 /// the factorization; with them flushed, timed in the solver at 3744–16256 free particles,
-/// 0.08–0.13 (README, session 10); 0.15 was as fast as 0.1 on the dance, with fewer
+/// 0.08–0.13 (README, "Sessions 10 and 11 window"); 0.15 was as fast as 0.1 on the dance, with fewer
 /// refactorizations inside a step.
 const SUPERNODAL_FLOP_COST: f64 = 0.15;
 const SIMPLICIAL_FLOP_COST: f64 = 3.0;
