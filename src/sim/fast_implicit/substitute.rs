@@ -9,7 +9,10 @@
 //! column, summed in four partial sums (entry `q` of the column into sum `q mod 4`, the
 //! remainder into the first) so that the subtractions do not wait on one another. A row index
 //! is read once per supernode instead of once per entry, and the values `w_r` come from the
-//! buffer instead of scattered rows. Every row receives the same operations in the same order as
+//! buffer instead of scattered rows. A run of one column (four runs in five on the skirts, with
+//! 14 % of the entries at 48×20) skips the buffer and works on its rows in place: for a single
+//! column, copying each row in and out costs more than the indexed access it saves (buffered,
+//! the solve took 1.2–1.9× as long; README, "Session 12 window"). Every row receives the same operations in the same order as
 //! column by column, so the bits are those of the plain column loop (tested). On x86-64 with
 //! AVX2 the same loops are compiled with VEX encoding, which broadcasts a factor value from
 //! memory instead of by a shuffle. No FMA, so every CPU gives the same bits.
@@ -232,6 +235,11 @@ unsafe fn by_runs<K: Rows>(l: Columns<'_>, w: &mut [V4], buf: &mut [V4]) {
     for t in 0..runs {
         let run = Run::of(&l, t);
         let wd = run.e - run.s;
+        if wd == 1 {
+            // SAFETY: the caller vouches for the rows.
+            unsafe { lone_forward(&run, cp, lv, w) };
+            continue;
+        }
         // SAFETY: the caller vouches for the rows.
         unsafe { run.gather(w, buf) };
         let end = wd + run.tail.len();
@@ -274,6 +282,11 @@ unsafe fn by_runs<K: Rows>(l: Columns<'_>, w: &mut [V4], buf: &mut [V4]) {
     for t in (0..runs).rev() {
         let run = Run::of(&l, t);
         let wd = run.e - run.s;
+        if wd == 1 {
+            // SAFETY: as above.
+            unsafe { lone_back(&run, cp, lv, w) };
+            continue;
+        }
         // SAFETY: as above.
         unsafe { run.gather(w, buf) };
         for i in (0..wd).rev() {
@@ -282,6 +295,43 @@ unsafe fn by_runs<K: Rows>(l: Columns<'_>, w: &mut [V4], buf: &mut [V4]) {
         }
         w[run.s..run.e].copy_from_slice(&buf[..wd]);
     }
+}
+
+/// A run of one column, forward: its rows straight in `w` (a buffer would copy every row in
+/// and out for one use). The operations and their order are the buffered pass's.
+#[inline(always)]
+unsafe fn lone_forward(run: &Run<'_>, cp: &[u32], lv: &[Real], w: &mut [V4]) {
+    let p = cp[run.s] as usize;
+    let wc = w[run.s].scale(1.0 / lv[p]);
+    w[run.s] = wc;
+    for (&r, &v) in run.tail.iter().zip(&lv[p + 1..]) {
+        // SAFETY: the caller vouches for the rows.
+        unsafe { w.get_unchecked_mut(r as usize) }.sub_scaled(v, wc);
+    }
+}
+
+/// A run of one column, back: [`dot_back`] over its rows read in place.
+#[inline(always)]
+unsafe fn lone_back(run: &Run<'_>, cp: &[u32], lv: &[Real], w: &mut [V4]) {
+    let p = cp[run.s] as usize;
+    let vals = &lv[p + 1..p + 1 + run.tail.len()];
+    // SAFETY: the caller vouches for the rows.
+    let at = |r: u32| *unsafe { w.get_unchecked(r as usize) };
+    let mut acc = [w[run.s], V4::default(), V4::default(), V4::default()];
+    let (rq, vq) = (run.tail.chunks_exact(4), vals.chunks_exact(4));
+    let tail = rq.remainder().iter().zip(vq.remainder());
+    for (r4, v4) in rq.zip(vq) {
+        for u in 0..4 {
+            acc[u].sub_scaled(v4[u], at(r4[u]));
+        }
+    }
+    for (&r, &v) in tail {
+        acc[0].sub_scaled(v, at(r));
+    }
+    w[run.s] = acc[0]
+        .plus(acc[1])
+        .plus(acc[2].plus(acc[3]))
+        .scale(1.0 / lv[p]);
 }
 
 /// `w − Σ_q v_q·x_q` in four partial sums (entry `q` into sum `q mod 4`, the remainder into
@@ -359,6 +409,9 @@ mod tests {
         let (cp, ri, _) = factor(41);
         let sn = supernodes(&cp, &ri);
         assert_eq!(sn.last(), Some(&41));
+        // Both kinds of run are there: lone columns (solved in place) and wider (buffered).
+        assert!(sn.windows(2).any(|w| w[1] - w[0] == 1), "{sn:?}");
+        assert!(sn.windows(2).any(|w| w[1] - w[0] >= 4), "{sn:?}");
         assert!(sn.windows(2).all(|w| w[0] < w[1]));
         // The dense lower half is one run; its first column may join the run before it.
         assert!(sn[..sn.len() - 1].iter().all(|&s| s <= 21), "{sn:?}");
