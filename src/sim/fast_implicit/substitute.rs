@@ -11,8 +11,9 @@
 //! is read once per supernode instead of once per entry, and the values `w_r` come from the
 //! buffer instead of scattered rows. A run of one column (four runs in five on the skirts, with
 //! 14 % of the entries at 48×20) skips the buffer and works on its rows in place: for a single
-//! column, copying each row in and out costs more than the indexed access it saves (buffered,
-//! the solve took 1.2–1.9× as long; README, "Session 12 window"). Every row receives the same operations in the same order as
+//! column, copying each row in and out costs more than the indexed access it saves (at 48×20
+//! the substitutions' share of the frame fell from 41–43 % to 38 %; README, "Session 12
+//! window"). Every row receives the same operations in the same order as
 //! column by column, so the bits are those of the plain column loop (tested). On x86-64 with
 //! AVX2 the same loops are compiled with VEX encoding, which broadcasts a factor value from
 //! memory instead of by a shuffle. No FMA, so every CPU gives the same bits.
