@@ -3,7 +3,9 @@
 //!
 //! `(M − h ∂f/∂v − h² ∂f/∂x) Δv = h (f₀ + h ∂f/∂x v₀)`, then `v₁ = v₀ + Δv`, `x₁ = x₀ + h v₁`,
 //!
-//! solved matrix-free by Jacobi-preconditioned conjugate gradients. A spring's stiffness block is
+//! solved matrix-free by conjugate gradients preconditioned with the inverse of each particle's
+//! 3×3 diagonal block (block Jacobi: a contact's `n nᵀ` and a spring's direction are not along
+//! the axes, so a scalar diagonal misses most of them). A spring's stiffness block is
 //! `k [n nᵀ + max(0, 1 − L₀/L)(I − n nᵀ)]`: the transverse (geometric) term is dropped under
 //! compression so the system stays positive definite (Choi & Ko 2002). Contacts enter the matrix
 //! as their normal stiffness and dashpot `(h c + h² k_c) n nᵀ` on each touching particle, so a
@@ -19,8 +21,10 @@ use crate::sim::forces::TILE;
 use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
 use crate::sim::Real;
 
-/// CG iteration cap per substep.
-pub const CG_MAX_ITERATIONS: usize = 60;
+/// CG iteration cap per substep: with the block-Jacobi preconditioner the skirt's relative
+/// residual at 40 is below what 60 scalar-Jacobi iterations left, and every shape aggregate of
+/// the dancing skirt is closer to the reference (README, "Session 12 window").
+pub const CG_MAX_ITERATIONS: usize = 40;
 /// CG relative residual target.
 pub const CG_TOLERANCE: Real = 1e-5;
 
@@ -32,7 +36,8 @@ pub struct Workspace {
     p: [Vec<Real>; 3],
     ap: [Vec<Real>; 3],
     z: [Vec<Real>; 3],
-    diag: [Vec<Real>; 3],
+    /// Per particle: the inverse of A's 3×3 diagonal block (xx, yy, zz, xy, xz, yz).
+    block: [Vec<Real>; 6],
     b: [Vec<Real>; 3],
     /// Σ n nᵀ of touching capsules per particle: xx, yy, zz, xy, xz, yz.
     contact: [Vec<Real>; 6],
@@ -56,7 +61,7 @@ impl Workspace {
             p: v3(n),
             ap: v3(n),
             z: v3(n),
-            diag: v3(n),
+            block: std::array::from_fn(|_| vec![0.0; n]),
             b: v3(n),
             contact: [
                 vec![0.0; n],
@@ -313,7 +318,8 @@ fn right_hand_side(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
     ws.ap = kv;
 }
 
-/// Jacobi preconditioner: diagonal of A.
+/// Block-Jacobi preconditioner: A's 3×3 diagonal block per particle (mass, contact `n nᵀ`,
+/// each spring's `β n nᵀ + γ (I − n nᵀ)`), inverted.
 fn preconditioner(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
     let n = sim.particle_count();
     let springs = &sim.cloth().springs;
@@ -322,9 +328,9 @@ fn preconditioner(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
     for i in 0..n {
         let m = sim.mass[i];
         let coef = h * 2.0 * zc * (k_c * m).sqrt() + h * h * k_c;
-        ws.diag[0][i] = m + coef * ws.contact[0][i];
-        ws.diag[1][i] = m + coef * ws.contact[1][i];
-        ws.diag[2][i] = m + coef * ws.contact[2][i];
+        for e in 0..6 {
+            ws.block[e][i] = (if e < 3 { m } else { 0.0 }) + coef * ws.contact[e][i];
+        }
     }
     let add = |i: usize,
                j: usize,
@@ -332,13 +338,13 @@ fn preconditioner(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
                c: Real,
                nrm: [Real; 3],
                alpha: Real,
-               diag: &mut [Vec<Real>; 3]| {
+               block: &mut [Vec<Real>; 6]| {
         let beta = h * c + h * h * k;
         let gamma = h * h * k * alpha;
-        for a in 0..3 {
-            let v = gamma + (beta - gamma) * nrm[a] * nrm[a];
-            diag[a][i] += v;
-            diag[a][j] += v;
+        for (e, (a, b)) in BLOCK_ENTRIES.into_iter().enumerate() {
+            let v = (if a == b { gamma } else { 0.0 }) + (beta - gamma) * nrm[a] * nrm[b];
+            block[e][i] += v;
+            block[e][j] += v;
         }
     };
     for (f, coef) in springs.families.iter().zip(&ws.fam) {
@@ -350,7 +356,7 @@ fn preconditioner(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
                 f.c[p],
                 [coef[0][p], coef[1][p], coef[2][p]],
                 coef[3][p],
-                &mut ws.diag,
+                &mut ws.block,
             );
         }
     }
@@ -364,21 +370,45 @@ fn preconditioner(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
             l.c[sp],
             nrm,
             ws.list[3][sp],
-            &mut ws.diag,
+            &mut ws.block,
         );
+    }
+    invert_blocks(&mut ws.block, n);
+}
+
+/// The entries of a symmetric 3×3 block in storage order.
+const BLOCK_ENTRIES: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
+
+/// Each symmetric 3×3 block into its inverse (adjugate over determinant, in f64); a block that
+/// is not positive definite becomes 0, so its particle's residual is not used.
+fn invert_blocks(b: &mut [Vec<Real>; 6], n: usize) {
+    for i in 0..n {
+        let [xx, yy, zz, xy, xz, yz] = [0, 1, 2, 3, 4, 5].map(|e| b[e][i] as f64);
+        let adj = [
+            yy * zz - yz * yz,
+            xx * zz - xz * xz,
+            xx * yy - xy * xy,
+            xz * yz - xy * zz,
+            xy * yz - xz * yy,
+            xy * xz - xx * yz,
+        ];
+        let det = xx * adj[0] + xy * adj[3] + xz * adj[4];
+        // Sylvester: the leading minors xx, xx·yy − xy² and det are positive.
+        let spd = xx > 0.0 && adj[2] > 0.0 && det > 0.0 && det.is_finite();
+        for e in 0..6 {
+            b[e][i] = if spd { (adj[e] / det) as Real } else { 0.0 };
+        }
     }
 }
 
-/// `z = r / diag` (0 where the diagonal is not positive).
+/// `z = B⁻¹ r`, particle by particle.
 fn precondition(ws: &mut Workspace, n: usize) {
-    for a in 0..3 {
-        for i in 0..n {
-            ws.z[a][i] = if ws.diag[a][i] > 0.0 {
-                ws.r[a][i] / ws.diag[a][i]
-            } else {
-                0.0
-            };
-        }
+    let (b, r) = (&ws.block, &ws.r);
+    for i in 0..n {
+        let (x, y, z) = (r[0][i], r[1][i], r[2][i]);
+        ws.z[0][i] = b[0][i] * x + b[3][i] * y + b[4][i] * z;
+        ws.z[1][i] = b[3][i] * x + b[1][i] * y + b[5][i] * z;
+        ws.z[2][i] = b[4][i] * x + b[5][i] * y + b[2][i] * z;
     }
 }
 
@@ -444,5 +474,82 @@ fn advance(sim: &mut SolverView<'_>, ws: &Workspace, h: Real) {
         s.x[i] += h * s.vx[i];
         s.y[i] += h * s.vy[i];
         s.z[i] += h * s.vz[i];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::{BodyModel, GarmentSpec, Integrator, SimParams, Simulation, SkirtSpec};
+
+    /// The preconditioner inverts A's own 3×3 diagonal blocks, read off the matrix-free
+    /// operator CG uses (A applied to unit vectors), at particles with and without contact.
+    #[test]
+    fn the_preconditioner_inverts_the_operators_diagonal_blocks() {
+        let p = SimParams {
+            integrator: Integrator::ImplicitEuler,
+            ..Default::default()
+        };
+        let spec = GarmentSpec::Skirt(SkirtSpec::default());
+        let dancer = crate::skeleton::demo::HulaDancer::default();
+        let mut sim =
+            Simulation::new(&spec, BodyModel::default_adult(), p, &dancer.pose_at(0.0)).unwrap();
+        for f in 1..=20 {
+            sim.step_frame(&dancer.pose_at(f as f64 / 60.0), 1.0 / 60.0)
+                .unwrap();
+        }
+        let mut ws = std::mem::take(&mut sim.implicit);
+        let h = 1.0 / 240.0;
+        let view = SolverHost::view(&mut sim);
+        let n = view.particle_count();
+        linearize_springs(&view, &mut ws);
+        contact_normals(&view, &mut ws);
+        preconditioner(&view, &mut ws, h);
+        let touching = (0..n).filter(|&i| (0..3).any(|e| ws.contact[e][i] > 0.0));
+        let free = (0..n).filter(|&i| view.inv_mass[i] > 0.0);
+        let picks: Vec<usize> = touching.take(5).chain(free.step_by(97)).collect();
+        assert!(picks.len() > 5, "the dancer's hips touch the skirt");
+        let (mut e, mut out) = (v3(n), v3(n));
+        for &i in &picks {
+            // Column (i, b) of A, at particle i: the block's column b.
+            let mut block = [[0.0f64; 3]; 3];
+            for b in 0..3 {
+                e[b][i] = 1.0;
+                apply(&view, &ws, &e, &mut out, 1.0, h, h * h);
+                e[b][i] = 0.0;
+                for a in 0..3 {
+                    block[a][b] = out[a][i] as f64;
+                }
+            }
+            let inv = |a: usize, b: usize| {
+                let k = BLOCK_ENTRIES
+                    .iter()
+                    .position(|&(r, c)| (r, c) == (a.min(b), a.max(b)));
+                ws.block[k.unwrap()][i] as f64
+            };
+            for a in 0..3 {
+                for b in 0..3 {
+                    let prod: f64 = (0..3).map(|k| inv(a, k) * block[k][b]).sum();
+                    let want = if a == b { 1.0 } else { 0.0 };
+                    assert!((prod - want).abs() < 1e-4, "particle {i} ({a},{b}): {prod}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_block_that_is_not_positive_definite_is_not_used() {
+        // diag(1, −1, 1), and a singular block.
+        let mut b: [Vec<Real>; 6] = [
+            vec![1.0, 1.0, 2.0],
+            vec![-1.0, 1.0, 3.0],
+            vec![1.0, 0.0, 4.0],
+            vec![0.0, 1.0, 0.5],
+            vec![0.0, 0.0, 0.25],
+            vec![0.0, 0.0, 0.125],
+        ];
+        invert_blocks(&mut b, 3);
+        assert!((0..6).all(|e| b[e][0] == 0.0 && b[e][1] == 0.0));
+        assert!((0..6).any(|e| b[e][2] != 0.0));
     }
 }
