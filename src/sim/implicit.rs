@@ -127,6 +127,45 @@ fn apply(
     }
 }
 
+/// One spring in [`apply_springs`]: stiffness, dashpot, direction and transverse factor α.
+#[derive(Clone, Copy)]
+struct SpringTerm {
+    k: Real,
+    c: Real,
+    n: [Real; 3],
+    alpha: Real,
+}
+
+/// `out_i += T (w_i − w_j)`, `out_j −= T (w_i − w_j)`, `T = β n nᵀ + γ (I − n nᵀ)`. A function
+/// forced inline: as a closure it was not inlined (a call per spring, half of perf's samples),
+/// and inlined the default skirt's frame costs 8–17 % less (README, "Session 12 window").
+#[inline(always)]
+fn spring_term(
+    w: &[Vec<Real>; 3],
+    out: &mut [Vec<Real>; 3],
+    i: usize,
+    j: usize,
+    s: SpringTerm,
+    a_c: Real,
+    a_k: Real,
+) {
+    let [nx, ny, nz] = s.n;
+    let beta = a_c * s.c + a_k * s.k;
+    let gamma = a_k * s.k * s.alpha;
+    let d = [w[0][i] - w[0][j], w[1][i] - w[1][j], w[2][i] - w[2][j]];
+    let dn = nx * d[0] + ny * d[1] + nz * d[2];
+    let sc = (beta - gamma) * dn;
+    let t = [
+        gamma * d[0] + sc * nx,
+        gamma * d[1] + sc * ny,
+        gamma * d[2] + sc * nz,
+    ];
+    for a in 0..3 {
+        out[a][i] += t[a];
+        out[a][j] -= t[a];
+    }
+}
+
 /// The springs' part of [`apply`]: `out += Σ [β n nᵀ + γ (I − n nᵀ)](w_i − w_j)`.
 fn apply_springs(
     springs: &crate::sim::springs::Springs,
@@ -136,61 +175,29 @@ fn apply_springs(
     a_c: Real,
     a_k: Real,
 ) {
-    let term = |i: usize,
-                j: usize,
-                k: Real,
-                c: Real,
-                nx: Real,
-                ny: Real,
-                nz: Real,
-                alpha: Real,
-                out: &mut [Vec<Real>; 3]| {
-        let beta = a_c * c + a_k * k;
-        let gamma = a_k * k * alpha;
-        let d = [w[0][i] - w[0][j], w[1][i] - w[1][j], w[2][i] - w[2][j]];
-        let dn = nx * d[0] + ny * d[1] + nz * d[2];
-        let s = (beta - gamma) * dn;
-        let t = [
-            gamma * d[0] + s * nx,
-            gamma * d[1] + s * ny,
-            gamma * d[2] + s * nz,
-        ];
-        for a in 0..3 {
-            out[a][i] += t[a];
-            out[a][j] -= t[a];
-        }
-    };
     for (f, coef) in springs.families.iter().zip(&ws.fam) {
         for p in 0..f.len() {
             if f.k[p] == 0.0 && f.c[p] == 0.0 {
                 continue;
             }
-            term(
-                p,
-                p + f.offset,
-                f.k[p],
-                f.c[p],
-                coef[0][p],
-                coef[1][p],
-                coef[2][p],
-                coef[3][p],
-                out,
-            );
+            let s = SpringTerm {
+                k: f.k[p],
+                c: f.c[p],
+                n: [coef[0][p], coef[1][p], coef[2][p]],
+                alpha: coef[3][p],
+            };
+            spring_term(w, out, p, p + f.offset, s, a_c, a_k);
         }
     }
     let l = &springs.list;
     for s in 0..l.i.len() {
-        term(
-            l.i[s] as usize,
-            l.j[s] as usize,
-            l.k[s],
-            l.c[s],
-            ws.list[0][s],
-            ws.list[1][s],
-            ws.list[2][s],
-            ws.list[3][s],
-            out,
-        );
+        let t = SpringTerm {
+            k: l.k[s],
+            c: l.c[s],
+            n: [ws.list[0][s], ws.list[1][s], ws.list[2][s]],
+            alpha: ws.list[3][s],
+        };
+        spring_term(w, out, l.i[s] as usize, l.j[s] as usize, t, a_c, a_k);
     }
 }
 
