@@ -136,6 +136,36 @@ struct SpringTerm {
     alpha: Real,
 }
 
+impl SpringTerm {
+    /// Slot `p` of a stencil family, with its linearisation `coef` (n, α).
+    #[inline(always)]
+    fn family(f: &crate::sim::springs::SpringFamily, coef: &[Vec<Real>; 4], p: usize) -> Self {
+        SpringTerm {
+            k: f.k[p],
+            c: f.c[p],
+            n: [coef[0][p], coef[1][p], coef[2][p]],
+            alpha: coef[3][p],
+        }
+    }
+
+    /// Listed spring `s`, with its linearisation `lin` (n, α).
+    #[inline(always)]
+    fn listed(l: &crate::sim::springs::SpringList, lin: &[Vec<Real>; 4], s: usize) -> Self {
+        SpringTerm {
+            k: l.k[s],
+            c: l.c[s],
+            n: [lin[0][s], lin[1][s], lin[2][s]],
+            alpha: lin[3][s],
+        }
+    }
+
+    /// `(β, γ)` of `T = β n nᵀ + γ (I − n nᵀ)` for the weights `a_c` of `c` and `a_k` of `k`.
+    #[inline(always)]
+    fn coefficients(&self, a_c: Real, a_k: Real) -> (Real, Real) {
+        (a_c * self.c + a_k * self.k, a_k * self.k * self.alpha)
+    }
+}
+
 /// `out_i += T (w_i − w_j)`, `out_j −= T (w_i − w_j)`, `T = β n nᵀ + γ (I − n nᵀ)`. A function
 /// forced inline: as a closure it was not inlined (a call per spring, half of perf's samples),
 /// and inlined the default skirt's frame costs 8–17 % less (README, "Session 12 window").
@@ -150,8 +180,7 @@ fn spring_term(
     a_k: Real,
 ) {
     let [nx, ny, nz] = s.n;
-    let beta = a_c * s.c + a_k * s.k;
-    let gamma = a_k * s.k * s.alpha;
+    let (beta, gamma) = s.coefficients(a_c, a_k);
     let d = [w[0][i] - w[0][j], w[1][i] - w[1][j], w[2][i] - w[2][j]];
     let dn = nx * d[0] + ny * d[1] + nz * d[2];
     let sc = (beta - gamma) * dn;
@@ -180,23 +209,13 @@ fn apply_springs(
             if f.k[p] == 0.0 && f.c[p] == 0.0 {
                 continue;
             }
-            let s = SpringTerm {
-                k: f.k[p],
-                c: f.c[p],
-                n: [coef[0][p], coef[1][p], coef[2][p]],
-                alpha: coef[3][p],
-            };
+            let s = SpringTerm::family(f, coef, p);
             spring_term(w, out, p, p + f.offset, s, a_c, a_k);
         }
     }
     let l = &springs.list;
     for s in 0..l.i.len() {
-        let t = SpringTerm {
-            k: l.k[s],
-            c: l.c[s],
-            n: [ws.list[0][s], ws.list[1][s], ws.list[2][s]],
-            alpha: ws.list[3][s],
-        };
+        let t = SpringTerm::listed(l, &ws.list, s);
         spring_term(w, out, l.i[s] as usize, l.j[s] as usize, t, a_c, a_k);
     }
 }
@@ -339,46 +358,25 @@ fn preconditioner(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
             ws.block[e][i] = (if e < 3 { m } else { 0.0 }) + coef * ws.contact[e][i];
         }
     }
-    let add = |i: usize,
-               j: usize,
-               k: Real,
-               c: Real,
-               nrm: [Real; 3],
-               alpha: Real,
-               block: &mut [Vec<Real>; 6]| {
-        let beta = h * c + h * h * k;
-        let gamma = h * h * k * alpha;
+    // The same block T as the product's spring term (`spring_term`), at a_c = h, a_k = h².
+    let add = |i: usize, j: usize, s: SpringTerm, block: &mut [Vec<Real>; 6]| {
+        let (beta, gamma) = s.coefficients(h, h * h);
         for (e, (a, b)) in BLOCK_ENTRIES.into_iter().enumerate() {
-            let v = (if a == b { gamma } else { 0.0 }) + (beta - gamma) * nrm[a] * nrm[b];
+            let v = (if a == b { gamma } else { 0.0 }) + (beta - gamma) * s.n[a] * s.n[b];
             block[e][i] += v;
             block[e][j] += v;
         }
     };
     for (f, coef) in springs.families.iter().zip(&ws.fam) {
         for p in 0..f.len() {
-            add(
-                p,
-                p + f.offset,
-                f.k[p],
-                f.c[p],
-                [coef[0][p], coef[1][p], coef[2][p]],
-                coef[3][p],
-                &mut ws.block,
-            );
+            let s = SpringTerm::family(f, coef, p);
+            add(p, p + f.offset, s, &mut ws.block);
         }
     }
     let l = &springs.list;
     for sp in 0..l.i.len() {
-        let nrm = [ws.list[0][sp], ws.list[1][sp], ws.list[2][sp]];
-        add(
-            l.i[sp] as usize,
-            l.j[sp] as usize,
-            l.k[sp],
-            l.c[sp],
-            nrm,
-            ws.list[3][sp],
-            &mut ws.block,
-        );
+        let s = SpringTerm::listed(l, &ws.list, sp);
+        add(l.i[sp] as usize, l.j[sp] as usize, s, &mut ws.block);
     }
     invert_blocks(&mut ws.block, n);
 }

@@ -311,44 +311,36 @@ unsafe fn lone_forward(run: &Run<'_>, cp: &[u32], lv: &[Real], w: &mut [V4]) {
     }
 }
 
-/// A run of one column, back: [`dot_back`] over its rows read in place.
+/// A run of one column, back: [`dot_back`]'s sums over its rows read in place.
 #[inline(always)]
 unsafe fn lone_back(run: &Run<'_>, cp: &[u32], lv: &[Real], w: &mut [V4]) {
     let p = cp[run.s] as usize;
     let vals = &lv[p + 1..p + 1 + run.tail.len()];
     // SAFETY: the caller vouches for the rows.
-    let at = |r: u32| *unsafe { w.get_unchecked(r as usize) };
-    let mut acc = [w[run.s], V4::default(), V4::default(), V4::default()];
-    let (rq, vq) = (run.tail.chunks_exact(4), vals.chunks_exact(4));
-    let tail = rq.remainder().iter().zip(vq.remainder());
-    for (r4, v4) in rq.zip(vq) {
-        for u in 0..4 {
-            acc[u].sub_scaled(v4[u], at(r4[u]));
-        }
-    }
-    for (&r, &v) in tail {
-        acc[0].sub_scaled(v, at(r));
-    }
-    w[run.s] = acc[0]
-        .plus(acc[1])
-        .plus(acc[2].plus(acc[3]))
-        .scale(1.0 / lv[p]);
+    let row = |q: usize| *unsafe { w.get_unchecked(*run.tail.get_unchecked(q) as usize) };
+    w[run.s] = dot_back_by(w[run.s], vals, row).scale(1.0 / lv[p]);
 }
 
 /// `w − Σ_q v_q·x_q` in four partial sums (entry `q` into sum `q mod 4`, the remainder into
 /// the first).
 #[inline(always)]
 fn dot_back(w: V4, xs: &[V4], vals: &[Real]) -> V4 {
+    let vals = &vals[..vals.len().min(xs.len())];
+    dot_back_by(w, vals, |q| xs[q])
+}
+
+/// [`dot_back`] with row `q` of the column given by `row(q)`, for `q` below `vals.len()`.
+#[inline(always)]
+fn dot_back_by(w: V4, vals: &[Real], row: impl Fn(usize) -> V4) -> V4 {
     let mut acc = [w, V4::default(), V4::default(), V4::default()];
-    let (xq, vq) = (xs.chunks_exact(4), vals.chunks_exact(4));
-    let tail = xq.remainder().iter().zip(vq.remainder());
-    for (x4, v4) in xq.zip(vq) {
+    let done = vals.len() / 4 * 4;
+    for (c, v4) in vals.chunks_exact(4).enumerate() {
         for u in 0..4 {
-            acc[u].sub_scaled(v4[u], x4[u]);
+            acc[u].sub_scaled(v4[u], row(4 * c + u));
         }
     }
-    for (x, &v) in tail {
-        acc[0].sub_scaled(v, *x);
+    for (q, &v) in vals[done..].iter().enumerate() {
+        acc[0].sub_scaled(v, row(done + q));
     }
     acc[0].plus(acc[1]).plus(acc[2].plus(acc[3]))
 }
