@@ -540,7 +540,8 @@ def test_bad_tf_input_leaves_the_node_publishing_finite_points(peer, tf_node, ki
         if kind == "nan_pelvis":
             tf_node.send(t + 0.008, joints, nan_joint="pelvis")
         else:
-            tf_node.send(t, {j: p + np.array([0.0, 0.3, 0.0]) for j, p in joints.items()}, stamp=t - 0.05)
+            tf_node.send(t, {j: p + np.array([0.0, 0.3, 0.0]) for j, p in joints.items()},
+                         stamp=backward_of(tf_node.mover))
 
     wait_publishing(tf_node.points, tf_node.mover, "the tf node publishing")
     before = int(diag_values(peer, tf_node, timeout=5)["tf_errors"])
@@ -567,8 +568,22 @@ def test_skeleton_topic_moves_the_cloth_with_the_body(topic_node):
     check_follows(topic_node.points, topic_node.mover, "Skeleton topic")
 
 
-def _bad_sender(kind: str, send):
-    """A function sending one bad Skeleton of `kind` after each good one (at the good sample's time t)."""
+def backward_of(mover: Mover) -> float:
+    """A stamp behind what the node has taken: 1 ms before the good sample sent two before the
+    current one.
+
+    "t - 50 ms" after a good sample at t is behind only if that sample arrived; on a loaded machine
+    a best-effort sample can be lost while the sender stalls for more than 50 ms, and the "bad" one
+    is then newer than anything the node has. This one is behind unless three good samples in a row
+    were lost. (The node's clouds are no reference: on a loaded machine they arrive a second late.)
+    """
+    return mover.stamps[-3] - 0.001
+
+
+def _bad_sender(kind: str, node):
+    """A function sending one bad Skeleton of `kind` to `node` after each good one (at the good sample's time t)."""
+    send = node.send
+
     def bad(t, joints):
         names, pos = list(joints), [joints[j].copy() for j in joints]
         if kind == "nan_joint":
@@ -584,7 +599,7 @@ def _bad_sender(kind: str, send):
         elif kind == "repeated_stamp":
             send(t, joints, positions=[p + np.array([0.0, 0.3, 0.0]) for p in pos], stamp=t)
         elif kind == "backward_stamp":
-            send(t, joints, positions=[p + np.array([0.0, 0.3, 0.0]) for p in pos], stamp=t - 0.05)
+            send(t, joints, positions=[p + np.array([0.0, 0.3, 0.0]) for p in pos], stamp=backward_of(node.mover))
         elif kind == "absurd_values":
             pos[CANONICAL.index("pelvis")] = np.array([1e9, -1e9, 1e30])
             send(t + 0.008, joints, positions=pos)
@@ -620,7 +635,7 @@ def test_bad_skeleton_input_leaves_the_node_publishing_finite_points(peer, topic
     before = int(diag_values(peer, topic_node, timeout=5)[counter])
     t0 = time.time()
     s0 = mover.stamps[-1]  # the last good sample before the bad ones
-    mover.bad = _bad_sender(kind, topic_node.send)
+    mover.bad = _bad_sender(kind, topic_node)
     try:
         time.sleep(0.6)
     finally:
