@@ -44,6 +44,9 @@ pub struct Workspace {
     /// Per family slot: normal and transverse factor α.
     fam: Vec<[Vec<Real>; 4]>,
     list: [Vec<Real>; 4],
+    /// A family's spring terms in [`apply`] and the sign of its holes (one per slot, so up to
+    /// `n`).
+    terms: [Vec<Real>; 4],
     /// CG iterations in the last solve.
     pub last_iterations: usize,
 }
@@ -63,6 +66,7 @@ impl Workspace {
             z: v3(n),
             block: std::array::from_fn(|_| vec![0.0; n]),
             b: v3(n),
+            terms: std::array::from_fn(|_| vec![0.0; n]),
             contact: [
                 vec![0.0; n],
                 vec![0.0; n],
@@ -100,7 +104,7 @@ fn apply(
     sim: &SolverView<'_>,
     ws: &Workspace,
     w: &[Vec<Real>; 3],
-    out: &mut [Vec<Real>; 3],
+    (out, t): (&mut [Vec<Real>; 3], &mut [Vec<Real>; 4]),
     a_m: Real,
     a_c: Real,
     a_k: Real,
@@ -108,16 +112,23 @@ fn apply(
     let n = sim.particle_count();
     let k_c = sim.params().collision.stiffness;
     let zc = sim.params().collision.damping;
-    for i in 0..n {
-        let m = sim.mass[i];
-        let c = &ws.contact;
-        let coef = a_c * 2.0 * zc * (k_c * m).sqrt() + a_k * k_c;
-        let (x, y, z) = (w[0][i], w[1][i], w[2][i]);
-        out[0][i] = a_m * m * x + coef * (c[0][i] * x + c[3][i] * y + c[4][i] * z);
-        out[1][i] = a_m * m * y + coef * (c[3][i] * x + c[1][i] * y + c[5][i] * z);
-        out[2][i] = a_m * m * z + coef * (c[4][i] * x + c[5][i] * y + c[2][i] * z);
+    // Every array cut to `n` first: without bounds checks in it the loop is vectorized.
+    let mass = &sim.mass[..n];
+    let c: [&[Real]; 6] = std::array::from_fn(|e| &ws.contact[e][..n]);
+    let (wx, wy, wz) = (&w[0][..n], &w[1][..n], &w[2][..n]);
+    {
+        let [ox, oy, oz] = &mut *out;
+        let (ox, oy, oz) = (&mut ox[..n], &mut oy[..n], &mut oz[..n]);
+        for i in 0..n {
+            let m = mass[i];
+            let coef = a_c * 2.0 * zc * (k_c * m).sqrt() + a_k * k_c;
+            let (x, y, z) = (wx[i], wy[i], wz[i]);
+            ox[i] = a_m * m * x + coef * (c[0][i] * x + c[3][i] * y + c[4][i] * z);
+            oy[i] = a_m * m * y + coef * (c[3][i] * x + c[1][i] * y + c[5][i] * z);
+            oz[i] = a_m * m * z + coef * (c[4][i] * x + c[5][i] * y + c[2][i] * z);
+        }
     }
-    apply_springs(&sim.cloth().springs, ws, w, out, a_c, a_k);
+    apply_springs(&sim.cloth().springs, ws, w, (&mut *out, t), a_c, a_k);
     for i in 0..n {
         if sim.inv_mass[i] == 0.0 {
             out[0][i] = 0.0;
@@ -179,19 +190,84 @@ fn spring_term(
     a_c: Real,
     a_k: Real,
 ) {
-    let [nx, ny, nz] = s.n;
-    let (beta, gamma) = s.coefficients(a_c, a_k);
     let d = [w[0][i] - w[0][j], w[1][i] - w[1][j], w[2][i] - w[2][j]];
-    let dn = nx * d[0] + ny * d[1] + nz * d[2];
-    let sc = (beta - gamma) * dn;
-    let t = [
-        gamma * d[0] + sc * nx,
-        gamma * d[1] + sc * ny,
-        gamma * d[2] + sc * nz,
-    ];
+    let t = transverse(s, d, a_c, a_k);
     for a in 0..3 {
         out[a][i] += t[a];
         out[a][j] -= t[a];
+    }
+}
+
+/// `T d` for `T = β n nᵀ + γ (I − n nᵀ)`, written `γ d + (β − γ)(n·d) n`.
+#[inline(always)]
+fn transverse(s: SpringTerm, d: [Real; 3], a_c: Real, a_k: Real) -> [Real; 3] {
+    let [nx, ny, nz] = s.n;
+    let (beta, gamma) = s.coefficients(a_c, a_k);
+    let dn = nx * d[0] + ny * d[1] + nz * d[2];
+    let sc = (beta - gamma) * dn;
+    [
+        gamma * d[0] + sc * nx,
+        gamma * d[1] + sc * ny,
+        gamma * d[2] + sc * nz,
+    ]
+}
+
+/// One family's springs `(p, p + o)`: first every `T (w_p − w_{p+o})` into `t`, a loop over
+/// contiguous slots that the compiler vectorizes, then each subtracted at its far end and added
+/// at its near end. Spring by spring, a particle `q` received the term of slot `q − o` before
+/// that of slot `q`; the two passes keep that order, so the bits are those of the spring-by-spring
+/// loop. A slot without a spring subtracts +0.0 and adds −0.0 (its term with the sign bit of
+/// `t[3]`), both exact no-ops, where a branch would stop the vectorization.
+fn family_terms(
+    f: &crate::sim::springs::SpringFamily,
+    coef: &[Vec<Real>; 4],
+    w: &[Vec<Real>; 3],
+    out: &mut [Vec<Real>; 3],
+    t: &mut [Vec<Real>; 4],
+    a_c: Real,
+    a_k: Real,
+) {
+    let (len, o) = (f.len(), f.offset);
+    let (k, c) = (&f.k[..len], &f.c[..len]);
+    let (nx, ny, nz, al) = (
+        &coef[0][..len],
+        &coef[1][..len],
+        &coef[2][..len],
+        &coef[3][..len],
+    );
+    let near = |a: usize| &w[a][..len];
+    let far = |a: usize| &w[a][o..o + len];
+    let (wx, wy, wz, vx, vy, vz) = (near(0), near(1), near(2), far(0), far(1), far(2));
+    let [tx, ty, tz, hole] = t;
+    let (tx, ty, tz, hole) = (
+        &mut tx[..len],
+        &mut ty[..len],
+        &mut tz[..len],
+        &mut hole[..len],
+    );
+    for p in 0..len {
+        let s = SpringTerm {
+            k: k[p],
+            c: c[p],
+            n: [nx[p], ny[p], nz[p]],
+            alpha: al[p],
+        };
+        let live = k[p] != 0.0 || c[p] != 0.0;
+        let d = [wx[p] - vx[p], wy[p] - vy[p], wz[p] - vz[p]];
+        let r = transverse(s, d, a_c, a_k);
+        tx[p] = if live { r[0] } else { 0.0 };
+        ty[p] = if live { r[1] } else { 0.0 };
+        tz[p] = if live { r[2] } else { 0.0 };
+        hole[p] = if live { 0.0 } else { -0.0 };
+    }
+    let hole = &*hole;
+    for (a, ta) in [&*tx, &*ty, &*tz].into_iter().enumerate() {
+        for (x, y) in out[a][o..o + len].iter_mut().zip(ta) {
+            *x -= *y;
+        }
+        for ((x, y), h) in out[a][..len].iter_mut().zip(ta).zip(hole) {
+            *x += Real::from_bits(y.to_bits() | h.to_bits());
+        }
     }
 }
 
@@ -200,18 +276,12 @@ fn apply_springs(
     springs: &crate::sim::springs::Springs,
     ws: &Workspace,
     w: &[Vec<Real>; 3],
-    out: &mut [Vec<Real>; 3],
+    (out, t): (&mut [Vec<Real>; 3], &mut [Vec<Real>; 4]),
     a_c: Real,
     a_k: Real,
 ) {
     for (f, coef) in springs.families.iter().zip(&ws.fam) {
-        for p in 0..f.len() {
-            if f.k[p] == 0.0 && f.c[p] == 0.0 {
-                continue;
-            }
-            let s = SpringTerm::family(f, coef, p);
-            spring_term(w, out, p, p + f.offset, s, a_c, a_k);
-        }
+        family_terms(f, coef, w, out, t, a_c, a_k);
     }
     let l = &springs.list;
     for s in 0..l.i.len() {
@@ -320,6 +390,7 @@ fn contact_normals(sim: &SolverView<'_>, ws: &mut Workspace) {
 fn right_hand_side(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
     let n = sim.particle_count();
     let mut kv = std::mem::take(&mut ws.ap);
+    let mut terms = std::mem::take(&mut ws.terms);
     {
         let s = sim.state();
         for i in 0..n {
@@ -328,7 +399,7 @@ fn right_hand_side(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
             ws.p[2][i] = s.vz[i];
         }
     }
-    apply(sim, ws, &ws.p, &mut kv, 0.0, 0.0, 1.0);
+    apply(sim, ws, &ws.p, (&mut kv, &mut terms), 0.0, 0.0, 1.0);
     for i in 0..n {
         let free = sim.inv_mass[i] > 0.0;
         let f = sim.forces;
@@ -342,6 +413,7 @@ fn right_hand_side(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
         }
     }
     ws.ap = kv;
+    ws.terms = terms;
 }
 
 /// Block-Jacobi preconditioner: A's 3×3 diagonal block per particle (mass, contact `n nᵀ`,
@@ -433,18 +505,21 @@ fn conjugate_gradients(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) -> usi
     let mut iterations = 0;
     if b_norm > 0.0 {
         let mut ap = std::mem::take(&mut ws.ap);
+        let mut terms = std::mem::take(&mut ws.terms);
         for it in 0..CG_MAX_ITERATIONS {
             iterations = it + 1;
-            apply(sim, ws, &ws.p, &mut ap, 1.0, h, h * h);
+            apply(sim, ws, &ws.p, (&mut ap, &mut terms), 1.0, h, h * h);
             let pap = dot3(&ws.p, &ap);
             if pap <= 0.0 || !pap.is_finite() {
                 break;
             }
             let alpha = (rz / pap) as Real;
+            // Zipped rather than indexed: without bounds checks these loops are vectorized.
             for a in 0..3 {
-                for i in 0..n {
-                    ws.dv[a][i] += alpha * ws.p[a][i];
-                    ws.r[a][i] -= alpha * ap[a][i];
+                let dv_r = ws.dv[a].iter_mut().zip(ws.r[a].iter_mut());
+                for ((dv, r), (p, ap)) in dv_r.zip(ws.p[a].iter().zip(&ap[a])) {
+                    *dv += alpha * *p;
+                    *r -= alpha * *ap;
                 }
             }
             if dot3(&ws.r, &ws.r).sqrt() <= CG_TOLERANCE as f64 * b_norm {
@@ -455,12 +530,13 @@ fn conjugate_gradients(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) -> usi
             let beta = (rz_new / rz) as Real;
             rz = rz_new;
             for a in 0..3 {
-                for i in 0..n {
-                    ws.p[a][i] = ws.z[a][i] + beta * ws.p[a][i];
+                for (p, z) in ws.p[a].iter_mut().zip(&ws.z[a]) {
+                    *p = *z + beta * *p;
                 }
             }
         }
         ws.ap = ap;
+        ws.terms = terms;
     }
     iterations
 }
@@ -487,10 +563,8 @@ mod tests {
     use super::*;
     use crate::sim::{BodyModel, GarmentSpec, Integrator, SimParams, Simulation, SkirtSpec};
 
-    /// The preconditioner inverts A's own 3×3 diagonal blocks, read off the matrix-free
-    /// operator CG uses (A applied to unit vectors), at particles with and without contact.
-    #[test]
-    fn the_preconditioner_inverts_the_operators_diagonal_blocks() {
+    /// The default skirt on the built-in dancer after `frames` frames of implicit Euler.
+    fn danced_skirt(frames: usize) -> Simulation {
         let p = SimParams {
             integrator: Integrator::ImplicitEuler,
             ..Default::default()
@@ -499,10 +573,75 @@ mod tests {
         let dancer = crate::skeleton::demo::HulaDancer::default();
         let mut sim =
             Simulation::new(&spec, BodyModel::default_adult(), p, &dancer.pose_at(0.0)).unwrap();
-        for f in 1..=20 {
+        for f in 1..=frames {
             sim.step_frame(&dancer.pose_at(f as f64 / 60.0), 1.0 / 60.0)
                 .unwrap();
         }
+        sim
+    }
+
+    /// The two passes of [`family_terms`] give the bits of the spring-by-spring loop they
+    /// replaced (each slot's term added at `p` and subtracted at `p + offset`, a slot without a
+    /// spring skipped), on a vector with zeros of both signs among its values.
+    #[test]
+    fn family_passes_give_the_spring_by_spring_bits() {
+        let mut sim = danced_skirt(10);
+        let mut ws = std::mem::take(&mut sim.implicit);
+        let view = SolverHost::view(&mut sim);
+        let n = view.particle_count();
+        linearize_springs(&view, &mut ws);
+        let springs = &view.cloth().springs;
+        let mut seed = 7u32;
+        let w: [Vec<Real>; 3] = std::array::from_fn(|_| {
+            (0..n)
+                .map(|i| {
+                    seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    match i % 11 {
+                        0 => 0.0,
+                        5 => -0.0,
+                        _ => (seed >> 8) as Real / (1u32 << 24) as Real - 0.5,
+                    }
+                })
+                .collect()
+        });
+        // x starts at −0.0 everywhere: a slot without a spring must leave it so.
+        let start: [Vec<Real>; 3] = std::array::from_fn(|a| match a {
+            0 => vec![-0.0; n],
+            _ => w[(a + 1) % 3].clone(),
+        });
+        let (a_c, a_k) = (1.0 / 240.0, 1.0 / 240.0 / 240.0);
+        let mut reference = start.clone();
+        for (f, coef) in springs.families.iter().zip(&ws.fam) {
+            for p in 0..f.len() {
+                if f.k[p] == 0.0 && f.c[p] == 0.0 {
+                    continue;
+                }
+                let s = SpringTerm::family(f, coef, p);
+                spring_term(&w, &mut reference, p, p + f.offset, s, a_c, a_k);
+            }
+        }
+        let mut out = start;
+        let mut terms = std::array::from_fn(|_| vec![0.0; n]);
+        for (f, coef) in springs.families.iter().zip(&ws.fam) {
+            family_terms(f, coef, &w, &mut out, &mut terms, a_c, a_k);
+        }
+        let holes = springs
+            .families
+            .iter()
+            .flat_map(|f| &f.k)
+            .filter(|k| **k == 0.0);
+        assert!(holes.count() > 0, "some slots have no spring");
+        for a in 0..3 {
+            let bits = |v: &[Real]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&out[a]), bits(&reference[a]), "coordinate {a}");
+        }
+    }
+
+    /// The preconditioner inverts A's own 3×3 diagonal blocks, read off the matrix-free
+    /// operator CG uses (A applied to unit vectors), at particles with and without contact.
+    #[test]
+    fn the_preconditioner_inverts_the_operators_diagonal_blocks() {
+        let mut sim = danced_skirt(20);
         let mut ws = std::mem::take(&mut sim.implicit);
         let h = 1.0 / 240.0;
         let view = SolverHost::view(&mut sim);
@@ -515,12 +654,13 @@ mod tests {
         let picks: Vec<usize> = touching.take(5).chain(free.step_by(97)).collect();
         assert!(picks.len() > 5, "the dancer's hips touch the skirt");
         let (mut e, mut out) = (v3(n), v3(n));
+        let mut terms = std::array::from_fn(|_| vec![0.0; n]);
         for &i in &picks {
             // Column (i, b) of A, at particle i: the block's column b.
             let mut block = [[0.0f64; 3]; 3];
             for b in 0..3 {
                 e[b][i] = 1.0;
-                apply(&view, &ws, &e, &mut out, 1.0, h, h * h);
+                apply(&view, &ws, &e, (&mut out, &mut terms), 1.0, h, h * h);
                 e[b][i] = 0.0;
                 for a in 0..3 {
                     block[a][b] = out[a][i] as f64;
