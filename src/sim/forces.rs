@@ -1044,7 +1044,8 @@ mod tests {
 
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
-        for integrator in [crate::sim::Integrator::FbEuler, crate::sim::Integrator::Rk4] {
+        use crate::sim::Integrator::{FbEuler, ImplicitEuler, Rk4};
+        for integrator in [FbEuler, Rk4, ImplicitEuler] {
             let runs: Vec<(Isa, Vec<u32>)> = crate::sim::simd::isas()
                 .into_iter()
                 .map(|isa| {

@@ -18,6 +18,8 @@
 
 use crate::sim::contact::point_capsule;
 use crate::sim::forces::TILE;
+#[cfg(target_arch = "x86_64")]
+use crate::sim::simd::Isa;
 use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
 use crate::sim::Real;
 
@@ -100,6 +102,7 @@ impl Workspace {
 
 /// `out = a_m M w + Σ_springs [β n nᵀ + γ (I − n nᵀ)](w_i − w_j) + contact blocks · w` with
 /// `β = a_c c + a_k k`, `γ = a_k k α`; pinned rows zeroed.
+#[inline(always)]
 fn apply(
     sim: &SolverView<'_>,
     ws: &Workspace,
@@ -218,6 +221,7 @@ fn transverse(s: SpringTerm, d: [Real; 3], a_c: Real, a_k: Real) -> [Real; 3] {
 /// that of slot `q`; the two passes keep that order, so the bits are those of the spring-by-spring
 /// loop. A slot without a spring subtracts +0.0 and adds −0.0 (its term with the sign bit of
 /// `t[3]`), both exact no-ops, where a branch would stop the vectorization.
+#[inline(always)]
 fn family_terms(
     f: &crate::sim::springs::SpringFamily,
     coef: &[Vec<Real>; 4],
@@ -272,6 +276,7 @@ fn family_terms(
 }
 
 /// The springs' part of [`apply`]: `out += Σ [β n nᵀ + γ (I − n nᵀ)](w_i − w_j)`.
+#[inline(always)]
 fn apply_springs(
     springs: &crate::sim::springs::Springs,
     ws: &Workspace,
@@ -290,6 +295,7 @@ fn apply_springs(
     }
 }
 
+#[inline(always)]
 fn dot3(a: &[Vec<Real>; 3], b: &[Vec<Real>; 3]) -> f64 {
     let mut s = 0.0f64;
     for k in 0..3 {
@@ -313,8 +319,26 @@ impl SubstepSolver for Workspace {
     }
 }
 
-/// The substep once the forces at its start are known.
+/// The substep once the forces at its start are known, compiled for AVX2 where the CPU has
+/// it: the same operations (no FMA), so the same bits, on 8 lanes instead of SSE's 4.
 fn step(sim: &mut SolverView<'_>, ws: &mut Workspace, h: Real) {
+    #[cfg(target_arch = "x86_64")]
+    if sim.isa != Isa::Scalar {
+        // SAFETY: AVX2 was detected (AVX-512 CPUs have it).
+        return unsafe { step_avx2(sim, ws, h) };
+    }
+    step_with(sim, ws, h);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn step_avx2(sim: &mut SolverView<'_>, ws: &mut Workspace, h: Real) {
+    step_with(sim, ws, h);
+}
+
+/// [`step`]'s body; it and the functions it calls are inlined into each instruction set's copy.
+#[inline(always)]
+fn step_with(sim: &mut SolverView<'_>, ws: &mut Workspace, h: Real) {
     linearize_springs(sim, ws);
     contact_normals(sim, ws);
     right_hand_side(sim, ws, h);
@@ -324,6 +348,7 @@ fn step(sim: &mut SolverView<'_>, ws: &mut Workspace, h: Real) {
 }
 
 /// Spring directions and transverse factors at x₀.
+#[inline(always)]
 fn linearize_springs(sim: &SolverView<'_>, ws: &mut Workspace) {
     let s = sim.state();
     let springs = &sim.cloth().springs;
@@ -358,6 +383,7 @@ fn linearize_springs(sim: &SolverView<'_>, ws: &mut Workspace) {
 }
 
 /// Σ n nᵀ of the capsules each particle touches at x₀.
+#[inline(always)]
 fn contact_normals(sim: &SolverView<'_>, ws: &mut Workspace) {
     let n = sim.particle_count();
     let s = sim.state();
@@ -387,6 +413,7 @@ fn contact_normals(sim: &SolverView<'_>, ws: &mut Workspace) {
 }
 
 /// b = h (f₀ + h K v₀), and K v₀ = −apply(v₀; a_k = 1).
+#[inline(always)]
 fn right_hand_side(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
     let n = sim.particle_count();
     let mut kv = std::mem::take(&mut ws.ap);
@@ -418,6 +445,7 @@ fn right_hand_side(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
 
 /// Block-Jacobi preconditioner: A's 3×3 diagonal block per particle (mass, contact `n nᵀ`,
 /// each spring's `β n nᵀ + γ (I − n nᵀ)`), inverted.
+#[inline(always)]
 fn preconditioner(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
     let n = sim.particle_count();
     let springs = &sim.cloth().springs;
@@ -458,6 +486,7 @@ const BLOCK_ENTRIES: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 
 
 /// Each symmetric 3×3 block into its inverse (adjugate over determinant, in f64); a block that
 /// is not positive definite becomes 0, so its particle's residual is not used.
+#[inline(always)]
 fn invert_blocks(b: &mut [Vec<Real>; 6], n: usize) {
     for i in 0..n {
         let [xx, yy, zz, xy, xz, yz] = [0, 1, 2, 3, 4, 5].map(|e| b[e][i] as f64);
@@ -479,6 +508,7 @@ fn invert_blocks(b: &mut [Vec<Real>; 6], n: usize) {
 }
 
 /// `z = B⁻¹ r`, particle by particle.
+#[inline(always)]
 fn precondition(ws: &mut Workspace, n: usize) {
     let (b, r) = (&ws.block, &ws.r);
     for i in 0..n {
@@ -490,6 +520,7 @@ fn precondition(ws: &mut Workspace, n: usize) {
 }
 
 /// Preconditioned CG on `A Δv = b` from Δv = 0; returns the iterations taken.
+#[inline(always)]
 fn conjugate_gradients(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) -> usize {
     let n = sim.particle_count();
     for a in 0..3 {
@@ -542,6 +573,7 @@ fn conjugate_gradients(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) -> usi
 }
 
 /// `v₁ = v₀ + Δv`, `x₁ = x₀ + h v₁` on the free particles.
+#[inline(always)]
 fn advance(sim: &mut SolverView<'_>, ws: &Workspace, h: Real) {
     let n = sim.particle_count();
     let s = &mut sim.state;

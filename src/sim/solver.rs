@@ -9,7 +9,7 @@
 use crate::sim::contact::CapsuleFrame;
 use crate::sim::garment::Cloth;
 use crate::sim::params::SimParams;
-use crate::sim::simd::Lanes;
+use crate::sim::simd::{Isa, Lanes};
 use crate::sim::state::{Forces, State};
 use crate::sim::Real;
 
@@ -36,6 +36,8 @@ pub(crate) struct SolverView<'a> {
     pub active: &'a [bool],
     /// Deepest penetration of each particle in the frame, m.
     pub penetration: &'a mut Lanes,
+    /// The instruction set the loops are compiled for (tests force each one).
+    pub isa: Isa,
 }
 
 impl SolverView<'_> {

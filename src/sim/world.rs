@@ -1347,6 +1347,7 @@ impl SolverHost for Simulation {
             cap_vel: &self.cap_vel,
             active: &self.cap_active,
             penetration: &mut self.penetration,
+            isa: self.isa,
         }
     }
 }
