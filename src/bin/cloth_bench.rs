@@ -431,7 +431,14 @@ fn skirt_point(
         let st = sim.stats();
         let fs = sim.solver_stats();
         point.substeps_per_frame = st.substeps as f64 / frames as f64;
-        point.iterations_per_substep = fs.iterations as f64 / fs.solves.max(1) as f64;
+        // fast_implicit's local/global iterations; implicit_euler's CG iterations.
+        point.iterations_per_substep = match integ {
+            Integrator::ImplicitEuler => {
+                let cg = sim.implicit_stats();
+                cg.iterations as f64 / cg.solves.max(1) as f64
+            }
+            _ => fs.iterations as f64 / fs.solves.max(1) as f64,
+        };
         point.fallbacks = fs.fallbacks;
         point.factorizations = fs.factorizations;
         point.contact_updates = fs.contact_updates;

@@ -51,6 +51,18 @@ pub struct Workspace {
     terms: [Vec<Real>; 4],
     /// CG iterations in the last solve.
     pub last_iterations: usize,
+    /// What the solves did, summed since the simulation was built.
+    pub stats: CgStats,
+}
+
+/// Conjugate-gradient work of [`Workspace`], summed since the simulation was built (also when
+/// `implicit_euler` redoes a substep of `fast_implicit`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CgStats {
+    /// Substeps solved.
+    pub solves: u64,
+    /// CG iterations over them (at most [`CG_MAX_ITERATIONS`] each).
+    pub iterations: u64,
 }
 
 fn v3(n: usize) -> [Vec<Real>; 3] {
@@ -344,6 +356,8 @@ fn step_with(sim: &mut SolverView<'_>, ws: &mut Workspace, h: Real) {
     right_hand_side(sim, ws, h);
     preconditioner(sim, ws, h);
     ws.last_iterations = conjugate_gradients(sim, ws, h);
+    ws.stats.solves += 1;
+    ws.stats.iterations += ws.last_iterations as u64;
     advance(sim, ws, h);
 }
 
@@ -610,6 +624,20 @@ mod tests {
                 .unwrap();
         }
         sim
+    }
+
+    /// The counters sum every substep's solve, each of 1 to [`CG_MAX_ITERATIONS`] iterations.
+    #[test]
+    fn the_counters_sum_every_solve() {
+        let sim = danced_skirt(6);
+        let cg = sim.implicit_stats();
+        assert_eq!(cg.solves, sim.stats().substeps as u64);
+        assert!(cg.solves >= 6, "{cg:?}");
+        let most = cg.solves * CG_MAX_ITERATIONS as u64;
+        assert!(
+            cg.iterations >= cg.solves && cg.iterations <= most,
+            "{cg:?}"
+        );
     }
 
     /// The two passes of [`family_terms`] give the bits of the spring-by-spring loop they

@@ -600,6 +600,12 @@ impl Simulation {
         self.fast.stats
     }
 
+    /// implicit_euler's conjugate-gradient counters (its own substeps and fast_implicit's
+    /// fallbacks).
+    pub fn implicit_stats(&self) -> implicit::CgStats {
+        self.implicit.stats
+    }
+
     /// Put the cloth back on the body at `pose`: rest shape in the anchor frame, at rest, pushed
     /// out of any capsule it starts inside.
     pub fn reset_on_body(&mut self, pose: &Pose) {
