@@ -631,7 +631,7 @@ mod tests {
     fn the_counters_sum_every_solve() {
         let sim = danced_skirt(6);
         let cg = sim.implicit_stats();
-        assert_eq!(cg.solves, sim.stats().substeps as u64);
+        assert_eq!(cg.solves, sim.stats().substeps);
         assert!(cg.solves >= 6, "{cg:?}");
         let most = cg.solves * CG_MAX_ITERATIONS as u64;
         assert!(
