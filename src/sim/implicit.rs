@@ -49,8 +49,6 @@ pub struct Workspace {
     /// A family's spring terms in [`apply`] and the sign of its holes (one per slot, so up to
     /// `n`).
     terms: [Vec<Real>; 4],
-    /// CG iterations in the last solve.
-    pub last_iterations: usize,
     /// What the solves did, summed since the simulation was built.
     pub stats: CgStats,
 }
@@ -163,23 +161,13 @@ struct SpringTerm {
 }
 
 impl SpringTerm {
-    /// Slot `p` of a stencil family, with its linearisation `coef` (n, α).
+    /// Spring `s` of the stiffness and dashpot arrays `k` and `c` (a family's slots or the
+    /// listed springs), with its linearisation `lin` (n, α).
     #[inline(always)]
-    fn family(f: &crate::sim::springs::SpringFamily, coef: &[Vec<Real>; 4], p: usize) -> Self {
+    fn at(k: &[Real], c: &[Real], lin: [&[Real]; 4], s: usize) -> Self {
         SpringTerm {
-            k: f.k[p],
-            c: f.c[p],
-            n: [coef[0][p], coef[1][p], coef[2][p]],
-            alpha: coef[3][p],
-        }
-    }
-
-    /// Listed spring `s`, with its linearisation `lin` (n, α).
-    #[inline(always)]
-    fn listed(l: &crate::sim::springs::SpringList, lin: &[Vec<Real>; 4], s: usize) -> Self {
-        SpringTerm {
-            k: l.k[s],
-            c: l.c[s],
+            k: k[s],
+            c: c[s],
             n: [lin[0][s], lin[1][s], lin[2][s]],
             alpha: lin[3][s],
         }
@@ -190,6 +178,12 @@ impl SpringTerm {
     fn coefficients(&self, a_c: Real, a_k: Real) -> (Real, Real) {
         (a_c * self.c + a_k * self.k, a_k * self.k * self.alpha)
     }
+}
+
+/// The four arrays of a linearisation (n, α) as slices, for [`SpringTerm::at`].
+#[inline(always)]
+fn lanes(lin: &[Vec<Real>; 4]) -> [&[Real]; 4] {
+    std::array::from_fn(|e| lin[e].as_slice())
 }
 
 /// `out_i += T (w_i − w_j)`, `out_j −= T (w_i − w_j)`, `T = β n nᵀ + γ (I − n nᵀ)`. A function
@@ -245,12 +239,8 @@ fn family_terms(
 ) {
     let (len, o) = (f.len(), f.offset);
     let (k, c) = (&f.k[..len], &f.c[..len]);
-    let (nx, ny, nz, al) = (
-        &coef[0][..len],
-        &coef[1][..len],
-        &coef[2][..len],
-        &coef[3][..len],
-    );
+    // Cut to `len`: without bounds checks the first pass is vectorized.
+    let lin: [&[Real]; 4] = std::array::from_fn(|e| &coef[e][..len]);
     let near = |a: usize| &w[a][..len];
     let far = |a: usize| &w[a][o..o + len];
     let (wx, wy, wz, vx, vy, vz) = (near(0), near(1), near(2), far(0), far(1), far(2));
@@ -262,12 +252,7 @@ fn family_terms(
         &mut hole[..len],
     );
     for p in 0..len {
-        let s = SpringTerm {
-            k: k[p],
-            c: c[p],
-            n: [nx[p], ny[p], nz[p]],
-            alpha: al[p],
-        };
+        let s = SpringTerm::at(k, c, lin, p);
         let live = k[p] != 0.0 || c[p] != 0.0;
         let d = [wx[p] - vx[p], wy[p] - vy[p], wz[p] - vz[p]];
         let r = transverse(s, d, a_c, a_k);
@@ -300,9 +285,9 @@ fn apply_springs(
     for (f, coef) in springs.families.iter().zip(&ws.fam) {
         family_terms(f, coef, w, out, t, a_c, a_k);
     }
-    let l = &springs.list;
+    let (l, lin) = (&springs.list, lanes(&ws.list));
     for s in 0..l.i.len() {
-        let t = SpringTerm::listed(l, &ws.list, s);
+        let t = SpringTerm::at(&l.k, &l.c, lin, s);
         spring_term(w, out, l.i[s] as usize, l.j[s] as usize, t, a_c, a_k);
     }
 }
@@ -355,9 +340,9 @@ fn step_with(sim: &mut SolverView<'_>, ws: &mut Workspace, h: Real) {
     contact_normals(sim, ws);
     right_hand_side(sim, ws, h);
     preconditioner(sim, ws, h);
-    ws.last_iterations = conjugate_gradients(sim, ws, h);
+    let iterations = conjugate_gradients(sim, ws, h);
     ws.stats.solves += 1;
-    ws.stats.iterations += ws.last_iterations as u64;
+    ws.stats.iterations += iterations as u64;
     advance(sim, ws, h);
 }
 
@@ -482,14 +467,15 @@ fn preconditioner(sim: &SolverView<'_>, ws: &mut Workspace, h: Real) {
         }
     };
     for (f, coef) in springs.families.iter().zip(&ws.fam) {
+        let lin = lanes(coef);
         for p in 0..f.len() {
-            let s = SpringTerm::family(f, coef, p);
+            let s = SpringTerm::at(&f.k, &f.c, lin, p);
             add(p, p + f.offset, s, &mut ws.block);
         }
     }
-    let l = &springs.list;
+    let (l, lin) = (&springs.list, lanes(&ws.list));
     for sp in 0..l.i.len() {
-        let s = SpringTerm::listed(l, &ws.list, sp);
+        let s = SpringTerm::at(&l.k, &l.c, lin, sp);
         add(l.i[sp] as usize, l.j[sp] as usize, s, &mut ws.block);
     }
     invert_blocks(&mut ws.block, n);
@@ -676,7 +662,7 @@ mod tests {
                 if f.k[p] == 0.0 && f.c[p] == 0.0 {
                     continue;
                 }
-                let s = SpringTerm::family(f, coef, p);
+                let s = SpringTerm::at(&f.k, &f.c, lanes(coef), p);
                 spring_term(&w, &mut reference, p, p + f.offset, s, a_c, a_k);
             }
         }
