@@ -16,7 +16,8 @@
 //! window"). Every row receives the same operations in the same order as
 //! column by column, so the bits are those of the plain column loop (tested). On x86-64 with
 //! AVX2 the same loops are compiled with VEX encoding, which broadcasts a factor value from
-//! memory instead of by a shuffle. No FMA, so every CPU gives the same bits.
+//! memory instead of by a shuffle; with AVX-512 the buffered runs take four rows a vector
+//! ([`Zmm`]). No FMA, so every CPU gives the same bits.
 
 use super::V4;
 use crate::sim::simd::Isa;
@@ -58,6 +59,11 @@ pub(super) fn supernodes(cp: &[u32], ri: &[u32]) -> Vec<u32> {
 /// [`supernodes`] of `cp` and `ri`.
 pub(super) unsafe fn solve(isa: Isa, l: Columns<'_>, w: &mut [V4], buf: &mut [V4]) {
     assert!(buf.len() >= w.len());
+    #[cfg(all(target_arch = "x86_64", cloth_avx512))]
+    if isa == Isa::Avx512 {
+        // SAFETY: AVX-512F was detected; the caller vouches for the structure.
+        return unsafe { avx512(l, w, buf) };
+    }
     #[cfg(target_arch = "x86_64")]
     if isa != Isa::Scalar {
         // SAFETY: AVX2 was detected (AVX-512 CPUs have it); the caller vouches for the structure.
@@ -81,6 +87,15 @@ unsafe fn scalar(l: Columns<'_>, w: &mut [V4], buf: &mut [V4]) {
 unsafe fn avx2(l: Columns<'_>, w: &mut [V4], buf: &mut [V4]) {
     // SAFETY: the caller vouches for the structure.
     unsafe { by_runs::<Sse>(l, w, buf) }
+}
+
+/// The loops with four rows a 512-bit vector ([`Zmm`]): the same operations per lane.
+#[cfg(all(target_arch = "x86_64", cloth_avx512))]
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::incompatible_msrv)] // Built only by compilers that have it (build.rs).
+unsafe fn avx512(l: Columns<'_>, w: &mut [V4], buf: &mut [V4]) {
+    // SAFETY: the caller vouches for the structure.
+    unsafe { by_runs::<Zmm>(l, w, buf) }
 }
 
 /// The row operations of the passes. With contiguous rows the compiler would vectorize the
@@ -190,6 +205,115 @@ impl Rows for Sse {
                 k += 1;
             }
             let sum = _mm_add_ps(_mm_add_ps(acc[0], acc[1]), _mm_add_ps(acc[2], acc[3]));
+            let mut out = V4::default();
+            _mm_storeu_ps(out.0.as_mut_ptr(), sum);
+            out
+        }
+    }
+}
+
+/// Four contiguous rows a 512-bit vector: four factor values are loaded at once and each is
+/// spread over its row's four lanes by one permute (instead of a broadcast per row), so a
+/// vector of four entries costs a load, a permute, a multiply and a subtract. Each lane gets
+/// the multiply and subtract it gets in [`Sse`] and [`Plain`], in the same order, so the bits
+/// are theirs; the back pass's four partial sums are the vector's four 128-bit lanes.
+#[cfg(all(target_arch = "x86_64", cloth_avx512))]
+struct Zmm;
+
+#[cfg(all(target_arch = "x86_64", cloth_avx512))]
+#[allow(clippy::incompatible_msrv)] // Built only by compilers that have it (build.rs).
+impl Zmm {
+    /// Four values from `v`, each repeated over one row's lanes.
+    ///
+    /// # Safety
+    /// AVX-512F; `v..v + 4` is readable.
+    #[inline(always)]
+    unsafe fn spread(v: *const Real) -> std::arch::x86_64::__m512 {
+        use std::arch::x86_64::*;
+        // SAFETY: as the caller vouches.
+        unsafe {
+            let idx = _mm512_set_epi32(3, 3, 3, 3, 2, 2, 2, 2, 1, 1, 1, 1, 0, 0, 0, 0);
+            _mm512_permutexvar_ps(idx, _mm512_castps128_ps512(_mm_loadu_ps(v)))
+        }
+    }
+}
+
+#[cfg(all(target_arch = "x86_64", cloth_avx512))]
+#[allow(clippy::incompatible_msrv)] // Built only by compilers that have it (build.rs).
+impl Rows for Zmm {
+    #[inline(always)]
+    fn axpy(xs: &mut [V4], vals: &[Real], wc: V4) {
+        use std::arch::x86_64::*;
+        let n = xs.len().min(vals.len());
+        let full = n / 4 * 4;
+        // SAFETY: only called from `avx512` (AVX-512F); every index is below n.
+        unsafe {
+            let c = _mm512_broadcast_f32x4(_mm_loadu_ps(wc.0.as_ptr()));
+            let (xp, vp) = (xs.as_mut_ptr().cast::<f32>(), vals.as_ptr());
+            let mut k = 0;
+            while k < full {
+                let x = _mm512_loadu_ps(xp.add(4 * k));
+                let v = Self::spread(vp.add(k));
+                _mm512_storeu_ps(xp.add(4 * k), _mm512_sub_ps(x, _mm512_mul_ps(v, c)));
+                k += 4;
+            }
+        }
+        Sse::axpy(&mut xs[full..n], &vals[full..n], wc);
+    }
+
+    #[inline(always)]
+    fn axpy4(xs: &mut [V4], vals: [&[Real]; 4], wc: [V4; 4]) {
+        use std::arch::x86_64::*;
+        let n = vals.iter().fold(xs.len(), |n, v| n.min(v.len()));
+        let full = n / 4 * 4;
+        // SAFETY: only called from `avx512` (AVX-512F); every index is below n.
+        unsafe {
+            let c = wc.map(|w| _mm512_broadcast_f32x4(_mm_loadu_ps(w.0.as_ptr())));
+            let v = vals.map(|v| v.as_ptr());
+            let xp = xs.as_mut_ptr().cast::<f32>();
+            let mut k = 0;
+            while k < full {
+                let mut x = _mm512_loadu_ps(xp.add(4 * k));
+                for a in 0..4 {
+                    x = _mm512_sub_ps(x, _mm512_mul_ps(Self::spread(v[a].add(k)), c[a]));
+                }
+                _mm512_storeu_ps(xp.add(4 * k), x);
+                k += 4;
+            }
+        }
+        Sse::axpy4(&mut xs[full..n], vals.map(|v| &v[full..n]), wc);
+    }
+
+    #[inline(always)]
+    fn dot_back(w: V4, xs: &[V4], vals: &[Real]) -> V4 {
+        use std::arch::x86_64::*;
+        let n = xs.len().min(vals.len());
+        let full = n / 4 * 4;
+        // SAFETY: only called from `avx512` (AVX-512F); every index is below n.
+        unsafe {
+            let (xp, vp) = (xs.as_ptr().cast::<f32>(), vals.as_ptr());
+            // Lanes 4u..4u + 4 hold partial sum u: entries q ≡ u (mod 4); w starts sum 0.
+            let mut acc = _mm512_zextps128_ps512(_mm_loadu_ps(w.0.as_ptr()));
+            let mut k = 0;
+            while k < full {
+                let t = _mm512_mul_ps(Self::spread(vp.add(k)), _mm512_loadu_ps(xp.add(4 * k)));
+                acc = _mm512_sub_ps(acc, t);
+                k += 4;
+            }
+            let mut a0 = _mm512_castps512_ps128(acc);
+            while k < n {
+                a0 = _mm_sub_ps(
+                    a0,
+                    _mm_mul_ps(_mm_set1_ps(*vp.add(k)), _mm_loadu_ps(xp.add(4 * k))),
+                );
+                k += 1;
+            }
+            let (a1, a2, a3) = (
+                _mm512_extractf32x4_ps::<1>(acc),
+                _mm512_extractf32x4_ps::<2>(acc),
+                _mm512_extractf32x4_ps::<3>(acc),
+            );
+            let sum = _mm_add_ps(_mm_add_ps(a0, a1), _mm_add_ps(a2, a3));
             let mut out = V4::default();
             _mm_storeu_ps(out.0.as_mut_ptr(), sum);
             out
@@ -432,16 +556,18 @@ mod tests {
         let b: Vec<V4> = (0..n)
             .map(|i| V4([(i as Real).sin(), 1.0, (0.3 * i as Real).cos(), 0.0]))
             .collect();
-        let (mut x0, mut x1, mut x2) = (b.clone(), b.clone(), b.clone());
+        let (mut x0, mut x1) = (b.clone(), b.clone());
         let mut buf = vec![V4::default(); n];
         column_reference(&cp, &ri, &lv, &mut x0);
         // SAFETY: `factor` builds a valid structure and `sn` is its supernodes.
-        unsafe {
-            scalar(l, &mut x1, &mut buf);
-            solve(Isa::detect(), l, &mut x2, &mut buf);
-        }
+        unsafe { scalar(l, &mut x1, &mut buf) };
         assert_eq!(bits(&x0), bits(&x1));
-        assert_eq!(bits(&x0), bits(&x2));
+        for isa in crate::sim::simd::isas() {
+            let mut x2 = b.clone();
+            // SAFETY: as above.
+            unsafe { solve(isa, l, &mut x2, &mut buf) };
+            assert_eq!(bits(&x0), bits(&x2), "{isa:?}");
+        }
         // Residual of L (Lᵀ x) against b, in f64.
         let mut y = vec![[0.0f64; 3]; n];
         for j in 0..n {
