@@ -114,6 +114,9 @@ pub const CHEBYSHEV_RHO: Real = 0.8;
 pub const CHEBYSHEV_DELAY: usize = 2;
 
 const NONE: u32 = u32::MAX;
+/// Free slots per box of the candidate search (a capsule's box is tested against a tile's
+/// before the tile's particles).
+const PAIR_TILE: usize = 16;
 
 /// Why the solver could not be used.
 #[derive(Clone, Debug, thiserror::Error, PartialEq)]
@@ -387,6 +390,9 @@ pub struct FastImplicit {
     isa: Isa,
     /// Candidate contacts of this step.
     pairs: Vec<Pair>,
+    /// Per [`PAIR_TILE`] free slots: the box of their start-of-step places (scratch of
+    /// `find_pairs`, which tests a capsule's box against these before the particles').
+    tiles: Vec<([Real; 3], [Real; 3])>,
     /// Counters.
     pub stats: SolverStats,
 }
@@ -430,6 +436,7 @@ impl FastImplicit {
         self.cw = vec![0.0; nf];
         self.want = vec![0.0; nf];
         self.pairs = Vec::with_capacity(n * capsules);
+        self.tiles = vec![([0.0; 3], [0.0; 3]); nf.div_ceil(PAIR_TILE)];
         self.factor = None;
         self.failed = None;
         self.dirty = true;

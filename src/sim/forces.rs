@@ -1044,8 +1044,8 @@ mod tests {
 
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
-        use crate::sim::Integrator::{FbEuler, ImplicitEuler, Rk4};
-        for integrator in [FbEuler, Rk4, ImplicitEuler] {
+        use crate::sim::Integrator::{FastImplicit, FbEuler, ImplicitEuler, Rk4};
+        for integrator in [FbEuler, Rk4, ImplicitEuler, FastImplicit] {
             let runs: Vec<(Isa, Vec<u32>)> = crate::sim::simd::isas()
                 .into_iter()
                 .map(|isa| {
@@ -1055,7 +1055,12 @@ mod tests {
                     });
                     sim.isa = isa;
                     dance(&mut sim, 20);
-                    assert!(sim.last_report().pairs_tested > 0);
+                    // The contact code ran (fast_implicit finds its own candidate pairs).
+                    let pairs = match integrator {
+                        FastImplicit => sim.solver_stats().contact_updates,
+                        _ => sim.last_report().pairs_tested,
+                    };
+                    assert!(pairs > 0, "{integrator:?}: no contact");
                     (isa, bits(&sim))
                 })
                 .collect();

@@ -2,7 +2,8 @@
 
 use super::{
     local, FastImplicit, Pair, SolverError, CHEBYSHEV_DELAY, CHEBYSHEV_RHO, CONTACT_JOIN,
-    CONTACT_KEEP, CONTACT_WEIGHT, ITERATIONS, MAX_ITERATIONS, NONE, TOLERANCE, UNSETTLED, V4,
+    CONTACT_KEEP, CONTACT_WEIGHT, ITERATIONS, MAX_ITERATIONS, NONE, PAIR_TILE, TOLERANCE,
+    UNSETTLED, V4,
 };
 use crate::sim::contact::point_capsule;
 use crate::sim::simd::FlushSubnormals;
@@ -317,25 +318,37 @@ impl FastImplicit {
     }
 
     /// Chebyshev blend of the new iterate with the one before last; returns the largest move.
+    /// Over every particle in order, so that it vectorizes: a pinned particle keeps its
+    /// values (its iterate never moves) and adds no move.
     fn accelerate(&mut self, omega: Real, first: bool) -> Real {
+        let n = self.slot.len();
+        let [x0, x1, x2] = &mut self.x;
+        let [p0, p1, p2] = &mut self.prev;
+        let [q0, q1, q2] = &mut self.prev2;
+        let (x, p, q) = (
+            [&mut x0[..n], &mut x1[..n], &mut x2[..n]],
+            [&mut p0[..n], &mut p1[..n], &mut p2[..n]],
+            [&mut q0[..n], &mut q1[..n], &mut q2[..n]],
+        );
+        let slot = &self.slot[..n];
         let mut worst: Real = 0.0;
-        for &i in &self.free {
-            let i = i as usize;
+        for i in 0..n {
+            let free = slot[i] != NONE;
             let mut d2 = 0.0;
             for a in 0..3 {
-                let hat = self.x[a][i];
+                let hat = x[a][i];
                 let v = if first {
                     hat
                 } else {
-                    omega * (hat - self.prev2[a][i]) + self.prev2[a][i]
+                    omega * (hat - q[a][i]) + q[a][i]
                 };
-                let d = v - self.prev[a][i];
+                let d = v - p[a][i];
                 d2 += d * d;
-                self.prev2[a][i] = self.prev[a][i];
-                self.prev[a][i] = v;
-                self.x[a][i] = v;
+                q[a][i] = if free { p[a][i] } else { q[a][i] };
+                p[a][i] = if free { v } else { p[a][i] };
+                x[a][i] = if free { v } else { hat };
             }
-            worst = worst.max(d2);
+            worst = worst.max(if free { d2 } else { 0.0 });
         }
         worst.sqrt()
     }
@@ -344,24 +357,26 @@ impl FastImplicit {
     /// active capsule's box grown by how far the cloth can move in the step.
     fn find_pairs(&mut self, sim: &SolverView<'_>, h: Real) {
         self.pairs.clear();
-        let mut travel: Real = 0.0;
-        for i in 0..self.x[0].len() {
-            let d = [
-                self.x[0][i] - self.xn[0][i],
-                self.x[1][i] - self.xn[1][i],
-                self.x[2][i] - self.xn[2][i],
-            ];
-            travel = travel.max((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt());
+        // The largest squares first, one square root each: both maps are monotone, so this is
+        // the largest root (the same bits).
+        let n = self.slot.len();
+        let ([x0, x1, x2], [n0, n1, n2]) = (&self.x, &self.xn);
+        let mut moved: Real = 0.0;
+        for i in 0..n {
+            let d = [x0[i] - n0[i], x1[i] - n1[i], x2[i] - n2[i]];
+            moved = moved.max(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
         }
         let s = sim.state();
-        for i in 0..s.x.len() {
-            if self.slot[i] == NONE {
-                let v = [s.vx[i], s.vy[i], s.vz[i]];
-                travel = travel.max(h * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt());
-            }
+        let (vx, vy, vz, slot) = (&s.vx[..n], &s.vy[..n], &s.vz[..n], &self.slot[..n]);
+        let mut pin_speed: Real = 0.0;
+        for i in 0..n {
+            let v2 = vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
+            pin_speed = pin_speed.max(if slot[i] == NONE { v2 } else { 0.0 });
         }
+        let travel = moved.sqrt().max(h * pin_speed.sqrt());
         let skin = sim.params().collision.thickness;
         let margin = skin + 2.0 * travel + 0.01;
+        self.tile_boxes();
         let active = sim.active_capsules();
         for (c, f) in sim.cap_frames.iter().enumerate() {
             if !active.get(c).copied().unwrap_or(true) {
@@ -371,29 +386,52 @@ impl FastImplicit {
             let lo = [0, 1, 2].map(|k| f.a[k].min(f.b[k]) - r);
             let hi = [0, 1, 2].map(|k| f.a[k].max(f.b[k]) + r);
             let inside = |p: [Real; 3]| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]);
-            for &i in &self.free {
-                let i = i as usize;
-                let x0 = [self.xn[0][i], self.xn[1][i], self.xn[2][i]];
-                if !inside(x0) || self.pairs.len() == self.pairs.capacity() {
-                    continue;
+            // A particle inside the capsule's box is in a tile whose box meets it, so the
+            // pairs and their order are those of the plain particle loop.
+            let meets =
+                |b: &([Real; 3], [Real; 3])| (0..3).all(|k| b.0[k] <= hi[k] && lo[k] <= b.1[k]);
+            for (t, _) in self.tiles.iter().enumerate().filter(|(_, b)| meets(b)) {
+                let tile = &self.free[t * PAIR_TILE..((t + 1) * PAIR_TILE).min(self.free.len())];
+                for &i in tile {
+                    let i = i as usize;
+                    let x0 = [self.xn[0][i], self.xn[1][i], self.xn[2][i]];
+                    if !inside(x0) || self.pairs.len() == self.pairs.capacity() {
+                        continue;
+                    }
+                    let q = point_capsule(f, x0);
+                    if q.distance - skin > margin {
+                        continue;
+                    }
+                    let n = q.normal;
+                    let offset = n[0] * x0[0] + n[1] * x0[1] + n[2] * x0[2] - (q.distance - skin);
+                    self.pairs.push(Pair {
+                        i: i as u32,
+                        c: c as u32,
+                        n,
+                        offset,
+                        s: q.s,
+                        w: 0.0,
+                    });
                 }
-                let q = point_capsule(f, x0);
-                if q.distance - skin > margin {
-                    continue;
-                }
-                let n = q.normal;
-                let offset = n[0] * x0[0] + n[1] * x0[1] + n[2] * x0[2] - (q.distance - skin);
-                self.pairs.push(Pair {
-                    i: i as u32,
-                    c: c as u32,
-                    n,
-                    offset,
-                    s: q.s,
-                    w: 0.0,
-                });
             }
         }
         self.stats.last_pairs = self.pairs.len();
+    }
+
+    /// The box of each [`PAIR_TILE`] free slots' start-of-step places, into `tiles`.
+    fn tile_boxes(&mut self) {
+        for (b, tile) in self.tiles.iter_mut().zip(self.free.chunks(PAIR_TILE)) {
+            let mut lo = [Real::INFINITY; 3];
+            let mut hi = [Real::NEG_INFINITY; 3];
+            for &i in tile {
+                for k in 0..3 {
+                    let v = self.xn[k][i as usize];
+                    lo[k] = lo[k].min(v);
+                    hi[k] = hi[k].max(v);
+                }
+            }
+            *b = (lo, hi);
+        }
     }
 
     /// Put any candidate particle still inside its capsule (plus the skin) on its surface:
