@@ -75,6 +75,7 @@ fn family_pull_with<V: Vector>(x: [&[Real]; 3], kr: &[Real], o: usize, pull: [&m
 }
 
 /// `acc[p] += pull[p]`, then `acc[p + o] −= pull[p]`, for `p` in `0..len`.
+#[inline(always)]
 pub(super) fn spread(acc: &mut [Real], pull: &[Real], offset: usize, len: usize) {
     for (a, &f) in acc[..len].iter_mut().zip(&pull[..len]) {
         *a += f;

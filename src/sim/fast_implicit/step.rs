@@ -6,7 +6,7 @@ use super::{
     UNSETTLED, V4,
 };
 use crate::sim::contact::point_capsule;
-use crate::sim::simd::FlushSubnormals;
+use crate::sim::simd::{FlushSubnormals, Isa};
 use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
 use crate::sim::Real;
 
@@ -23,6 +23,8 @@ impl SubstepSolver for FastImplicit {
         // The factorization and the solves make subnormals at 16k particles (`FlushSubnormals`).
         let _flush = FlushSubnormals::new();
         let mut sim = host.view();
+        // The host's instruction set (tests force each one).
+        self.isa = sim.isa;
         let solved = self
             .ensure_factor(sim.cloth(), sim.mass, sim.params(), h)
             .is_ok()
@@ -48,6 +50,26 @@ impl FastImplicit {
     /// inertial prediction and grows within the step when the iterate pushes a candidate in;
     /// the factor follows by rank-one updates.
     fn solve(&mut self, sim: &mut SolverView<'_>, h: Real, time: f64) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if self.isa != Isa::Scalar {
+            // SAFETY: AVX2 was detected (AVX-512 CPUs have it).
+            return unsafe { self.solve_avx2(sim, h, time) };
+        }
+        self.solve_with(sim, h, time)
+    }
+
+    /// [`solve`](Self::solve) compiled for AVX2: the same operations (no FMA), so the same
+    /// bits, with the particle loops on 8 lanes instead of SSE's 4.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn solve_avx2(&mut self, sim: &mut SolverView<'_>, h: Real, time: f64) -> bool {
+        self.solve_with(sim, h, time)
+    }
+
+    /// [`solve`](Self::solve)'s body; it and the steps it calls are inlined into each
+    /// instruction set's copy.
+    #[inline(always)]
+    fn solve_with(&mut self, sim: &mut SolverView<'_>, h: Real, time: f64) -> bool {
         self.predict(sim, h, time);
         self.find_pairs(sim, h);
         if self.choose_contacts(sim, h).is_err() {
@@ -93,6 +115,7 @@ impl FastImplicit {
     }
 
     /// Weight of a contact on free slot `f`: [`CONTACT_WEIGHT`] times its own diagonal.
+    #[inline(always)]
     fn contact_weight(&self, f: usize) -> Real {
         CONTACT_WEIGHT * self.base_diag[f]
     }
@@ -102,6 +125,7 @@ impl FastImplicit {
     /// matrix every step, those of a particle in the matrix last step that are within
     /// [`CONTACT_KEEP`] of it. A particle's weight is shared by its contacts, so it changes
     /// only when the particle enters or leaves contact; the factor follows by rank-one updates.
+    #[inline(always)]
     fn choose_contacts(&mut self, sim: &SolverView<'_>, h: Real) -> Result<(), SolverError> {
         self.want.iter_mut().for_each(|w| *w = 0.0);
         let mut count = 0;
@@ -137,6 +161,7 @@ impl FastImplicit {
     /// Candidates the iterate has pushed deeper than [`CONTACT_JOIN`] behind their plane
     /// join the matrix (the set only grows within a step, so this ends). Returns how many
     /// joined.
+    #[inline(always)]
     fn join_contacts(&mut self, sim: &SolverView<'_>, h: Real) -> Result<usize, SolverError> {
         let mut joined = 0;
         for k in 0..self.pairs.len() {
@@ -164,6 +189,7 @@ impl FastImplicit {
 
     /// Each loaded contact's normal push over the step, `w·gap/m` (its impulse as a
     /// displacement): the friction budget, with the contact's normal and capsule point.
+    #[inline(always)]
     fn contact_budget(&mut self, sim: &SolverView<'_>) {
         for k in 0..self.pairs.len() {
             let pr = self.pairs[k];
@@ -185,6 +211,7 @@ impl FastImplicit {
 
     /// Start-of-step state, inertial prediction `y` (the first iterate) and the constant part
     /// of the right-hand side.
+    #[inline(always)]
     fn predict(&mut self, sim: &SolverView<'_>, h: Real, time: f64) {
         let s = sim.state();
         let p = sim.params();
@@ -243,6 +270,7 @@ impl FastImplicit {
     }
 
     /// Local step (spring directions at the current iterate) and global solve into `x`.
+    #[inline(always)]
     fn global_step(&mut self) {
         self.spring_pulls();
         let [ax, ay, az] = &self.acc;
@@ -291,6 +319,7 @@ impl FastImplicit {
 
     /// `J d` of the local step at the iterate, per particle into `acc`: the stencil families
     /// in vectors, then the listed springs (seams and the like) one by one.
+    #[inline(always)]
     fn spring_pulls(&mut self) {
         let x = [&self.x[0][..], &self.x[1][..], &self.x[2][..]];
         self.acc.iter_mut().for_each(|a| a.fill(0.0));
@@ -320,6 +349,7 @@ impl FastImplicit {
     /// Chebyshev blend of the new iterate with the one before last; returns the largest move.
     /// Over every particle in order, so that it vectorizes: a pinned particle keeps its
     /// values (its iterate never moves) and adds no move.
+    #[inline(always)]
     fn accelerate(&mut self, omega: Real, first: bool) -> Real {
         let n = self.slot.len();
         let [x0, x1, x2] = &mut self.x;
@@ -355,6 +385,7 @@ impl FastImplicit {
 
     /// Candidate particle–capsule pairs: particles whose start or predicted place lies in an
     /// active capsule's box grown by how far the cloth can move in the step.
+    #[inline(always)]
     fn find_pairs(&mut self, sim: &SolverView<'_>, h: Real) {
         self.pairs.clear();
         // The largest squares first, one square root each: both maps are monotone, so this is
@@ -419,6 +450,7 @@ impl FastImplicit {
     }
 
     /// The box of each [`PAIR_TILE`] free slots' start-of-step places, into `tiles`.
+    #[inline(always)]
     fn tile_boxes(&mut self) {
         for (b, tile) in self.tiles.iter_mut().zip(self.free.chunks(PAIR_TILE)) {
             let mut lo = [Real::INFINITY; 3];
@@ -437,6 +469,7 @@ impl FastImplicit {
     /// Put any candidate particle still inside its capsule (plus the skin) on its surface:
     /// the residue the contact weight leaves, and the capsule's curve beyond the plane. The
     /// correction adds to the contact's friction budget.
+    #[inline(always)]
     fn project(&mut self, sim: &SolverView<'_>) {
         let skin = sim.params().collision.thickness;
         for k in 0..self.pairs.len() {
@@ -458,6 +491,7 @@ impl FastImplicit {
 
     /// Coulomb friction: slip relative to the moving capsule's surface over the step is
     /// removed up to `μ` times the contact's last normal correction (position-based friction).
+    #[inline(always)]
     fn friction(&mut self, sim: &SolverView<'_>, h: Real) {
         let mu = sim.params().collision.friction;
         for &i in &self.free {
@@ -488,6 +522,7 @@ impl FastImplicit {
     }
 
     /// Velocities and the state write-back; penetration for the report.
+    #[inline(always)]
     fn finish(&mut self, sim: &mut SolverView<'_>, h: Real) {
         let inv_h = 1.0 / h;
         let skin = sim.params().collision.thickness;
