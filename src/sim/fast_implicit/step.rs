@@ -554,3 +554,109 @@ impl FastImplicit {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::solver::SolverHost;
+    use crate::sim::{BodyModel, GarmentSpec, Integrator, SimParams, Simulation, SkirtSpec};
+    use crate::skeleton::demo::HulaDancer;
+
+    /// The candidate search particle by particle, one square root per particle for the
+    /// travel: what `find_pairs` did before it tested tiles.
+    fn plain_pairs(fi: &FastImplicit, sim: &SolverView<'_>, h: Real) -> Vec<Pair> {
+        let mut travel: Real = 0.0;
+        for i in 0..fi.x[0].len() {
+            let d = [0, 1, 2].map(|a| fi.x[a][i] - fi.xn[a][i]);
+            travel = travel.max((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt());
+        }
+        let s = sim.state();
+        for i in (0..s.x.len()).filter(|&i| fi.slot[i] == NONE) {
+            let v = [s.vx[i], s.vy[i], s.vz[i]];
+            travel = travel.max(h * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt());
+        }
+        let skin = sim.params().collision.thickness;
+        let margin = skin + 2.0 * travel + 0.01;
+        let mut pairs = vec![];
+        for (c, f) in sim.cap_frames.iter().enumerate() {
+            if !sim.active_capsules()[c] {
+                continue;
+            }
+            let r = f.ra.max(f.rb) + margin;
+            for &i in &fi.free {
+                let i = i as usize;
+                let x0 = [fi.xn[0][i], fi.xn[1][i], fi.xn[2][i]];
+                let inside = (0..3)
+                    .all(|k| x0[k] >= f.a[k].min(f.b[k]) - r && x0[k] <= f.a[k].max(f.b[k]) + r);
+                let q = point_capsule(f, x0);
+                if inside && q.distance - skin <= margin {
+                    let n = q.normal;
+                    let offset = n[0] * x0[0] + n[1] * x0[1] + n[2] * x0[2] - (q.distance - skin);
+                    let (i, c, s, w) = (i as u32, c as u32, q.s, 0.0);
+                    pairs.push(Pair {
+                        i,
+                        c,
+                        n,
+                        offset,
+                        s,
+                        w,
+                    });
+                }
+            }
+        }
+        pairs
+    }
+
+    fn bits(p: &Pair) -> [u32; 7] {
+        let f = Real::to_bits;
+        [
+            p.i,
+            p.c,
+            f(p.n[0]),
+            f(p.n[1]),
+            f(p.n[2]),
+            f(p.offset),
+            f(p.s),
+        ]
+    }
+
+    #[test]
+    fn tiles_find_the_pairs_of_the_particle_loop_in_its_order() {
+        let p = SimParams {
+            integrator: Integrator::FastImplicit,
+            ..Default::default()
+        };
+        let d = HulaDancer::default();
+        let spec = GarmentSpec::Skirt(SkirtSpec::default());
+        let mut sim =
+            Simulation::new(&spec, BodyModel::default_adult(), p, &d.pose_at(0.0)).unwrap();
+        let h = 1.0 / 60.0;
+        for k in 1..=40 {
+            sim.step_frame(&d.pose_at(k as f64 * h as f64), h as f64)
+                .unwrap();
+            if k % 10 != 0 {
+                continue;
+            }
+            let mut fi = std::mem::take(&mut sim.fast);
+            let view = sim.view();
+            fi.predict(&view, h, k as f64 * h as f64);
+            fi.find_pairs(&view, h);
+            let plain = plain_pairs(&fi, &view, h);
+            assert!(!plain.is_empty(), "frame {k}: no candidates");
+            let got: Vec<_> = fi.pairs.iter().map(bits).collect();
+            assert_eq!(got, plain.iter().map(bits).collect::<Vec<_>>(), "frame {k}");
+            // The tiles did cull: some tile's box misses some active capsule's.
+            let culled = fi.tiles.iter().any(|t| {
+                view.cap_frames
+                    .iter()
+                    .zip(view.active_capsules())
+                    .any(|(f, &on)| {
+                        on && (0..3).any(|a| t.0[a] > f.a[a].max(f.b[a]) + f.ra.max(f.rb) + 0.1)
+                    })
+            });
+            assert!(culled, "frame {k}: every tile met every capsule");
+            drop(view);
+            sim.fast = fi;
+        }
+    }
+}
