@@ -655,7 +655,6 @@ mod tests {
                     })
             });
             assert!(culled, "frame {k}: every tile met every capsule");
-            drop(view);
             sim.fast = fi;
         }
     }
