@@ -264,24 +264,29 @@ impl Factor {
         ok
     }
 
-    /// Solve `L Lᵀ x = b` for the three coordinates at once, in place in `b` (free-slot order).
-    /// One pass over the factor serves all three: each index load feeds one 4-lane
+    /// Solve `L Lᵀ x = b` for the three coordinates at once, in place in `work` (factor
+    /// order). One pass over the factor serves all three: each index load feeds one 4-lane
     /// multiply-subtract.
-    fn solve3(&mut self, isa: Isa, b: &mut [V4]) {
+    fn substitute(&mut self, isa: Isa) {
         let SymbolicCholeskyRaw::Simplicial(sym) = self.symbolic.raw() else {
             return;
         };
         let (cp, ri, lv) = (sym.col_ptrs(), sym.row_indices(), &self.l_values[..]);
-        let w = &mut self.work[..];
-        for (wk, &f) in w.iter_mut().zip(&self.perm) {
-            *wk = b[f as usize];
-        }
         let sn = &self.supernodes;
         let l = substitute::Columns { cp, ri, lv, sn };
         // SAFETY: `analyse` checked the structure: every row index is below n, each column
         // starts with its diagonal and has distinct rows; `supernodes` are its runs.
-        unsafe { substitute::solve(isa, l, w, &mut self.buf) };
-        for (wk, &f) in w.iter().zip(&self.perm) {
+        unsafe { substitute::solve(isa, l, &mut self.work, &mut self.buf) };
+    }
+
+    /// [`substitute`](Self::substitute) for `b` in free-slot order, in place.
+    #[cfg(test)]
+    fn solve3(&mut self, isa: Isa, b: &mut [V4]) {
+        for (wk, &f) in self.work.iter_mut().zip(&self.perm) {
+            *wk = b[f as usize];
+        }
+        self.substitute(isa);
+        for (wk, &f) in self.work.iter().zip(&self.perm) {
             b[f as usize] = *wk;
         }
     }
@@ -371,8 +376,9 @@ pub struct FastImplicit {
     touch: Vec<(u32, Real)>,
     /// Per free slot: the constant part of the right-hand side.
     rhs0: [Vec<Real>; 3],
-    /// Per free slot: the right-hand side, then the solution (x y z interleaved).
-    rhs: Vec<V4>,
+    /// Per factor position: its particle (the global step fills the factor's right-hand side
+    /// and reads the solution in this order).
+    order: Vec<u32>,
     /// Per particle: the iterate, interleaved for the local step.
     xp: Vec<V4>,
     /// Per spring: `h² k L` of the factor.
@@ -429,7 +435,6 @@ impl FastImplicit {
         self.push = vec![0.0; n];
         self.touch = vec![(NONE, 0.0); n];
         self.rhs0 = v3(nf);
-        self.rhs = vec![V4::default(); nf];
         self.xp = vec![V4::default(); n];
         self.kr = vec![0.0; self.si.len()];
         self.base_diag = vec![0.0; nf];
@@ -442,7 +447,9 @@ impl FastImplicit {
         self.dirty = true;
         self.factored_h = 0.0;
         if nf > 0 {
-            self.factor = Some(self.analyse()?);
+            let fac = self.analyse()?;
+            self.order = fac.perm.iter().map(|&f| self.free[f as usize]).collect();
+            self.factor = Some(fac);
         }
         Ok(())
     }
@@ -567,7 +574,7 @@ impl FastImplicit {
         SymbolicSparseColMatRef::new_checked(nf, nf, &self.col_ptr, None, &self.row_idx)
     }
 
-    /// Symbolic analysis: the AMD ordering, its simplicial structure (what `solve3` and the rank-one updates walk), the supernodal
+    /// Symbolic analysis: the AMD ordering, its simplicial structure (what the substitutions and the rank-one updates walk), the supernodal
     /// structure of the same ordering (what the numeric refactorization runs on: dense blocks,
     /// several times faster than column by column at 4k+ particles), and the map between them.
     fn analyse(&self) -> Result<Factor, SolverError> {
@@ -835,7 +842,7 @@ impl FastImplicit {
     }
 }
 
-/// Check the simplicial factor's structure (`solve3` and `rank1` index it unchecked) and derive
+/// Check the simplicial factor's structure (the substitutions and `rank1` index it unchecked) and derive
 /// the elimination tree, each column's rank-one update work (factor entries on its path to the
 /// root) and a refactorization's work in the same units.
 fn check_simplicial(

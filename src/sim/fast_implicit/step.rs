@@ -269,25 +269,24 @@ impl FastImplicit {
         self.touch.iter_mut().for_each(|t| *t = (NONE, 0.0));
     }
 
-    /// Local step (spring directions at the current iterate) and global solve into `x`.
+    /// Local step (spring directions at the current iterate) and global solve into `x`. The
+    /// right-hand side is built straight in the factor's order, and the solution read from it.
     #[inline(always)]
     fn global_step(&mut self) {
         self.spring_pulls();
-        let [ax, ay, az] = &self.acc;
-        for (f, r) in self.rhs.iter_mut().enumerate() {
-            let i = self.free[f] as usize;
-            *r = V4([
-                self.rhs0[0][f] + ax[i],
-                self.rhs0[1][f] + ay[i],
-                self.rhs0[2][f] + az[i],
-                0.0,
-            ]);
+        let Some(fac) = self.factor.as_mut() else {
+            return;
+        };
+        let ([ax, ay, az], [r0, r1, r2]) = (&self.acc, &self.rhs0);
+        for ((w, &f), &i) in fac.work.iter_mut().zip(&fac.perm).zip(&self.order) {
+            let (f, i) = (f as usize, i as usize);
+            *w = V4([r0[f] + ax[i], r1[f] + ay[i], r2[f] + az[i], 0.0]);
         }
         let [x, y, z] = &self.x;
         for (i, p) in self.xp.iter_mut().enumerate() {
             *p = V4([x[i], y[i], z[i], 0.0]);
         }
-        let (xp, rhs) = (&self.xp, &mut self.rhs);
+        let xp = &self.xp;
         // Contacts: w P(x_i), the iterate projected onto the contact's half-space.
         for pr in &self.pairs {
             if pr.w <= 0.0 {
@@ -302,15 +301,12 @@ impl FastImplicit {
                 p[2] + gap * pr.n[2],
                 0.0,
             ]);
-            rhs[self.slot[i] as usize].add_scaled(pr.w, proj);
+            let k = fac.inv_perm[self.slot[i] as usize] as usize;
+            fac.work[k].add_scaled(pr.w, proj);
         }
-        let Some(fac) = self.factor.as_mut() else {
-            return;
-        };
-        fac.solve3(self.isa, rhs);
-        for (f, &i) in self.free.iter().enumerate() {
-            let v = self.rhs[f].0;
-            let i = i as usize;
+        fac.substitute(self.isa);
+        for (w, &i) in fac.work.iter().zip(&self.order) {
+            let (v, i) = (w.0, i as usize);
             self.x[0][i] = v[0];
             self.x[1][i] = v[1];
             self.x[2][i] = v[2];
