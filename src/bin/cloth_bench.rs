@@ -29,7 +29,7 @@ enum Command {
         /// Number of capsules.
         #[arg(long, default_value_t = 16)]
         capsules: usize,
-        /// Integrator: fb_euler, euler, rk4, implicit_euler.
+        /// Integrator: fb_euler, euler, rk4, implicit_euler, fast_implicit.
         #[arg(long, default_value = "fb_euler")]
         integrator: String,
         /// Worker threads (0 = chosen from the particle count).
@@ -44,11 +44,11 @@ enum Command {
     },
     /// Wall and CPU time of one frame of the default skirt (960 particles) on the built-in
     /// dancer, as the node runs it at `sim.rate_hz`: its default parameters (`body.fit`,
-    /// `collision.projection`; FB Euler: ≈143 substeps at 60 Hz) and the cloud and mesh built
+    /// `collision.projection`; FB Euler: ≈125 substeps at 60 Hz) and the cloud and mesh built
     /// from every frame. `--engine` times the engine's defaults alone (no fit, no projection,
     /// no output: ≈127 substeps), as wave 1 did.
     Frame {
-        /// Integrator: fb_euler, euler, rk4, implicit_euler.
+        /// Integrator: fb_euler, euler, rk4, implicit_euler, fast_implicit.
         #[arg(long, default_value = "fb_euler")]
         integrator: String,
         /// Worker threads (0 = chosen from the particle count).
