@@ -6,7 +6,7 @@ use super::{
     UNSETTLED, V4,
 };
 use crate::sim::contact::point_capsule;
-use crate::sim::simd::{FlushSubnormals, Isa};
+use crate::sim::simd::FlushSubnormals;
 use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
 use crate::sim::Real;
 
@@ -51,7 +51,7 @@ impl FastImplicit {
     /// the factor follows by rank-one updates.
     fn solve(&mut self, sim: &mut SolverView<'_>, h: Real, time: f64) -> bool {
         #[cfg(target_arch = "x86_64")]
-        if self.isa != Isa::Scalar {
+        if self.isa != crate::sim::simd::Isa::Scalar {
             // SAFETY: AVX2 was detected (AVX-512 CPUs have it).
             return unsafe { self.solve_avx2(sim, h, time) };
         }
