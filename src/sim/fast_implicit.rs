@@ -392,8 +392,6 @@ pub struct FastImplicit {
     /// Per particle: the local step's spring pulls (scratch), and one family's pulls.
     acc: [Vec<Real>; 3],
     pull: [Vec<Real>; 3],
-    /// The instruction set of the local step.
-    isa: Isa,
     /// Candidate contacts of this step.
     pairs: Vec<Pair>,
     /// Per [`PAIR_TILE`] free slots: the box of their start-of-step places (scratch of
@@ -506,7 +504,6 @@ impl FastImplicit {
         let longest = sp.families.iter().map(|f| f.len()).max().unwrap_or(0);
         self.pull = v3(longest);
         self.acc = v3(cloth.len());
-        self.isa = Isa::detect();
         for s in 0..sp.list.i.len() {
             if sp.list.factor[s] > 0.0 {
                 si.push(sp.list.i[s]);
@@ -754,6 +751,7 @@ impl FastImplicit {
         mass: &[Real],
         p: &SimParams,
         h: Real,
+        isa: Isa,
     ) -> Result<(), SolverError> {
         let Some(fac) = self.factor.as_mut() else {
             return Err(SolverError::Analysis("not built".into()));
@@ -776,7 +774,7 @@ impl FastImplicit {
                 self.cw[f] = self.want[f];
                 self.updates += 1;
                 self.stats.contact_updates += 1;
-                if !fac.rank1(self.isa, f, dw) {
+                if !fac.rank1(isa, f, dw) {
                     ok = false;
                     break;
                 }
@@ -978,7 +976,7 @@ mod tests {
 
     fn solve(fi: &mut FastImplicit, b: &[[Real; 3]]) -> Vec<[Real; 3]> {
         let mut r: Vec<V4> = b.iter().map(|v| V4([v[0], v[1], v[2], 0.0])).collect();
-        fi.factor.as_mut().unwrap().solve3(fi.isa, &mut r);
+        fi.factor.as_mut().unwrap().solve3(Isa::detect(), &mut r);
         r.iter().map(|v| [v.0[0], v.0[1], v.0[2]]).collect()
     }
 
@@ -1078,7 +1076,7 @@ mod tests {
             // One contact more: cheaper as a rank-one update than a refactorization.
             let (f0, u0) = (fi.stats.factorizations, fi.stats.contact_updates);
             fi.want[1] = CONTACT_WEIGHT * fi.base_diag[1];
-            fi.sync_weights(sim.cloth(), &sim.mass, &p, AUTO_DT)
+            fi.sync_weights(sim.cloth(), &sim.mass, &p, AUTO_DT, sim.isa)
                 .unwrap();
             assert_eq!(
                 (fi.stats.factorizations, fi.stats.contact_updates),
@@ -1088,7 +1086,7 @@ mod tests {
             for f in 0..nf {
                 fi.want[f] = 0.5 * CONTACT_WEIGHT * fi.base_diag[f];
             }
-            fi.sync_weights(sim.cloth(), &sim.mass, &p, AUTO_DT)
+            fi.sync_weights(sim.cloth(), &sim.mass, &p, AUTO_DT, sim.isa)
                 .unwrap();
             assert_eq!(
                 (fi.stats.factorizations, fi.stats.contact_updates),
@@ -1183,7 +1181,7 @@ mod tests {
         for &f in &slots {
             let w = CONTACT_WEIGHT * fi.base_diag[f];
             fi.cw[f] += w;
-            assert!(fi.factor.as_mut().unwrap().rank1(fi.isa, f, w));
+            assert!(fi.factor.as_mut().unwrap().rank1(Isa::detect(), f, w));
         }
         let updated = solve(&mut fi, &b);
         fi.want.copy_from_slice(&fi.cw);
@@ -1202,7 +1200,7 @@ mod tests {
         for &f in &slots {
             let w = fi.cw[f];
             fi.cw[f] = 0.0;
-            assert!(fi.factor.as_mut().unwrap().rank1(fi.isa, f, -w));
+            assert!(fi.factor.as_mut().unwrap().rank1(Isa::detect(), f, -w));
         }
         let back = solve(&mut fi, &b);
         assert!(worst(&back, &plain) < 1e-4, "{}", worst(&back, &plain));
@@ -1232,7 +1230,7 @@ mod tests {
                 CONTACT_WEIGHT * fi.base_diag[f]
             };
             fi.cw[f] = if w < 0.0 { 0.0 } else { w };
-            assert!(fi.factor.as_mut().unwrap().rank1(fi.isa, f, w));
+            assert!(fi.factor.as_mut().unwrap().rank1(Isa::detect(), f, w));
         }
         let updated = solve(&mut fi, &b);
         fi.want.copy_from_slice(&fi.cw);

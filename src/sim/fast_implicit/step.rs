@@ -6,7 +6,7 @@ use super::{
     UNSETTLED, V4,
 };
 use crate::sim::contact::point_capsule;
-use crate::sim::simd::FlushSubnormals;
+use crate::sim::simd::{FlushSubnormals, Isa};
 use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
 use crate::sim::Real;
 
@@ -23,8 +23,6 @@ impl SubstepSolver for FastImplicit {
         // The factorization and the solves make subnormals at 16k particles (`FlushSubnormals`).
         let _flush = FlushSubnormals::new();
         let mut sim = host.view();
-        // The host's instruction set (tests force each one).
-        self.isa = sim.isa;
         let solved = self
             .ensure_factor(sim.cloth(), sim.mass, sim.params(), h)
             .is_ok()
@@ -51,7 +49,8 @@ impl FastImplicit {
     /// the factor follows by rank-one updates.
     fn solve(&mut self, sim: &mut SolverView<'_>, h: Real, time: f64) -> bool {
         #[cfg(target_arch = "x86_64")]
-        if self.isa != crate::sim::simd::Isa::Scalar {
+        // The host's instruction set (tests force each one).
+        if sim.isa != Isa::Scalar {
             // SAFETY: AVX2 was detected (AVX-512 CPUs have it).
             return unsafe { self.solve_avx2(sim, h, time) };
         }
@@ -84,7 +83,7 @@ impl FastImplicit {
         // joined in the last iterations and restarted the iteration) gets more, up to
         // [`MAX_ITERATIONS`], before it is handed to the fallback; a settled step is unchanged.
         for k in 1..=MAX_ITERATIONS {
-            self.global_step();
+            self.global_step(sim.isa);
             // Chebyshev: x = ω (x̂ − x_{k−1}) + x_{k−1}.
             omega = match run {
                 k if k < CHEBYSHEV_DELAY => 1.0,
@@ -155,7 +154,7 @@ impl FastImplicit {
             }
         }
         self.stats.last_contacts = count;
-        self.sync_weights(sim.cloth(), sim.mass, sim.params(), h)
+        self.sync_weights(sim.cloth(), sim.mass, sim.params(), h, sim.isa)
     }
 
     /// Candidates the iterate has pushed deeper than [`CONTACT_JOIN`] behind their plane
@@ -180,7 +179,7 @@ impl FastImplicit {
             }
         }
         if joined > 0 {
-            self.sync_weights(sim.cloth(), sim.mass, sim.params(), h)?;
+            self.sync_weights(sim.cloth(), sim.mass, sim.params(), h, sim.isa)?;
         }
         self.stats.last_contacts += joined;
         self.stats.contact_joins += joined as u64;
@@ -272,8 +271,8 @@ impl FastImplicit {
     /// Local step (spring directions at the current iterate) and global solve into `x`. The
     /// right-hand side is built straight in the factor's order, and the solution read from it.
     #[inline(always)]
-    fn global_step(&mut self) {
-        self.spring_pulls();
+    fn global_step(&mut self, isa: Isa) {
+        self.spring_pulls(isa);
         let Some(fac) = self.factor.as_mut() else {
             return;
         };
@@ -304,7 +303,7 @@ impl FastImplicit {
             let k = fac.inv_perm[self.slot[i] as usize] as usize;
             fac.work[k].add_scaled(pr.w, proj);
         }
-        fac.substitute(self.isa);
+        fac.substitute(isa);
         for (w, &i) in fac.work.iter().zip(&self.order) {
             let (v, i) = (w.0, i as usize);
             self.x[0][i] = v[0];
@@ -316,13 +315,13 @@ impl FastImplicit {
     /// `J d` of the local step at the iterate, per particle into `acc`: the stencil families
     /// in vectors, then the listed springs (seams and the like) one by one.
     #[inline(always)]
-    fn spring_pulls(&mut self) {
+    fn spring_pulls(&mut self, isa: Isa) {
         let x = [&self.x[0][..], &self.x[1][..], &self.x[2][..]];
         self.acc.iter_mut().for_each(|a| a.fill(0.0));
         for fam in &self.families {
             let kr = &self.fam_kr[fam.start..fam.start + fam.len];
             let [p0, p1, p2] = &mut self.pull;
-            local::family_pull(self.isa, x, kr, fam.offset, [p0, p1, p2]);
+            local::family_pull(isa, x, kr, fam.offset, [p0, p1, p2]);
             for (acc, pull) in self.acc.iter_mut().zip(&self.pull) {
                 local::spread(acc, pull, fam.offset, fam.len);
             }
