@@ -766,6 +766,10 @@ fn run_contacts<V: Vector>(
     counts: &mut Counts,
 ) {
     let caps = job.caps;
+    if caps.len() == 0 {
+        // No capsule is active: the tiles' boxes would be built for nothing.
+        return;
+    }
     let mut boxes = [([0.0; 3], [0.0; 3]); RUN / TILE];
     let tiles = (r1 - r0).div_ceil(TILE);
     for (k, b) in boxes[..tiles].iter_mut().enumerate() {

@@ -66,12 +66,15 @@ impl State {
         }
     }
     pub(crate) fn is_sane(&self) -> bool {
+        // Folds without an early exit, so they vectorize (the state is sane almost always).
         let mut ok = true;
         for a in [&self.x, &self.y, &self.z] {
-            ok &= a.iter().all(|v| v.abs() < ABSURD_POSITION);
+            ok &= a
+                .iter()
+                .fold(true, |ok, v| ok & (v.abs() < ABSURD_POSITION));
         }
         for a in [&self.vx, &self.vy, &self.vz] {
-            ok &= a.iter().all(|v| v.is_finite());
+            ok &= a.iter().fold(true, |ok, v| ok & v.is_finite());
         }
         ok
     }
