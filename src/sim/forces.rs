@@ -1196,6 +1196,46 @@ mod tests {
         assert!(with == without, "the fresh filter changed the result");
     }
 
+    /// A capsule's end velocity in a frame is its end's displacement over the frame divided by
+    /// the frame's length (the capsules move linearly within a frame). With the projection on,
+    /// the last placement of a frame is at its end, so two frames' last placements give the
+    /// displacement.
+    #[test]
+    fn capsule_velocities_are_the_frames_displacement_over_its_length() {
+        let d = HulaDancer::default();
+        let dt = 1.0 / 60.0;
+        let mut p = SimParams::default();
+        p.collision.projection = true;
+        let mut sim = skirt(p);
+        dance(&mut sim, 20);
+        let before = sim.cap_frames.clone();
+        let active = sim.active_capsules().to_vec();
+        sim.step_frame(&d.pose_at(21.0 / 60.0), dt).unwrap();
+        let (mut checked, mut fastest) = (0, 0.0 as Real);
+        for c in 0..before.len() {
+            let (f0, f1) = (&before[c], &sim.cap_frames[c]);
+            // A capsule placed in both frames, not collapsed to a sphere at either.
+            if !(active[c] && sim.active_capsules()[c] && f0.len > 0.0 && f1.len > 0.0) {
+                continue;
+            }
+            let (va, vb) = sim.cap_vel[c];
+            for (v, e0, e1) in [(va, f0.a, f1.a), (vb, f0.b, f1.b)] {
+                for k in 0..3 {
+                    let want = (e1[k] - e0[k]) / dt as Real;
+                    fastest = fastest.max(want.abs());
+                    assert!(
+                        (v[k] - want).abs() <= 1e-4 * want.abs() + 2e-5,
+                        "capsule {c} axis {k}: {} against {want} m/s",
+                        v[k]
+                    );
+                }
+            }
+            checked += 1;
+        }
+        assert!(checked > 10, "only {checked} capsules checked");
+        assert!(fastest > 0.02, "the body hardly moved: {fastest} m/s");
+    }
+
     #[test]
     fn threads_below_the_minimum_block_stay_one() {
         let sim = skirt(SimParams {

@@ -140,9 +140,9 @@ pub struct Simulation {
     pub(crate) cap_vel: Vec<([Real; 3], [Real; 3])>,
     cap_aabb: Vec<([Real; 3], [Real; 3])>,
     caps_set: CapsuleSet,
-    /// The (t, h, fraction) the capsules were last placed at in this frame (`None`: not yet),
+    /// The frame fraction the capsules were last placed at in this frame (`None`: not yet),
     /// so the projection's placement at a substep's end serves the next substep's start.
-    caps_placed: Option<[Real; 3]>,
+    caps_placed: Option<Real>,
     /// The garment's springs as the sweep runs them (`k` and `c` copied from the cloth in
     /// `apply_params`).
     sweep: forces::SweepSprings,
@@ -783,6 +783,7 @@ impl Simulation {
         self.penetration.iter_mut().for_each(|p| *p = 0.0);
 
         let (n, h) = self.substep_count(frame_dt);
+        self.capsule_velocities(n, h);
         for i in 0..self.cloth.len() {
             self.m_over_dt[i] = if h > 0.0 { self.mass[i] / h } else { 0.0 };
         }
@@ -901,19 +902,31 @@ impl Simulation {
         self.report.capsules_active = active;
     }
 
-    /// Capsules and their end velocities at fraction `t` of the frame (h = substep length).
-    /// Only the frame's active capsules are placed (the others take no part).
-    fn place_capsules(&mut self, t: Real, h: Real, frame_fraction_per_substep: Real) {
-        let key = [t, h, frame_fraction_per_substep];
-        if self.caps_placed == Some(key) {
-            return;
-        }
-        self.caps_placed = Some(key);
-        let inv = if h > 0.0 {
-            frame_fraction_per_substep / h
+    /// The capsules' end velocities over the frame (`n` substeps of `h`): constant, as every
+    /// capsule moves linearly from `caps_prev` to `caps_next` within it.
+    fn capsule_velocities(&mut self, n: usize, h: Real) {
+        let inv = if h > 0.0 && n > 0 {
+            (1.0 / n as Real) / h
         } else {
             0.0
         };
+        for c in 0..self.caps_next.len() {
+            let (p, q) = (self.caps_prev[c], self.caps_next[c]);
+            self.cap_vel[c] = (
+                [0, 1, 2].map(|k| (q.a[k] - p.a[k]) * inv),
+                [0, 1, 2].map(|k| (q.b[k] - p.b[k]) * inv),
+            );
+        }
+    }
+
+    /// Capsules at fraction `t` of the frame, with the frame's end velocities
+    /// ([`Self::capsule_velocities`]). Only the frame's active capsules are placed (the others
+    /// take no part).
+    fn place_capsules(&mut self, t: Real) {
+        if self.caps_placed == Some(t) {
+            return;
+        }
+        self.caps_placed = Some(t);
         let thick = self.params.collision.thickness;
         self.caps_set.clear();
         for c in 0..self.caps_next.len() {
@@ -928,20 +941,9 @@ impl Simulation {
                 rb: p.rb + (q.rb - p.rb) * t,
             };
             self.cap_frames[c] = cap.frame();
-            let va = [
-                (q.a[0] - p.a[0]) * inv,
-                (q.a[1] - p.a[1]) * inv,
-                (q.a[2] - p.a[2]) * inv,
-            ];
-            let vb = [
-                (q.b[0] - p.b[0]) * inv,
-                (q.b[1] - p.b[1]) * inv,
-                (q.b[2] - p.b[2]) * inv,
-            ];
-            self.cap_vel[c] = (va, vb);
             self.cap_aabb[c] = cap.aabb(thick);
             self.caps_set
-                .push(c, self.cap_frames[c], (va, vb), self.cap_aabb[c]);
+                .push(c, self.cap_frames[c], self.cap_vel[c], self.cap_aabb[c]);
         }
         self.caps_set.seal();
     }
@@ -1128,7 +1130,7 @@ impl Simulation {
         let time0 = self.time + (t0 as f64) * (self.report.substeps as f64 * h as f64);
         match self.params.integrator {
             Integrator::FbEuler => {
-                self.place_capsules(t0, h, dtau);
+                self.place_capsules(t0);
                 if t0 == 0.0 {
                     // Later substeps start where the last one placed the pins (t1 == next t0).
                     self.place_pins(t0, h, dtau);
@@ -1138,7 +1140,7 @@ impl Simulation {
                 self.place_pins(t1, h, dtau);
             }
             Integrator::Euler => {
-                self.place_capsules(t0, h, dtau);
+                self.place_capsules(t0);
                 self.place_pins(t0, h, dtau);
                 self.evaluate_forces(time0);
                 let (s, f) = (&mut self.state, &self.forces);
@@ -1155,14 +1157,14 @@ impl Simulation {
             }
             Integrator::Rk4 => self.rk4(h, t0, t1, time0),
             Integrator::ImplicitEuler => {
-                self.place_capsules(t1, h, dtau);
+                self.place_capsules(t1);
                 self.place_pins(t0, h, dtau);
                 self.implicit_substep(h, time0 + h as f64);
                 self.place_pins(t1, h, dtau);
             }
             Integrator::FastImplicit => {
                 // Pins and capsules at the end of the substep: the solve is for that time.
-                self.place_capsules(t1, h, dtau);
+                self.place_capsules(t1);
                 self.place_pins(t1, h, dtau);
                 let mut fast = std::mem::take(&mut self.fast);
                 let solved = fast.substep(self, h, time0 + h as f64);
@@ -1228,7 +1230,7 @@ impl Simulation {
 
     /// Position-level contact at the end of a substep (`sim::projection`).
     fn project_out_of_body(&mut self, t1: Real, h: Real, dtau: Real) {
-        self.place_capsules(t1, h, dtau);
+        self.place_capsules(t1);
         let thickness = self.params.collision.thickness;
         let body = projection::ProjectionBody {
             frames: &self.cap_frames,
@@ -1274,7 +1276,7 @@ impl Simulation {
             (t1, 0.0, 1.0),
         ];
         for (k, &(tau, next_scale, weight)) in stages.iter().enumerate() {
-            self.place_capsules(tau, h, dtau);
+            self.place_capsules(tau);
             if k > 0 {
                 // Pins at the stage time.
                 self.place_pins(tau, h, dtau);
