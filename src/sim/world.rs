@@ -140,9 +140,10 @@ pub struct Simulation {
     pub(crate) cap_vel: Vec<([Real; 3], [Real; 3])>,
     cap_aabb: Vec<([Real; 3], [Real; 3])>,
     caps_set: CapsuleSet,
-    /// The frame fraction the capsules were last placed at in this frame (`None`: not yet),
-    /// so the projection's placement at a substep's end serves the next substep's start.
-    caps_placed: Option<Real>,
+    /// The frame fraction the capsules were last placed at in this frame and the factor of
+    /// their velocities (`None`: not yet), so that the projection's placement at a substep's
+    /// end serves the next substep's start.
+    caps_placed: Option<(Real, Real)>,
     /// The garment's springs as the sweep runs them (`k` and `c` copied from the cloth in
     /// `apply_params`).
     sweep: forces::SweepSprings,
@@ -783,7 +784,6 @@ impl Simulation {
         self.penetration.iter_mut().for_each(|p| *p = 0.0);
 
         let (n, h) = self.substep_count(frame_dt);
-        self.capsule_velocities(n, h);
         for i in 0..self.cloth.len() {
             self.m_over_dt[i] = if h > 0.0 { self.mass[i] / h } else { 0.0 };
         }
@@ -902,31 +902,50 @@ impl Simulation {
         self.report.capsules_active = active;
     }
 
-    /// The capsules' end velocities over the frame (`n` substeps of `h`): constant, as every
-    /// capsule moves linearly from `caps_prev` to `caps_next` within it.
-    fn capsule_velocities(&mut self, n: usize, h: Real) {
-        let inv = if h > 0.0 && n > 0 {
-            (1.0 / n as Real) / h
+    /// Capsules and their end velocities at fraction `t` of the frame (h = substep length).
+    /// Only the frame's active capsules are placed (the others take no part).
+    ///
+    /// The next substep starts where the projection placed the capsules at the last one's end,
+    /// but its `frame_fraction_per_substep` may differ in the last bit: then only the
+    /// velocities are redone (a capsule's frame costs far more).
+    fn place_capsules(&mut self, t: Real, h: Real, frame_fraction_per_substep: Real) {
+        let inv = if h > 0.0 {
+            frame_fraction_per_substep / h
         } else {
             0.0
         };
-        for c in 0..self.caps_next.len() {
-            let (p, q) = (self.caps_prev[c], self.caps_next[c]);
-            self.cap_vel[c] = (
-                [0, 1, 2].map(|k| (q.a[k] - p.a[k]) * inv),
-                [0, 1, 2].map(|k| (q.b[k] - p.b[k]) * inv),
-            );
+        match self.caps_placed {
+            Some((at, f)) if at == t => {
+                if f != inv {
+                    self.capsule_velocities(inv);
+                }
+            }
+            _ => self.place_capsules_at(t, inv),
+        }
+        self.caps_placed = Some((t, inv));
+    }
+
+    /// End velocity of capsule `c`: its ends' displacement over the frame times `inv`.
+    fn capsule_velocity(&self, c: usize, inv: Real) -> ([Real; 3], [Real; 3]) {
+        let (p, q) = (self.caps_prev[c], self.caps_next[c]);
+        (
+            [0, 1, 2].map(|k| (q.a[k] - p.a[k]) * inv),
+            [0, 1, 2].map(|k| (q.b[k] - p.b[k]) * inv),
+        )
+    }
+
+    /// The placed capsules' velocities with the factor `inv`, in place.
+    fn capsule_velocities(&mut self, inv: Real) {
+        for k in 0..self.caps_set.len() {
+            let c = self.caps_set.index[k];
+            let v = self.capsule_velocity(c, inv);
+            self.cap_vel[c] = v;
+            self.caps_set.vel[k] = v;
         }
     }
 
-    /// Capsules at fraction `t` of the frame, with the frame's end velocities
-    /// ([`Self::capsule_velocities`]). Only the frame's active capsules are placed (the others
-    /// take no part).
-    fn place_capsules(&mut self, t: Real) {
-        if self.caps_placed == Some(t) {
-            return;
-        }
-        self.caps_placed = Some(t);
+    /// [`Self::place_capsules`] from scratch.
+    fn place_capsules_at(&mut self, t: Real, inv: Real) {
         let thick = self.params.collision.thickness;
         self.caps_set.clear();
         for c in 0..self.caps_next.len() {
@@ -941,6 +960,7 @@ impl Simulation {
                 rb: p.rb + (q.rb - p.rb) * t,
             };
             self.cap_frames[c] = cap.frame();
+            self.cap_vel[c] = self.capsule_velocity(c, inv);
             self.cap_aabb[c] = cap.aabb(thick);
             self.caps_set
                 .push(c, self.cap_frames[c], self.cap_vel[c], self.cap_aabb[c]);
@@ -1130,7 +1150,7 @@ impl Simulation {
         let time0 = self.time + (t0 as f64) * (self.report.substeps as f64 * h as f64);
         match self.params.integrator {
             Integrator::FbEuler => {
-                self.place_capsules(t0);
+                self.place_capsules(t0, h, dtau);
                 if t0 == 0.0 {
                     // Later substeps start where the last one placed the pins (t1 == next t0).
                     self.place_pins(t0, h, dtau);
@@ -1140,7 +1160,7 @@ impl Simulation {
                 self.place_pins(t1, h, dtau);
             }
             Integrator::Euler => {
-                self.place_capsules(t0);
+                self.place_capsules(t0, h, dtau);
                 self.place_pins(t0, h, dtau);
                 self.evaluate_forces(time0);
                 let (s, f) = (&mut self.state, &self.forces);
@@ -1157,14 +1177,14 @@ impl Simulation {
             }
             Integrator::Rk4 => self.rk4(h, t0, t1, time0),
             Integrator::ImplicitEuler => {
-                self.place_capsules(t1);
+                self.place_capsules(t1, h, dtau);
                 self.place_pins(t0, h, dtau);
                 self.implicit_substep(h, time0 + h as f64);
                 self.place_pins(t1, h, dtau);
             }
             Integrator::FastImplicit => {
                 // Pins and capsules at the end of the substep: the solve is for that time.
-                self.place_capsules(t1);
+                self.place_capsules(t1, h, dtau);
                 self.place_pins(t1, h, dtau);
                 let mut fast = std::mem::take(&mut self.fast);
                 let solved = fast.substep(self, h, time0 + h as f64);
@@ -1230,7 +1250,7 @@ impl Simulation {
 
     /// Position-level contact at the end of a substep (`sim::projection`).
     fn project_out_of_body(&mut self, t1: Real, h: Real, dtau: Real) {
-        self.place_capsules(t1);
+        self.place_capsules(t1, h, dtau);
         let thickness = self.params.collision.thickness;
         let body = projection::ProjectionBody {
             frames: &self.cap_frames,
@@ -1276,7 +1296,7 @@ impl Simulation {
             (t1, 0.0, 1.0),
         ];
         for (k, &(tau, next_scale, weight)) in stages.iter().enumerate() {
-            self.place_capsules(tau);
+            self.place_capsules(tau, h, dtau);
             if k > 0 {
                 // Pins at the stage time.
                 self.place_pins(tau, h, dtau);
