@@ -2,7 +2,8 @@
 # Ours against the AVX-512 C floor (spring_floor.c) on the throughput scene without capsules,
 # interleaved in one run: `cloth_bench throughput --capsules 0` beside spring_floor.c built with
 # `cc -O3 -march=native`, the physics (mode 0) and without the square root and division
-# (mode 1). The floor's figure bounds what a sweep in this layout can reach on this CPU.
+# (mode 1). The floor shows what a lean sweep in this layout reaches on this CPU (a
+# reference, not a proof of a bound).
 # Usage: bash benches/reference/floor.sh [GRID] [SECONDS] [REPEATS]
 # Prints one JSON line per engine and run; on a shared machine compare the *_per_cpu_s figures.
 set -euo pipefail

@@ -1,10 +1,11 @@
-/* The floor of FB Euler on this CPU (benches/reference/floor.sh builds and runs it): the
+/* A lean reference step, the "floor" (benches/reference/floor.sh builds and runs it): the
  * throughput scene of `cloth_bench throughput --capsules 0` (an N x N hanging sheet, six spring
  * families with dashpots, gravity and drag, FB Euler at 0.5 ms), written as lean as AVX-512
  * intrinsics allow in cloth_sim's own layout: structure-of-arrays state, each family's springs
  * (p, p + offset) in 16 lanes, forces through a per-family scratch, particles in runs of 512
  * while their state is in L1. No capsules, no broad phase, no bookkeeping: what is left is the
- * arithmetic and memory traffic every such step must do.
+ * arithmetic and memory traffic of such a step, written without the constraints our kernels keep
+ * (no FMA, the same bits on every instruction set).
  *
  * Mode 0 is the physics (a square root and a division per spring). Mode 1 drops both
  * (the length is taken as its square; not physics): the cost of the loads, stores and the
