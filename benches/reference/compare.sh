@@ -8,7 +8,8 @@ cd "$(dirname "$0")/../.."
 GRID=${1:-64}; CAPS=${2:-16}; SECONDS_=${3:-2}; REPEATS=${4:-3}
 mkdir -p target/reference
 cc -O2 -fno-tree-vectorize -o target/reference/cloth_ref benches/reference/cloth_ref.c -lm
-cargo build --release --bin cloth_bench >&2
+# The patched build, as every other script: a plain `cargo build` would swap target/'s crates.
+bash launch_scripts/cargo_patched.sh build --release --locked --bin cloth_bench >&2
 TAICHI=target/taichi-venv/bin/python
 if [ ! -x "$TAICHI" ] || ! "$TAICHI" -c 'import taichi' 2>/dev/null; then
     python3 -m venv target/taichi-venv >&2 && target/taichi-venv/bin/pip install -q taichi >&2 \

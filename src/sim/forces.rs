@@ -209,6 +209,11 @@ impl CapsuleSet {
     pub fn len(&self) -> usize {
         self.index.len()
     }
+
+    /// No members.
+    pub fn is_empty(&self) -> bool {
+        self.index.is_empty()
+    }
 }
 
 /// Everything a sweep reads.
@@ -766,7 +771,7 @@ fn run_contacts<V: Vector>(
     counts: &mut Counts,
 ) {
     let caps = job.caps;
-    if caps.len() == 0 {
+    if caps.is_empty() {
         // No capsule is active: the tiles' boxes would be built for nothing.
         return;
     }
