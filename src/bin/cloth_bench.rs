@@ -116,6 +116,14 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// The dancing skirt by block descent (Vertex Block Descent's parallel form) over substeps
+    /// and iterations, beside FB Euler, fast_implicit and Newton–CG: error against cost.
+    Descent {
+        /// Output directory [default: target/cloth_bench/<study>; `--out benches/results`
+        /// rewrites the committed results].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 fn main() {
@@ -199,6 +207,9 @@ fn run(cli: Cli) -> Result<()> {
         } => skirt_bench(&sizes, &integrators, seconds, repeats, &out),
         Command::Culling { out } => timed_study("culling", out, |o| {
             Ok(study::culling::run(o, &mut |m| eprintln!("{m}"))?)
+        }),
+        Command::Descent { out } => timed_study("descent", out, |o| {
+            Ok(study::descent::run(o, &mut |m| eprintln!("{m}"))?)
         }),
     }
 }

@@ -23,6 +23,7 @@
 pub mod body;
 pub mod carry;
 pub mod contact;
+pub mod descent;
 pub mod fast_implicit;
 mod forces;
 pub mod garment;

@@ -169,6 +169,8 @@ pub struct Simulation {
     layer_since: Real,
     layer_pass: bool,
     pub(crate) fast: fast_implicit::FastImplicit,
+    /// Block descent for implicit_euler's substeps, when a study switches it on.
+    pub(crate) descent: crate::sim::descent::BlockDescent,
     pose: Pose,
     target: Pose,
     time: f64,
@@ -370,6 +372,7 @@ impl Simulation {
             layer_since: 0.0,
             layer_pass: false,
             fast: fast_implicit::FastImplicit::default(),
+            descent: Default::default(),
             cloth,
             body,
             obstacles: Vec::new(),
@@ -594,6 +597,18 @@ impl Simulation {
     /// stiffness, mass or garment change after the substep was set).
     pub fn fixed_dt_problem(&self) -> Option<stability::UnstableDt> {
         stability::check_dt(&self.bound, &self.params).err()
+    }
+
+    /// Let block descent (`sim::descent`, a study) carry implicit_euler's substeps instead of
+    /// Newton–CG, or hand them back with `None`. Its counters start over.
+    pub(crate) fn set_block_descent(&mut self, config: Option<crate::sim::descent::DescentConfig>) {
+        self.descent.config = config;
+        self.descent.stats = Default::default();
+    }
+
+    /// Block descent's counters.
+    pub(crate) fn descent_stats(&self) -> crate::sim::descent::DescentStats {
+        self.descent.stats
     }
 
     /// The fast implicit solver's counters.
@@ -1176,6 +1191,17 @@ impl Simulation {
                 self.place_pins(t1, h, dtau);
             }
             Integrator::Rk4 => self.rk4(h, t0, t1, time0),
+            Integrator::ImplicitEuler if self.descent.config.is_some() => {
+                // The study's block descent (`sim::descent`) solves implicit_euler's equations.
+                self.place_capsules(t1, h, dtau);
+                self.place_pins(t1, h, dtau);
+                let mut d = std::mem::take(&mut self.descent);
+                let solved = d.substep(self, h, time0 + h as f64);
+                self.descent = d;
+                if !solved {
+                    self.implicit_substep(h, time0 + h as f64);
+                }
+            }
             Integrator::ImplicitEuler => {
                 self.place_capsules(t1, h, dtau);
                 self.place_pins(t0, h, dtau);

@@ -1,4 +1,4 @@
-//! The studies behind `cloth_bench accuracy | stability | culling | frame`: speed against error,
+//! The studies behind `cloth_bench accuracy | stability | culling | descent | frame`: speed against error,
 //! stability bounds beside theory, long-run energy, what culling saves, and the node's frame. The
 //! engine only, except [`frame`], which runs the node's driver and builds its messages (no DDS);
 //! no I/O besides writing the result files.
@@ -8,11 +8,13 @@
 //! - [`accuracy`]: error against cost per integrator and substep;
 //! - [`stability`]: the largest stable substep by bisection beside `2/√λmax`, and energy drift;
 //! - [`culling`]: capsule culling, broad phase and automatic substeps on the skirt scene;
+//! - [`descent`]: block descent (Vertex Block Descent's parallel form) against the solvers kept;
 //! - [`frame`]: one frame of the default skirt as the node runs it (its driver and messages);
 //! - [`output`]: CPU time, error metrics, CSV/JSON/Markdown and the SVG plots.
 
 pub mod accuracy;
 pub mod culling;
+pub mod descent;
 pub mod equilibrium;
 pub mod frame;
 pub mod output;
