@@ -121,7 +121,8 @@ impl SubstepSolver for BlockDescent {
 }
 
 impl BlockDescent {
-    fn size(&mut self, n: usize) {
+    /// Buffers for `n` particles (when switched on, so a substep allocates nothing).
+    pub(crate) fn size(&mut self, n: usize) {
         if self.x0[0].len() == n {
             return;
         }

@@ -17,6 +17,8 @@
 //!   the simulation it gets (`SolverHost`);
 //! - [`world`]: the [`Simulation`] and its integrators; [`implicit`]: backward Euler (Newton +
 //!   CG); [`fast_implicit`]: backward Euler by local/global iterations on a prefactored system.
+//! - [`descent`]: backward Euler by block-Jacobi descent (Vertex Block Descent's parallel form),
+//!   for the study that measured it against `fast_implicit`; not a parameter value.
 //!
 //! All state is `f32` ([`Real`]) in structure-of-arrays form; a step allocates nothing.
 

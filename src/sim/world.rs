@@ -604,6 +604,7 @@ impl Simulation {
     pub(crate) fn set_block_descent(&mut self, config: Option<crate::sim::descent::DescentConfig>) {
         self.descent.config = config;
         self.descent.stats = Default::default();
+        self.descent.size(self.cloth.len());
     }
 
     /// Block descent's counters.
