@@ -15,7 +15,7 @@
 //! Why an isotropic `k' I`: VBD's block keeps the spring's direction,
 //! `k' (uuᵀ + max(0, 1 − L₀/L)(I − uuᵀ))`, soft sideways. On the gathered skirt a compressed
 //! spring's true sideways curvature is negative, so a Jacobi step along it goes uphill, and the
-//! iteration grew 240× per iteration from the first substep (with `|1 − L₀/L|` instead of the
+//! iteration grew 240–1000× per iteration from the first substep (with `|1 − L₀/L|` instead of the
 //! positive part too). The isotropic bound majorizes every spring's Hessian, so the step never
 //! overshoots, at the price of slow sideways (bending) convergence.
 
@@ -38,7 +38,7 @@ pub struct DescentConfig {
     pub iterations: usize,
     /// Relaxation γ of each Jacobi step. The isotropic bound keeps the Jacobi eigenvalues in
     /// [−1, 1); a grid's checkerboard mode sits near −1, where Chebyshev neither damps nor
-    /// amplifies it, so γ < 1 moves it inside (γ = 1 was 5 % better on the skirt's hem, and
+    /// amplifies it, so γ < 1 moves it inside (γ = 1 was 8 % better on the skirt's hem height, and
     /// left that mode undamped).
     pub relaxation: Real,
     /// Chebyshev spectral-radius estimate ρ (0 = none).
@@ -227,14 +227,19 @@ impl BlockDescent {
 
 /// Every spring's bound `k' I + (c/h) uuᵀ` added at both ends (`k'` with the buckling law).
 fn add_spring_blocks(springs: &Springs, x: [&[Real]; 3], h: Real, b: &mut [Vec<Real>; 6]) {
-    let mut add = |i: usize, j: usize, rest: Real, k: Real, c: Real, comp: Real| {
+    springs.for_each(|sp| {
+        let (i, j) = (sp.i, sp.j);
         let d: [Real; 3] = std::array::from_fn(|a| x[a][j] - x[a][i]);
         let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        if k <= 0.0 || l <= 0.0 {
+        if sp.k <= 0.0 || l <= 0.0 {
             return;
         }
-        let ke = if l < rest { k * comp } else { k };
-        let along = c / h / (l * l);
+        let ke = if l < sp.rest {
+            sp.k * sp.compression
+        } else {
+            sp.k
+        };
+        let along = sp.c / h / (l * l);
         let m = [
             ke + along * d[0] * d[0],
             ke + along * d[1] * d[1],
@@ -248,31 +253,7 @@ fn add_spring_blocks(springs: &Springs, x: [&[Real]; 3], h: Real, b: &mut [Vec<R
                 row[p] += v;
             }
         }
-    };
-    for fam in &springs.families {
-        for s in 0..fam.k.len() {
-            add(
-                s,
-                s + fam.offset,
-                fam.rest[s],
-                fam.k[s],
-                fam.c[s],
-                fam.compression,
-            );
-        }
-    }
-    let l = &springs.list;
-    for s in 0..l.i.len() {
-        let comp = l.compression.get(s).copied().unwrap_or(1.0);
-        add(
-            l.i[s] as usize,
-            l.j[s] as usize,
-            l.rest[s],
-            l.k[s],
-            l.c[s],
-            comp,
-        );
-    }
+    });
 }
 
 /// Inverse of the symmetric 3×3 `xx yy zz xy xz yz` (positive definite here: the mass term).

@@ -1265,7 +1265,15 @@ mod tests {
     fn reference_springs(sp: &Springs, s: &crate::sim::State, f: &mut [Vec<f64>; 3]) -> f64 {
         let mut largest = 0.0f64;
         // `comp`: the factor on k below the rest length (springs module docs).
-        let mut one = |p: usize, q: usize, k: Real, c: Real, rest: Real, comp: Real| {
+        sp.for_each(|spring| {
+            let (p, q, k, c, rest, comp) = (
+                spring.i,
+                spring.j,
+                spring.k,
+                spring.c,
+                spring.rest,
+                spring.compression,
+            );
             let d32 = [s.x[q] - s.x[p], s.y[q] - s.y[p], s.z[q] - s.z[p]];
             let d = d32.map(|a| a as f64);
             // The length as the kernel rounds it (f32 differences, sum and sqrt, in this
@@ -1286,31 +1294,7 @@ mod tests {
                 f[a][p] += m * d[a];
                 f[a][q] -= m * d[a];
             }
-        };
-        for fam in &sp.families {
-            for p in 0..fam.len() {
-                one(
-                    p,
-                    p + fam.offset,
-                    fam.k[p],
-                    fam.c[p],
-                    fam.rest[p],
-                    fam.compression,
-                );
-            }
-        }
-        let l = &sp.list;
-        for s in 0..l.i.len() {
-            let comp = l.compression.get(s).copied().unwrap_or(1.0);
-            one(
-                l.i[s] as usize,
-                l.j[s] as usize,
-                l.k[s],
-                l.c[s],
-                l.rest[s],
-                comp,
-            );
-        }
+        });
         largest
     }
 

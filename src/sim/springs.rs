@@ -352,6 +352,53 @@ impl StateViewMut<'_> {
     }
 }
 
+/// One spring's ends and constants, as [`Springs::for_each`] hands them out.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpringRef {
+    /// First end.
+    pub i: usize,
+    /// Second end.
+    pub j: usize,
+    /// Rest length, m.
+    pub rest: Real,
+    /// Spring constant, N/m.
+    pub k: Real,
+    /// Dashpot coefficient, N·s/m.
+    pub c: Real,
+    /// Factor on `k` below the rest length.
+    pub compression: Real,
+}
+
+impl Springs {
+    /// Every spring one by one, the families' slots in order and then the list (slots without a
+    /// spring have `k = 0`): for scalar passes that need each spring's ends, not the sweep.
+    pub fn for_each(&self, mut f: impl FnMut(SpringRef)) {
+        for fam in &self.families {
+            for s in 0..fam.len() {
+                f(SpringRef {
+                    i: s,
+                    j: s + fam.offset,
+                    rest: fam.rest[s],
+                    k: fam.k[s],
+                    c: fam.c[s],
+                    compression: fam.compression,
+                });
+            }
+        }
+        let l = &self.list;
+        for s in 0..l.i.len() {
+            f(SpringRef {
+                i: l.i[s] as usize,
+                j: l.j[s] as usize,
+                rest: l.rest[s],
+                k: l.k[s],
+                c: l.c[s],
+                compression: list_compression(l, s),
+            });
+        }
+    }
+}
+
 /// A list spring's compression factor (1 before [`Springs::set_stiffness`] has set them).
 fn list_compression(l: &SpringList, s: usize) -> Real {
     l.compression.get(s).copied().unwrap_or(1.0)

@@ -1196,12 +1196,7 @@ impl Simulation {
                 // The study's block descent (`sim::descent`) solves implicit_euler's equations.
                 self.place_capsules(t1, h, dtau);
                 self.place_pins(t1, h, dtau);
-                let mut d = std::mem::take(&mut self.descent);
-                let solved = d.substep(self, h, time0 + h as f64);
-                self.descent = d;
-                if !solved {
-                    self.implicit_substep(h, time0 + h as f64);
-                }
+                self.solver_substep(|sim| &mut sim.descent, h, time0 + h as f64);
             }
             Integrator::ImplicitEuler => {
                 self.place_capsules(t1, h, dtau);
@@ -1213,14 +1208,7 @@ impl Simulation {
                 // Pins and capsules at the end of the substep: the solve is for that time.
                 self.place_capsules(t1, h, dtau);
                 self.place_pins(t1, h, dtau);
-                let mut fast = std::mem::take(&mut self.fast);
-                let solved = fast.substep(self, h, time0 + h as f64);
-                self.fast = fast;
-                if !solved {
-                    // Backward Euler by Newton–CG, with the contacts in its matrix, carries
-                    // this substep from the untouched start state.
-                    self.implicit_substep(h, time0 + h as f64);
-                }
+                self.solver_substep(|sim| &mut sim.fast, h, time0 + h as f64);
             }
         }
         if self.params.collision.projection {
@@ -1375,6 +1363,23 @@ impl Simulation {
             return;
         }
         self.snapshot.copy_from(&self.state);
+    }
+
+    /// A solver's substep (capsules and pins already at the substep's end), its workspace lent
+    /// to it for the substep. When it does not carry the substep, backward Euler by Newton–CG,
+    /// with the contacts in its matrix, does, from the untouched start state.
+    fn solver_substep<S: SubstepSolver>(
+        &mut self,
+        workspace: fn(&mut Simulation) -> &mut S,
+        h: Real,
+        time: f64,
+    ) {
+        let mut ws = std::mem::take(workspace(self));
+        let solved = ws.substep(self, h, time);
+        *workspace(self) = ws;
+        if !solved {
+            self.implicit_substep(h, time);
+        }
     }
 
     /// One backward Euler substep by Newton–CG, its workspace lent to it for the substep.
