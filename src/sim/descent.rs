@@ -11,6 +11,8 @@
 //! diagonal block of the Hessian: its mass over h², its drag over h, and per spring
 //! `k' I + (c/h) uuᵀ` (`k'` the constant in force, with the buckling law below the rest length).
 //! No factorization and no global solve: the cost grows linearly with the particle count.
+//! Each iteration's sweep also records penetration and pair counts, so a frame's penetration
+//! figures include the iterates' (the study reports none of them).
 //!
 //! Why an isotropic `k' I`: VBD's block keeps the spring's direction,
 //! `k' (uuᵀ + max(0, 1 − L₀/L)(I − uuᵀ))`, soft sideways. On the gathered skirt a compressed
@@ -19,7 +21,7 @@
 //! positive part too). The isotropic bound majorizes every spring's Hessian, so the step never
 //! overshoots, at the price of slow sideways (bending) convergence.
 
-use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
+use crate::sim::solver::{chebyshev_weight, SolverHost, SolverView, SubstepSolver};
 use crate::sim::springs::Springs;
 use crate::sim::Real;
 
@@ -30,8 +32,8 @@ pub const UNSETTLED: Real = crate::sim::fast_implicit::UNSETTLED;
 /// The iteration's settings (a study sweeps them). The defaults are the best measured on the
 /// dancing skirt at 4 substeps × 32 iterations (hem height RMS against the converged
 /// reference): ρ 0.9 → 0.97 → 0.99 gave 4.8 → 2.6 → 1.8 cm at γ = 1; γ 0.5 / 0.7 / 0.9 / 1 at
-/// ρ 0.99 gave 3.7 / 2.4 / 1.9 / 1.8 cm; ρ 0.995 and above blew up at 8 × 16 or 4 × 32 (README,
-/// "Block descent").
+/// ρ 0.99 gave 3.7 / 2.4 / 1.9 / 1.8 cm; ρ 0.995 and above blew up at 8 × 16 or 4 × 32 (README
+/// Speed, "Session 16").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DescentConfig {
     /// Iterations per substep.
@@ -58,8 +60,6 @@ impl Default for DescentConfig {
 /// What the solver did, summed since it was switched on.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DescentStats {
-    /// Substeps solved.
-    pub solves: u64,
     /// Iterations (one force sweep each).
     pub iterations: u64,
     /// Substeps that diverged (handed to Newton–CG).
@@ -68,7 +68,7 @@ pub struct DescentStats {
     pub last_update: Real,
 }
 
-/// The solver's workspace (sized on the first substep or a particle-count change).
+/// The solver's workspace (sized when switched on, and again if the particle count changes).
 #[derive(Clone, Debug, Default)]
 pub struct BlockDescent {
     /// Settings; `None` leaves implicit_euler to Newton–CG.
@@ -101,11 +101,8 @@ impl SubstepSolver for BlockDescent {
         let mut last = 0.0;
         for k in 0..cfg.iterations {
             host.evaluate_forces(time);
-            omega = match k {
-                0 => 1.0,
-                1 => 2.0 / (2.0 - rho2),
-                _ => 4.0 / (4.0 - rho2 * omega),
-            };
+            // One plain step, then Chebyshev.
+            omega = chebyshev_weight(k, 1, rho2, omega);
             last = self.iterate(&mut host.view(), h, omega, cfg.relaxation);
         }
         self.stats.iterations += cfg.iterations as u64;
@@ -115,7 +112,6 @@ impl SubstepSolver for BlockDescent {
             self.stats.fallbacks += 1;
             return false;
         }
-        self.stats.solves += 1;
         true
     }
 }

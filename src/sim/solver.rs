@@ -63,6 +63,18 @@ impl SolverView<'_> {
     }
 }
 
+/// Chebyshev's weight ω for iteration `run` of a semi-iterative solve (Wang 2015), blended as
+/// `x = ω (x̂ − x_prev) + x_prev`: 1 for the first `delay` iterations, then `2/(2 − ρ²)`, then
+/// `4/(4 − ρ² ω_prev)`.
+#[inline(always)]
+pub(crate) fn chebyshev_weight(run: usize, delay: usize, rho2: Real, prev: Real) -> Real {
+    match run {
+        k if k < delay => 1.0,
+        k if k == delay => 2.0 / (2.0 - rho2),
+        _ => 4.0 / (4.0 - rho2 * prev),
+    }
+}
+
 /// The simulation as a solver sees it.
 pub(crate) trait SolverHost {
     /// Evaluate all forces (springs, gravity, wind, contacts) at the current state and `time`.

@@ -600,7 +600,8 @@ impl Simulation {
     }
 
     /// Let block descent (`sim::descent`, a study) carry implicit_euler's substeps instead of
-    /// Newton–CG, or hand them back with `None`. Its counters start over.
+    /// Newton–CG, or hand them back with `None`; it acts only while the integrator is
+    /// implicit_euler. Its counters start over.
     pub(crate) fn set_block_descent(&mut self, config: Option<crate::sim::descent::DescentConfig>) {
         self.descent.config = config;
         self.descent.stats = Default::default();

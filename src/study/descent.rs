@@ -12,7 +12,7 @@ use std::path::Path;
 use crate::sim::descent::DescentConfig;
 use crate::sim::{Integrator, Real, Simulation};
 use crate::skeleton::demo::HulaDancer;
-use crate::study::accuracy::{self, frames, SKIRT_SECONDS};
+use crate::study::accuracy;
 use crate::study::scenes::{self, dt_for_substeps, FRAME};
 use crate::study::{output, StudyError};
 
@@ -118,7 +118,7 @@ pub fn run(out: &Path, log: &mut dyn FnMut(&str)) -> Result<String, StudyError> 
         let (sweeps, iterations) = work_per_frame(&run.sim, &m);
         let e = accuracy::skirt_error(&run.samples, &reference);
         let sh = accuracy::skirt_shape_error(&run.samples, &reference);
-        let substeps = run.sim.stats().substeps as f64 / frames(SKIRT_SECONDS) as f64;
+        let substeps = run.sim.stats().substeps as f64 / run.sim.stats().frames.max(1) as f64;
         let row = vec![
             m.name,
             format!("{substeps:.0}"),

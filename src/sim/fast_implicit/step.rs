@@ -7,7 +7,7 @@ use super::{
 };
 use crate::sim::contact::point_capsule;
 use crate::sim::simd::{FlushSubnormals, Isa};
-use crate::sim::solver::{SolverHost, SolverView, SubstepSolver};
+use crate::sim::solver::{chebyshev_weight, SolverHost, SolverView, SubstepSolver};
 use crate::sim::Real;
 
 impl SubstepSolver for FastImplicit {
@@ -85,11 +85,7 @@ impl FastImplicit {
         for k in 1..=MAX_ITERATIONS {
             self.global_step(sim.isa);
             // Chebyshev: x = ω (x̂ − x_{k−1}) + x_{k−1}.
-            omega = match run {
-                k if k < CHEBYSHEV_DELAY => 1.0,
-                k if k == CHEBYSHEV_DELAY => 2.0 / (2.0 - rho2),
-                _ => 4.0 / (4.0 - rho2 * omega),
-            };
+            omega = chebyshev_weight(run, CHEBYSHEV_DELAY, rho2, omega);
             last = self.accelerate(omega, run == 0);
             run += 1;
             self.stats.iterations += 1;
